@@ -12,6 +12,7 @@ from . import __version__
 from .errors import document_error_responses, install_error_handlers
 from .routes import (
     ankle_trainer,
+    ankle_viewer,
     design,
     devices_custom,
     health,
@@ -48,6 +49,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                    ankle_trainer, playback, patients, plans_store):
         app.include_router(module.router)
     viewer.install_viewer(app, settings)  # the 3D scene, its proxy and the playback controls
+    ankle_viewer.install_ankle_viewer(app, settings)  # the same for the ankle trainer
     plans_store.install_session_recording(app)
     document_error_responses(app)  # 413/422/401 in the OpenAPI of every operation that can give them
 
@@ -63,6 +65,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     from robot.validation import warm_up
 
     threading.Thread(target=warm_up, name="numba-warm-up", daemon=True).start()
-    app.add_middleware(TokenMiddleware, token=settings.resolved_token())
+    app.state.token = settings.resolved_token()
+    app.add_middleware(TokenMiddleware, token=app.state.token)
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     return app

@@ -67,6 +67,13 @@ class LegRequest(In):
 class HealthOut(Out):
     status: Literal["ok"]
     version: str
+    token_required: bool = Field(description="changes need 'Authorization: Bearer <token>' "
+                                 "(remote mode)")
+
+
+class ViewerAccessOut(Out):
+    token_required: bool
+    cookie_set: bool = Field(description="whether the viewer cookie was set (remote mode only)")
 
 
 class RangeOut(Out):

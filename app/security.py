@@ -3,12 +3,19 @@
 
 from __future__ import annotations
 
+import hashlib
 import hmac
-from urllib.parse import unquote_to_bytes, urlsplit
+from http.cookies import CookieError, SimpleCookie
+from urllib.parse import urlsplit
 
 from .responses import FastJSON
 
-__all__ = ["BodyLimitMiddleware", "TokenMiddleware", "cross_site"]
+__all__ = ["BodyLimitMiddleware", "TokenMiddleware", "VIEWER_COOKIE", "cross_site", "viewer_cookie_value"]
+
+#: The cookie that lets a browser's 3D viewer open its websocket in remote mode (browsers
+#: cannot put an ``Authorization`` header on a websocket, and viser's client drops the
+#: page's query string).  ``POST /api/viewer-access`` sets it (HttpOnly, SameSite=Strict).
+VIEWER_COOKIE = "rehab_viewer"
 
 _MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
 
@@ -67,6 +74,13 @@ class BodyLimitMiddleware:
         await resp(scope, receive, send)
 
 
+def viewer_cookie_value(token: str | bytes) -> str:
+    """What the viewer cookie holds: an HMAC of a fixed label under the token, not the
+    token itself, so a cookie that leaks opens the 3D view's websocket and nothing else."""
+    key = token.encode() if isinstance(token, str) else token
+    return hmac.new(key, b"rehab-console viewer websocket", hashlib.sha256).hexdigest()
+
+
 def cross_site(scope) -> str | None:
     """Why a browser request comes from another site's page, or None if it does not.
 
@@ -98,8 +112,10 @@ def cross_site(scope) -> str | None:
 
 
 class TokenMiddleware:
-    """Who may change things: with a token set, mutating routes (and the viewer websocket)
-    need ``Authorization: Bearer <token>`` (401 otherwise).  Always, token or not, a
+    """Who may change things: with a token set, mutating routes need
+    ``Authorization: Bearer <token>`` (401 otherwise) and the viewer websockets need that
+    header or the viewer cookie (:data:`VIEWER_COOKIE`, closed with 4401 / refused with 403
+    otherwise).  Always, token or not, a
     mutating request or a websocket that a browser sends from another site's page is
     refused with 403 (:func:`cross_site`): a page elsewhere must not be able to start a
     playback on a console that serves on loopback without a token (a cross-site
@@ -108,6 +124,7 @@ class TokenMiddleware:
     def __init__(self, app, token: str | None):
         self.app = app
         self.token = token.encode() if token else None
+        self.cookie = viewer_cookie_value(self.token).encode() if self.token else None
 
     async def __call__(self, scope, receive, send):
         if scope["type"] not in ("http", "websocket"):
@@ -137,13 +154,26 @@ class TokenMiddleware:
         return await self.app(scope, receive, send)
 
     def _ok(self, scope) -> bool:
+        cookie = None
         for name, value in scope.get("headers", []):
             if name == b"authorization" and value[:7].lower() == b"bearer ":
                 return hmac.compare_digest(value[7:].strip(), self.token)
-        # browsers cannot set headers on a websocket: accept ?token= there
-        if scope["type"] == "websocket":
-            qs = scope.get("query_string", b"")
-            for part in qs.split(b"&"):
-                if part.startswith(b"token="):
-                    return hmac.compare_digest(unquote_to_bytes(part[6:]), self.token)
+            if name == b"cookie":
+                cookie = value
+        # browsers cannot set headers on a websocket: the page gets the viewer cookie from
+        # POST /api/viewer-access (with the header) and the browser sends it here.  Not a
+        # query parameter: that would put the token in every access log.
+        if scope["type"] == "websocket" and cookie is not None:
+            got = _cookie(cookie, VIEWER_COOKIE)
+            return got is not None and hmac.compare_digest(got.encode(), self.cookie)
         return False
+
+
+def _cookie(header: bytes, name: str) -> str | None:
+    jar = SimpleCookie()
+    try:
+        jar.load(header.decode("latin-1"))
+    except CookieError:
+        return None
+    morsel = jar.get(name)
+    return None if morsel is None else morsel.value

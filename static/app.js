@@ -1,5 +1,6 @@
 // Rehab Console: the therapist page. Plain ES module; the numbers come from the REST API.
 "use strict";
+import { api, openViewer } from "/static/common.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -23,32 +24,11 @@ const S = { // page state
   draw: { kind: "free", points: [], closed: false, finished: false, smooth: null, leaves: null,
           circle: null, line: null, fit: null, drag: -1, cursor: null },
   validation: null, validatedKey: null, plots: [], playing: false, poll: null,
-  inputT0: null, token: sessionStorage.getItem("rehab-token") || null, patientId: null,
+  inputT0: null, patientId: null,
 };
 window.__rc = { redraws: 0, lastRedrawMs: null, state: S };
 
 // ---------------------------------------------------------------- REST
-async function api(path, body, method) {
-  const opts = { method: method || (body === undefined ? "GET" : "POST"), headers: {} };
-  if (body !== undefined) { opts.headers["content-type"] = "application/json"; opts.body = JSON.stringify(body); }
-  if (S.token) opts.headers.authorization = "Bearer " + S.token;
-  const r = await fetch(path, opts);
-  if (r.status === 401) {
-    const t = prompt("This console needs its access token:");
-    if (t) { S.token = t; sessionStorage.setItem("rehab-token", t); return api(path, body, method); }
-  }
-  let data = null;
-  const text = await r.text();
-  try { data = text ? JSON.parse(text) : null; } catch { data = { detail: text }; }
-  if (!r.ok) { const e = new Error(describeError(data)); e.status = r.status; e.data = data; throw e; }
-  return data;
-}
-function describeError(data) {
-  const d = data && data.detail;
-  if (Array.isArray(d)) return d.map((x) => x.msg || JSON.stringify(x)).join("; ");
-  if (d && typeof d === "object") return d.message || JSON.stringify(d);
-  return String(d || "request failed");
-}
 function status(msg, kind) { const el = $("status"); el.textContent = msg || ""; el.className = "status " + (kind || ""); }
 
 // ---------------------------------------------------------------- the form
@@ -711,7 +691,7 @@ async function init() {
   $("speed").addEventListener("change", async (e) => { try { await api("/api/playback/speed", { speed: Number(e.target.value) }); } catch { /* not playing */ } });
   window.addEventListener("resize", () => drawAll());
   installDrawing();
-  try { const r = await fetch("/viewer/", { method: "GET" }); if (r.ok) $("viewer").src = "/viewer/"; else $("viewer").replaceWith(Object.assign(document.createElement("p"), { className: "note", textContent: "The 3D view is not running on this server." })); } catch { /* offline */ }
+  openViewer($("viewer"), "/viewer/", "orthosis"); // concurrently: the workspace must not wait for viser
   await refresh();
   if (window.RehabPatients) window.RehabPatients.init({ S, api, loadLeg, refresh, status });
 }

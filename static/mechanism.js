@@ -2,6 +2,7 @@
 // 5, 6a) for the current design against the unoptimised one, PSO runs with their
 // convergence curves, and saving a design as a custom device profile.
 "use strict";
+import { api } from "/static/common.js";
 
 const $ = (id) => document.getElementById(id);
 const UNOPT = { hip: { a1_mm: 200, b1_mm: 200, r1_mm: 200, beta1_deg: 150 },
@@ -20,31 +21,10 @@ const S = {
   devices: {}, device: null, hip: null, knee: null, unopt: { hip: null, knee: null },
   plots: {}, conv: null, rate: { hip: 1.2e-5, knee: 3.2e-5 }, overhead: 0.06,
   abort: null, running: null, lastDesign: null, refreshes: 0,
-  token: sessionStorage.getItem("rehab-token") || null,
 };
 window.__mech = { state: S, ready: false };
 
 // ---------------------------------------------------------------- REST
-async function api(path, body, method, signal) {
-  const opts = { method: method || (body === undefined ? "GET" : "POST"), headers: {}, signal };
-  if (body !== undefined) { opts.headers["content-type"] = "application/json"; opts.body = JSON.stringify(body); }
-  if (S.token) opts.headers.authorization = "Bearer " + S.token;
-  const r = await fetch(path, opts);
-  if (r.status === 401) {
-    const t = prompt("This console needs its access token:");
-    if (t) { S.token = t; sessionStorage.setItem("rehab-token", t); return api(path, body, method, signal); }
-  }
-  const text = await r.text();
-  let data = null;
-  try { data = text ? JSON.parse(text) : null; } catch { data = { detail: text }; }
-  if (!r.ok) { const e = new Error(describeError(data)); e.status = r.status; e.data = data; throw e; }
-  return data;
-}
-function describeError(data) {
-  const d = data && data.detail;
-  if (Array.isArray(d)) return d.map((x) => x.msg || JSON.stringify(x)).join("; ");
-  return String(d || "request failed");
-}
 function status(msg, kind) { const el = $("status"); el.textContent = msg || ""; el.className = "status " + (kind || ""); }
 const fmt = (x, d = 1) => (x === null || x === undefined || !isFinite(x)) ? "–" : Number(x).toFixed(d);
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -13,6 +14,11 @@ import httpx
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+#: Debian's chromium, driven by Playwright; swiftshader gives viser the WebGL it needs.
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--no-first-run"]
 ARTIFACTS = Path(os.environ.get("REHAB_ARTIFACTS", ROOT / "artifacts"))
 
 SIM_LEG = {  # seed 001 simulation: thigh 420, calf 330, hip 10..70, knee -110..-10
@@ -89,3 +95,44 @@ def live_server(tmp_path_factory):
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Debian chromium (per module: Playwright's sync API holds an event loop).
+
+    Skipped where playwright or chromium is missing, except in CI (``CI`` set), where
+    that is an error: ``.ci/run`` installs both."""
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        if os.environ.get("CI"):
+            raise
+        pytest.skip("playwright is not installed")
+    if not os.path.exists(CHROMIUM):
+        if os.environ.get("CI"):
+            raise RuntimeError("CI must have Debian's chromium (.ci/run installs it)")
+        pytest.skip("chromium is not installed (apt-get install -y chromium)")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def filled_fraction(png: bytes, box: tuple[int, int, int, int] | None = None) -> float:
+    """Share of ``box`` (x0, y0, x1, y1 in pixels; default the whole image) of a
+    screenshot that is clearly not the background (its lightest colour): how much of a
+    3D view has been drawn.  1.0 without PIL."""
+    try:
+        import io
+
+        import numpy as np
+        from PIL import Image
+    except ImportError:
+        return 1.0
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+    if box is not None:
+        x0, y0, x1, y1 = box
+        img = img[y0:y1, x0:x1]
+    bg = img.reshape(-1, 3).max(axis=0)
+    return float((np.abs(img - bg).sum(axis=-1) > 90).mean())

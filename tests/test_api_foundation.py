@@ -40,6 +40,11 @@ def assert_422_names(resp, field: str, needle: str):
 def test_health_says_ok_with_a_version(client):
     r = client.get("/api/health")
     assert r.status_code == 200 and r.json()["status"] == "ok" and r.json()["version"]
+    assert r.json()["token_required"] is False  # loopback, no token
+    # without a token there is no cookie to give: the viewer websocket needs none
+    v = client.post("/api/viewer-access")
+    assert v.status_code == 200 and v.json() == {"token_required": False, "cookie_set": False}
+    assert "set-cookie" not in v.headers
 
 
 def test_devices_list_both_presets_with_their_ranges_and_assumptions(client):

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import threading
 import time
 
@@ -13,10 +12,6 @@ import pytest
 
 from tests.conftest import ORTHOSIS_LEG, free_port
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--no-first-run"]
 ENV = "REHAB_CONSOLE_DEVICES_DIR"
 HIP_PSO = {"a1_mm": 188.37070208650871, "b1_mm": 200.0, "r1_mm": 200.0, "beta1_deg": 138.32085878220667}
 KNEE_PSO = {"a2_mm": 93.26397437560125, "b2_mm": 77.61555577244692, "beta2_deg": 65.666894859436}
@@ -244,24 +239,6 @@ def pages_server(request, tmp_path_factory):
         reload_devices()
 
 
-@pytest.fixture(scope="module")
-def browser():
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        if os.environ.get("CI"):
-            raise
-        pytest.skip("playwright is not installed")
-    if not os.path.exists(CHROMIUM):
-        if os.environ.get("CI"):
-            raise RuntimeError("CI must have Debian's chromium")
-        pytest.skip("chromium is not installed")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
-
-
 @pytest.fixture()
 def open_page(browser, pages_server):
     opened = []
@@ -383,11 +360,18 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
         assert pg.get_attribute(f"#check-{name}", "class") == "ok"
 
     # the animation plays
+    # (a long period: it also plays in the 3D view, and software WebGL there slows this
+    # page down, so a short exercise could end before the pause)
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#el-period", "40")
+    pg.wait_for_function(f"window.__ankle.state.validations > {n}")
+    samples = pg.evaluate("window.__ankle.state.result.samples.t_s.length")
     pg.click("#play")
-    pg.wait_for_function("window.__ankle.state.frame > 20", timeout=10_000)
+    pg.wait_for_function("window.__ankle.state.frame > 20", timeout=60_000)
     pg.click("#play")  # pause
     frame = pg.evaluate("window.__ankle.state.frame")
-    assert 0 < frame < 301 and pg.input_value("#seek") == str(frame)
+    assert 0 < frame < samples - 1 and pg.input_value("#seek") == str(frame)
+    pg.fill("#el-period", "4")
 
     # beyond the ROM
     n = pg.evaluate("window.__ankle.state.validations")
@@ -434,3 +418,88 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
                          timeout=15_000)
     assert pg.evaluate("window.__ankle.state.result.trajectory.kind") == "freeform"
     pg.screenshot(path=str(artifacts / "ankle-drawn.png"), full_page=True)
+
+
+@pytest.mark.browser
+@pytest.mark.xdist_group("browser")
+def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, artifacts):
+    """Play on a valid exercise streams the platform to the embedded 3D view
+    (/ankle-viewer/, its own viser scene); an invalid exercise is not played in 3D."""
+    import httpx
+
+    from tests.conftest import filled_fraction
+
+    pg, _ = open_page("/static/ankle.html")
+    pg.wait_for_function("window.__ankle && window.__ankle.state.validations >= 1", timeout=30_000)
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#el-period", "30")  # long enough to still be playing while we look
+    pg.wait_for_function(f"window.__ankle.state.validations > {n}", timeout=15_000)
+    assert pg.inner_text("#verdict").startswith("✓ Valid")
+    pg.wait_for_function("document.getElementById('ankle-viewer').src.endsWith('/ankle-viewer/')",
+                         timeout=30_000)
+
+    def state() -> dict:
+        return httpx.get(pages_server + "/api/ankle/playback", timeout=30).json()
+
+    pg.click("#play")
+    deadline = time.monotonic() + 30
+    while state()["state"] != "playing" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    st = state()
+    assert st["state"] == "playing" and st["viewer"] is True and st["duration_s"] > 30
+    assert httpx.get(pages_server + "/api/playback", timeout=30).json()["state"] == "idle"
+
+    # a viewer client (as the iframe loads it) gets the pose stream through /ankle-viewer
+    viewer = pg.context.new_page()
+    got = {"n": 0, "urls": set()}
+
+    def on_ws(ws):
+        got["urls"].add(ws.url)
+        ws.on("framereceived", lambda _: got.__setitem__("n", got["n"] + 1))
+
+    viewer.on("websocket", on_ws)
+    viewer.goto(pages_server + "/ankle-viewer/")
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and got["n"] < 40:
+        viewer.wait_for_timeout(250)
+    print(f"\nankle viewer websocket frames: {got['n']} ({sorted(got['urls'])})")
+    assert any(u.rstrip("/").endswith("/ankle-viewer") for u in got["urls"]) and got["n"] >= 40
+    viewer.close()
+
+    # the embedded view draws the machine
+    frame = pg.locator("#ankle-viewer")
+    frame.scroll_into_view_if_needed()
+    deadline = time.monotonic() + 90
+    filled = 0.0
+    while True:
+        pg.wait_for_timeout(1500)
+        box = frame.bounding_box()
+        shot = pg.screenshot(timeout=120_000)
+        b = (int(box["x"] + box["width"] * 0.2), int(box["y"] + box["height"] * 0.15),
+             int(box["x"] + box["width"] * 0.7), int(box["y"] + box["height"] * 0.85))
+        filled = filled_fraction(shot, b)
+        if filled > 0.05 or time.monotonic() > deadline:
+            break
+    pg.screenshot(path=str(artifacts / "ankle-3d.png"), timeout=120_000)
+    print(f"ankle 3D view: {filled:.0%} of its middle drawn")
+    assert filled > 0.05, "the ankle 3D view stayed (nearly) blank"
+
+    pg.click("#play")  # pause: the 3D view pauses too
+    deadline = time.monotonic() + 15
+    while state()["state"] != "paused" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert state()["state"] == "paused"
+
+    # an invalid exercise: the new validation stops the 3D playback and Play does not start it
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#el-at", "45")
+    pg.wait_for_function(f"window.__ankle.state.validations > {n} && "
+                         "document.getElementById('verdict').textContent.includes('Not valid')")
+    deadline = time.monotonic() + 15
+    while state()["state"] != "idle" and time.monotonic() < deadline:
+        time.sleep(0.1)
+    pg.click("#play")
+    pg.wait_for_function("window.__ankle.state.frame > 5", timeout=15_000)
+    pg.click("#play")
+    assert state()["state"] == "idle"
+    assert "warn" in (pg.get_attribute("#play-note", "class") or "")

@@ -276,11 +276,121 @@ def _ws_status(url: str, **kw) -> int:
 def test_the_viewer_websocket_needs_the_token(remote):
     ws = remote.replace("http://", "ws://") + "/viewer"
     assert _ws_status(ws) == 403
-    assert _ws_status(ws + "?token=wrong") == 403
     assert _ws_status(ws, additional_headers=_auth("wrong")) == 403
-    assert _ws_status(ws + f"?token={TOKEN}") == 101
     assert _ws_status(ws, additional_headers=_auth()) == 101
+    # not in the query string: that would write the token into every access log
+    assert _ws_status(ws + f"?token={TOKEN}") == 403
     assert httpx.get(remote + "/api/health").status_code == 200
+
+
+def test_the_page_gets_a_viewer_cookie_for_the_websocket(remote):
+    """Browsers cannot send a header on a websocket (and viser's client drops the page's
+    query string): POST /api/viewer-access, with the token, sets an HttpOnly,
+    SameSite=Strict cookie that opens the viewer websocket and nothing else."""
+    health = httpx.get(remote + "/api/health").json()
+    assert health["token_required"] is True
+    assert httpx.post(remote + "/api/viewer-access").status_code == 401
+    r = httpx.post(remote + "/api/viewer-access", headers=_auth())
+    assert r.status_code == 200 and r.json() == {"token_required": True, "cookie_set": True}
+    set_cookie = r.headers["set-cookie"]
+    attrs = {a.strip().split("=")[0].lower() for a in set_cookie.split(";")}
+    assert {"httponly", "samesite", "path"} <= attrs, set_cookie
+    assert "samesite=strict" in set_cookie.lower() and "path=/" in set_cookie.lower()
+    assert "max-age" not in attrs and "expires" not in attrs  # a session cookie
+    value = r.cookies["rehab_viewer"]
+    assert TOKEN not in value and len(value) == 64
+    ws = remote.replace("http://", "ws://") + "/viewer"
+    assert _ws_status(ws, additional_headers={"Cookie": f"rehab_viewer={value}"}) == 101
+    assert _ws_status(ws, additional_headers={"Cookie": f"other=1; rehab_viewer={value}"}) == 101
+    assert _ws_status(ws, additional_headers={"Cookie": "rehab_viewer=" + "0" * 64}) == 403
+    assert _ws_status(ws, additional_headers={"Cookie": 'rehab_viewer="unterminated'}) == 403
+    # the cookie is for the viewer websocket only: it does not authorise a change
+    r2 = httpx.post(remote + "/api/patients", json={"code": "SEC-COOKIE", "leg": ORTHOSIS_LEG},
+                    headers={"Cookie": f"rehab_viewer={value}"})
+    assert r2.status_code == 401
+    # and from another site's page it is refused even with the cookie
+    assert _ws_status(ws, additional_headers={"Cookie": f"rehab_viewer={value}",
+                                              "Origin": "http://evil.example"}) == 403
+    gone = httpx.delete(remote + "/api/viewer-access", headers=_auth())
+    assert gone.status_code == 204 and "rehab_viewer=" in gone.headers["set-cookie"]
+    assert "max-age=0" in gone.headers["set-cookie"].lower()
+
+
+@pytest.mark.browser
+@pytest.mark.xdist_group("browser")
+def test_remote_mode_in_a_browser_asks_once_and_the_3d_view_connects(remote, browser, artifacts):
+    """The page in remote mode, as a therapist uses it: it asks for the token once (however
+    many requests were refused), the workspace appears, a plan validates and plays, and
+    the embedded 3D view's websocket is let in by the viewer cookie.  A browser without
+    the cookie is kept out of the websocket."""
+    ctx = browser.new_context(viewport={"width": 1500, "height": 1000})
+    prompts: list[str] = []
+
+    def on_dialog(d):
+        prompts.append(d.message)
+        d.accept(TOKEN)
+
+    errors: list[str] = []
+    try:
+        pg = ctx.new_page()
+        pg.on("dialog", on_dialog)
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(remote + "/")
+        pg.wait_for_selector("#arc-S1", timeout=30_000)
+        pg.wait_for_function("document.getElementById('viewer')"
+                             " && document.getElementById('viewer').src.endsWith('/viewer/')",
+                             timeout=30_000)
+        assert len(prompts) == 1, prompts
+        cookies = {c["name"]: c for c in ctx.cookies()}
+        c = cookies["rehab_viewer"]
+        assert c["httpOnly"] is True and c["sameSite"] == "Strict" and c["value"] != TOKEN
+        assert pg.evaluate("document.cookie") == ""  # HttpOnly: the page's scripts cannot read it
+        pg.click("#mode-circle")
+        pg.click("#use-largest")
+        pg.fill("#time-value", "40")
+        pg.click("#validate")
+        pg.wait_for_selector("#checklist li", timeout=30_000)
+        pg.click("#play")
+        pg.wait_for_function("!document.getElementById('pause').disabled", timeout=45_000)
+        # a viewer client with this browser's cookie connects through /viewer and gets
+        # the pose stream (the embedded iframe does the same; its lazy load time varies)
+        frames, _ = _count_viewer_frames(ctx.new_page(), remote)
+        print(f"\nremote mode: viewer websocket frames while playing: {frames}")
+        assert frames > 10
+        pg.locator("#viewer").scroll_into_view_if_needed()
+        pg.wait_for_timeout(6000)
+        pg.screenshot(path=str(artifacts / "remote-mode.png"), timeout=120_000)
+        assert len(prompts) == 1, prompts
+        httpx.post(remote + "/api/playback/stop", headers=_auth())
+    finally:
+        ctx.close()
+    assert not errors, errors
+    # another browser, no cookie: the websocket is refused (viser's client keeps retrying)
+    other = browser.new_context()
+    try:
+        frames, tried = _count_viewer_frames(other.new_page(), remote, wait_s=6)
+        assert tried and frames == 0
+    finally:
+        other.close()
+
+
+def _count_viewer_frames(page, base: str, wait_s: float = 60) -> tuple[int, bool]:
+    """Open viser's page at /viewer/: the websocket frames it receives, and whether it
+    tried to open the websocket at all."""
+    got = {"n": 0, "open": False}
+
+    def on_ws(ws):
+        if ws.url.rstrip("/").endswith("/viewer"):
+            got["open"] = True
+            ws.on("framereceived", lambda _: got.__setitem__("n", got["n"] + 1))
+
+    page.on("websocket", on_ws)
+    page.goto(base + "/viewer/")
+    deadline = time.time() + wait_s
+    while time.time() < deadline and got["n"] < 20:
+        page.wait_for_timeout(250)
+    page.close()
+    return got["n"], got["open"]
 
 
 # -- (c) the token from a file -----------------------------------------------------------------
@@ -295,7 +405,7 @@ def test_the_token_from_a_file(remote_file):
         assert c.get(f"/api/patients/{r.json()['id']}").status_code == 200
     ws = remote_file.replace("http://", "ws://") + "/viewer"
     assert _ws_status(ws) == 403
-    assert _ws_status(ws + f"?token={FILE_TOKEN}") == 101
+    assert _ws_status(ws, additional_headers=_auth(FILE_TOKEN)) == 101
 
 
 # -- (d) no CORS, no cross-site changes ---------------------------------------------------------

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import shutil
 import socket
 import threading
 import time
@@ -23,7 +22,7 @@ from robot.leg import forward_kinematics, inverse_kinematics, make_leg
 from robot.mechanism import HipESCM, KneeESCM
 from robot.workspace import Workspace
 
-from .conftest import ORTHOSIS_LEG
+from .conftest import ORTHOSIS_LEG, filled_fraction
 
 # -- helpers --------------------------------------------------------------------------
 
@@ -421,72 +420,46 @@ def test_viewer_can_be_disabled():
 
 # -- browser --------------------------------------------------------------------------------
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--no-first-run"]
-
-
 @pytest.mark.browser
 @pytest.mark.xdist_group("browser")
 @pytestmark_http
-def test_browser_renders_the_orthosis(viewer_server, leg, artifacts):
-    pw_api = pytest.importorskip("playwright.sync_api")
-    import os
-
-    if not os.path.exists(CHROMIUM):
-        pytest.skip("chromium is not installed (apt-get install -y chromium)")
+def test_browser_renders_the_orthosis(viewer_server, leg, artifacts, browser):
     from app.routes.viewer import start_playback
 
     app, base = viewer_server
     start_playback(app.state, circle_samples(leg, period_s=4.0), loop=True, leg=leg)
     scene = app.state.scene
     shot = artifacts / "viewer.png"
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
     try:
-        with pw_api.sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-            try:
-                page = browser.new_page(viewport={"width": 1280, "height": 800})
-                logs: list[str] = []
-                page.on("console", lambda m: logs.append(m.text))
-                page.goto(base + "/viewer/")
-                page.wait_for_selector("canvas", timeout=30000)
-                deadline = time.monotonic() + 30
-                while time.monotonic() < deadline and not any("Connected" in m for m in logs):
-                    page.wait_for_timeout(200)
-                assert any("Connected" in m and "/viewer" in m for m in logs), logs[-10:]
-                sent = scene.poses_sent
-                # the client fades the scene in and loads its lighting; in software WebGL
-                # on a busy machine that takes a while: wait until the view has content
-                deadline = time.monotonic() + 60
-                filled = 0.0
-                while True:
-                    page.wait_for_timeout(1500)
-                    filled = _filled_fraction(page.screenshot(timeout=120_000))
-                    if filled > 0.1 or time.monotonic() > deadline:
-                        break
-                page.screenshot(path=str(shot), timeout=120_000)
-                assert scene.poses_sent > sent  # playing while the browser watches
-                # the share button is off
-                assert page.locator("text=Share").count() == 0
-            finally:
-                browser.close()
+        logs: list[str] = []
+        page.on("console", lambda m: logs.append(m.text))
+        page.goto(base + "/viewer/")
+        page.wait_for_selector("canvas", timeout=30000)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not any("Connected" in m for m in logs):
+            page.wait_for_timeout(200)
+        assert any("Connected" in m and "/viewer" in m for m in logs), logs[-10:]
+        sent = scene.poses_sent
+        # the client fades the scene in and loads its lighting; in software WebGL
+        # on a busy machine that takes a while: wait until the view has content
+        deadline = time.monotonic() + 60
+        filled = 0.0
+        while True:
+            page.wait_for_timeout(1500)
+            filled = filled_fraction(page.screenshot(timeout=120_000), MIDDLE)
+            if filled > 0.1 or time.monotonic() > deadline:
+                break
+        page.screenshot(path=str(shot), timeout=120_000)
+        assert scene.poses_sent > sent  # playing while the browser watches
+        # the share button is off
+        assert page.locator("text=Share").count() == 0
     finally:
+        page.close()
         app.state.player.stop()
     print(f"screenshot {shot}: {filled:.0%} of the view drawn")
     assert filled > 0.1, "the 3D view stayed (nearly) blank"
     assert shot.stat().st_size > 10_000
 
 
-def _filled_fraction(png: bytes) -> float:
-    """Share of the middle of the view that is clearly not background (1.0 without PIL)."""
-    try:
-        import io
-
-        from PIL import Image
-    except ImportError:
-        return 1.0
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
-    mid = img[150:650, 300:950]
-    bg = mid.reshape(-1, 3).max(axis=0)  # the background is the lightest colour
-    return float((np.abs(mid - bg).sum(axis=-1) > 90).mean())
+MIDDLE = (300, 150, 950, 650)  # the middle of a 1280 x 800 view
