@@ -52,6 +52,7 @@ __all__ = [
     "STATES",
     "Frame",
     "JointSamples",
+    "AnkleSamples",
     "Player",
     "PlaybackStateError",
     "MIN_RATE_HZ",
@@ -152,11 +153,7 @@ class JointSamples:
     def at(self, t_s: float) -> tuple[float, float, float, tuple[float, float] | None]:
         """``(hip, knee, ankle, point or None)`` at ``t_s`` (clamped), linear between
         samples."""
-        t = self.t_s
-        x = min(max(float(t_s), 0.0), float(t[-1]))
-        i = int(np.searchsorted(t, x, side="right")) - 1
-        i = min(max(i, 0), len(t) - 2)
-        u = (x - t[i]) / (t[i + 1] - t[i])
+        i, u = _bracket(self.t_s, t_s)
 
         def lerp(a: np.ndarray) -> float:
             return float(a[i] + (a[i + 1] - a[i]) * u)
@@ -168,6 +165,60 @@ class JointSamples:
         return lerp(self.hip_rad), lerp(self.knee_rad), lerp(self.ankle_rad), point
 
 
+@dataclass(frozen=True, eq=False)
+class AnkleSamples:
+    """Foot-plate orientations of the ankle trainer sampled in time (radians, seconds).
+
+    ``psi_rad`` inversion/eversion, ``theta_rad`` plantar/dorsiflexion (seed 003's
+    ``R = Rx(psi) Ry(theta)``); ``t_s`` shifted to start at 0, strictly increasing.
+    :meth:`at` gives the player's channel tuple ``(psi, theta, 0, None)`` (the frame's
+    ``hip_rad``/``knee_rad`` fields then carry psi/theta); scenes should read
+    :meth:`pose_at` on ``frame.samples`` instead.
+    """
+
+    t_s: np.ndarray
+    psi_rad: np.ndarray
+    theta_rad: np.ndarray
+
+    def __post_init__(self):
+        t = _vector("t_s", self.t_s, None)
+        n = t.shape[0]
+        if n < 2:
+            raise ValueError("playback needs at least two samples")
+        if not np.all(np.diff(t) > 0):
+            raise ValueError("t_s must increase strictly")
+        t = t - t[0]
+        t.flags.writeable = False
+        object.__setattr__(self, "t_s", t)
+        object.__setattr__(self, "psi_rad", _vector("psi_rad", self.psi_rad, n))
+        object.__setattr__(self, "theta_rad", _vector("theta_rad", self.theta_rad, n))
+
+    def __len__(self) -> int:
+        return int(self.t_s.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1])
+
+    def pose_at(self, t_s: float) -> tuple[float, float]:
+        """``(psi, theta)`` at ``t_s`` (clamped), linear between samples."""
+        i, u = _bracket(self.t_s, t_s)
+        return (float(self.psi_rad[i] + (self.psi_rad[i + 1] - self.psi_rad[i]) * u),
+                float(self.theta_rad[i] + (self.theta_rad[i + 1] - self.theta_rad[i]) * u))
+
+    def at(self, t_s: float) -> tuple[float, float, float, None]:
+        psi, theta = self.pose_at(t_s)
+        return psi, theta, 0.0, None
+
+
+def _bracket(t: np.ndarray, t_s: float) -> tuple[int, float]:
+    """The interval ``i`` holding ``t_s`` (clamped to the samples) and the fraction in it."""
+    x = min(max(float(t_s), 0.0), float(t[-1]))
+    i = int(np.searchsorted(t, x, side="right")) - 1
+    i = min(max(i, 0), len(t) - 2)
+    return i, (x - t[i]) / (t[i + 1] - t[i])
+
+
 @dataclass(frozen=True)
 class Frame:
     """One tick: the playback time and the interpolated pose there."""
@@ -177,7 +228,7 @@ class Frame:
     knee_rad: float
     ankle_rad: float
     point_m: tuple[float, float] | None
-    samples: JointSamples
+    samples: JointSamples | AnkleSamples
     index: int
 
 
@@ -215,7 +266,7 @@ class Player:
         self._finish_listeners: list[FinishCallback] = [on_finish] if on_finish else []
         self._cond = threading.Condition(threading.RLock())
         self._state = IDLE
-        self._samples: JointSamples | None = None
+        self._samples: JointSamples | AnkleSamples | None = None
         self._speed = 1.0
         self._loop = False
         self._anchor_media = 0.0     # playback time at _anchor_wall
@@ -246,7 +297,7 @@ class Player:
                 self._finish_listeners.remove(fn)
 
     @property
-    def samples(self) -> JointSamples | None:
+    def samples(self) -> JointSamples | AnkleSamples | None:
         return self._samples
 
     @property
@@ -255,8 +306,10 @@ class Player:
 
     # -- controls ------------------------------------------------------------------------
     def play(self, samples: Any, speed: float = 1.0, loop: bool = False) -> dict:
-        """Start ``samples`` from t = 0 (replacing any current run)."""
-        js = JointSamples.coerce(samples)
+        """Start ``samples`` from t = 0 (replacing any current run): a
+        :class:`JointSamples` (or what :meth:`JointSamples.coerce` takes) or an
+        :class:`AnkleSamples`."""
+        js = samples if isinstance(samples, AnkleSamples) else JointSamples.coerce(samples)
         sp = _speed(speed)
         with self._cond:
             self._check_open()
@@ -335,8 +388,13 @@ class Player:
         with self._cond:
             return self._state_locked()
 
+    def reopen(self) -> None:
+        """Make a closed player usable again (an app whose lifespan starts again)."""
+        with self._cond:
+            self._closed = False
+
     def close(self, timeout_s: float = 2.0) -> None:
-        """Stop and end the thread (the player cannot be used afterwards)."""
+        """Stop and end the thread (the player refuses to play until :meth:`reopen`)."""
         with self._cond:
             ended = self._end_run_locked()
             self._state = IDLE

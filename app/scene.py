@@ -55,7 +55,7 @@ from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
-__all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world"]
+__all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix"]
 
 log = logging.getLogger("rehab_console.scene")
 
@@ -236,7 +236,7 @@ class LegRig:
         for name in ("thigh", "shank", "foot"):
             m = fp[name]
             out[name] = {"position": tuple(float(v) for v in m[:3, 3]),
-                         "wxyz": _wxyz_from_matrix(m[:3, :3])}
+                         "wxyz": wxyz_from_matrix(m[:3, :3])}
         if target_m is None:
             target_m = forward_kinematics(self.leg, hip, knee)
         out["target"] = {"position": (float(target_m[0]), self.y_leg, float(target_m[1]))}
@@ -450,7 +450,7 @@ class LegRig:
             position=(float(p[0]), y, float(p[1]))))
 
 
-def _wxyz_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
+def wxyz_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
     m = np.asarray(r, dtype=float)
     tr = m[0, 0] + m[1, 1] + m[2, 2]

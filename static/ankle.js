@@ -3,6 +3,7 @@
 // (ROM, inverse kinematics, k >= threshold) by POST /api/ankle/validate, and the platform
 // animated in three 2D projections of the joint positions the server computes.
 "use strict";
+import { api, openViewer } from "/static/common.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -17,32 +18,11 @@ const CHECK_LABELS = { rom: "Within the patient's ROM", ik: "Reachable (inverse 
 
 const S = {
   map: null, mapKey: null, result: null, waypoints: [], frame: 0, playing: false, raf: null,
-  plots: [], box: null, validations: 0, maps: 0, mean: null, seq: 0,
-  token: sessionStorage.getItem("rehab-token") || null,
+  plots: [], box: null, validations: 0, maps: 0, mean: null, seq: 0, body: null, serverPlaying: false,
 };
 window.__ankle = { state: S, ready: false };
 
 // ---------------------------------------------------------------- REST
-async function api(path, body, method) {
-  const opts = { method: method || (body === undefined ? "GET" : "POST"), headers: {} };
-  if (body !== undefined) { opts.headers["content-type"] = "application/json"; opts.body = JSON.stringify(body); }
-  if (S.token) opts.headers.authorization = "Bearer " + S.token;
-  const r = await fetch(path, opts);
-  if (r.status === 401) {
-    const t = prompt("This console needs its access token:");
-    if (t) { S.token = t; sessionStorage.setItem("rehab-token", t); return api(path, body, method); }
-  }
-  const text = await r.text();
-  let data = null;
-  try { data = text ? JSON.parse(text) : null; } catch { data = { detail: text }; }
-  if (!r.ok) { const e = new Error(describeError(data)); e.status = r.status; e.data = data; throw e; }
-  return data;
-}
-function describeError(data) {
-  const d = data && data.detail;
-  if (Array.isArray(d)) return d.map((x) => x.msg || JSON.stringify(x)).join("; ");
-  return String(d || "request failed");
-}
 function status(msg, kind) { const el = $("status"); el.textContent = msg || ""; el.className = "status " + (kind || ""); }
 const fmt = (x, d = 1) => (x === null || x === undefined || !isFinite(x)) ? "–" : Number(x).toFixed(d);
 const num = (id) => { const v = $(id).value.trim(); return v === "" ? null : Number(v); };
@@ -329,7 +309,8 @@ async function validate() {
     const box = mapBox(rom, tr);
     const [res] = await Promise.all([api("/api/ankle/validate", body), updateMap(box)]);
     if (seq !== S.seq) return;
-    S.result = res; S.validations += 1;
+    S.result = res; S.body = body; S.validations += 1;
+    if (S.serverPlaying) stopServer();
     S.frame = Math.min(S.frame, res.samples.t_s.length - 1);
     $("seek").max = res.samples.t_s.length - 1;
     renderResult(); drawMap(); renderPlots(); drawViews(true);
@@ -482,12 +463,27 @@ function setFrame(i) {
   $("seek").value = S.frame;
   drawViews(false); drawMap();
 }
+// The 3D view follows the server's ankle player (POST /api/ankle/playback validates and
+// streams the platform to /ankle-viewer/); the projections follow the same clock here.
+async function playServer(fromS) {
+  const res = S.result;
+  if (!res || !res.valid || !S.body) { $("play-note").classList.add("warn"); return; }
+  $("play-note").classList.remove("warn");
+  try {
+    await api("/api/ankle/playback", { ...S.body, include_geometry: false, speed: 1, loop: false });
+    S.serverPlaying = true;
+    if (fromS > 0) await api("/api/ankle/playback/seek", { t_s: fromS });
+    status("Playing in 3D", "ok");
+  } catch (e) { S.serverPlaying = false; status("3D: " + e.message, "bad"); }
+}
+async function stopServer() { S.serverPlaying = false; try { await api("/api/ankle/playback/stop", {}); } catch { /* not playing */ } }
 function play() {
   const res = S.result; if (!res) return;
-  if (S.playing) { stop(); return; }
+  if (S.playing) { stop(); if (S.serverPlaying) api("/api/ankle/playback/pause", {}).catch(() => {}); return; }
   S.playing = true; $("play").textContent = "❚❚ Pause";
   const t = res.samples.t_s, n = t.length;
   if (S.frame >= n - 1) S.frame = 0;
+  playServer(t[S.frame] - t[0]);
   const t0 = performance.now() / 1000 - (t[S.frame] - t[0]);
   const stepFn = () => {
     if (!S.playing) return;
@@ -526,9 +522,15 @@ function start() {
   });
   $("play").onclick = play;
   $("seek").addEventListener("input", () => { stop(); setFrame(Number($("seek").value)); });
+  $("seek").addEventListener("change", () => {
+    if (!S.serverPlaying || !S.result) return;
+    const ts = S.result.samples.t_s[S.frame] - S.result.samples.t_s[0];
+    api("/api/ankle/playback/pause", {}).then(() => api("/api/ankle/playback/seek", { t_s: ts })).catch(() => {});
+  });
   let rt = null;
   window.addEventListener("resize", () => { clearTimeout(rt); rt = setTimeout(() => { drawMap(); if (S.result) renderPlots(); }, 150); });
   showKindTools();
+  openViewer($("ankle-viewer"), "/ankle-viewer/", "ankle trainer");
   updateMean().then(validate);
 }
 start();

@@ -149,7 +149,7 @@ class AnkleTrainerMapOut(Out):
     unreachable: int
 
 
-def _path(req: AnkleValidateRequest) -> at.AnklePath:
+def build_path(req: AnkleValidateRequest) -> at.AnklePath:
     tr = req.trajectory
     hz = req.sample_hz
     if isinstance(tr, AnkleEllipseIn):
@@ -177,7 +177,7 @@ def create_ankle_validation(req: AnkleValidateRequest):
     Each failing sample has a ``reason``; ``violations`` group them into stretches."""
     design = ankle.make_design(req.lambdas)
     rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
-    path = _path(req)
+    path = build_path(req)
     rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom)
     j = rep.joints
     samples = {

@@ -41,7 +41,8 @@ from ..playback import MAX_SPEED, JointSamples, PlaybackStateError, Player
 from ..responses import FastJSON
 from ..scene import OrthosisScene
 
-__all__ = ["router", "install_viewer", "start_playback", "PlaybackStateOut", "SeekIn", "SpeedIn"]
+__all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
+           "add_playback_controls", "PlaybackStateOut", "SeekIn", "SpeedIn"]
 
 log = logging.getLogger("rehab_console.viewer")
 
@@ -98,11 +99,22 @@ def install_viewer(app: FastAPI, settings: Any = None) -> None:
     app.state.viewer_page_cache = {}
     app.include_router(router)
 
+    install_lifecycle(app, player, scene)
+
+
+def install_lifecycle(app: FastAPI, player: Player, scene: Any) -> None:
+    """Stop the player and the scene's viser server when the app shuts down, and reopen the
+    player when it starts (again: a test client or an embedding app may restart it)."""
+
+    def _startup() -> None:
+        player.reopen()
+
     def _shutdown() -> None:
         player.close()
         if scene is not None:
             scene.stop()
 
+    app.router.on_startup.append(_startup)
     app.router.on_shutdown.append(_shutdown)
 
 
@@ -145,10 +157,6 @@ def _scene(request_or_ws) -> OrthosisScene | None:
     return getattr(request_or_ws.app.state, "scene", None)
 
 
-def _player(request) -> Player:
-    return request.app.state.player
-
-
 def _disabled() -> FastJSON:
     return FastJSON({"detail": [{"field": "viewer", "value": False, "allowed": "enable_viewer=true",
                                  "msg": "the 3D viewer is disabled on this server"}]},
@@ -165,21 +173,23 @@ def viewer_no_slash(request: Request):
 
 @router.get("/viewer/", include_in_schema=False)
 async def viewer_page(request: Request):
-    return await _proxy_get(request, "")
+    return await proxy_get(request, "", _scene(request))
 
 
 @router.get("/viewer/{path:path}", include_in_schema=False)
 async def viewer_asset(path: str, request: Request):
-    return await _proxy_get(request, path)
+    return await proxy_get(request, path, _scene(request))
 
 
-async def _proxy_get(request: Request, path: str) -> Response:
-    scene = _scene(request)
+async def proxy_get(request: Request, path: str, scene: Any) -> Response:
+    """GET ``path`` from the viser server of ``scene`` (anything with ``port`` and
+    ``start()``; started on first use), cached per scene: viser's page and assets do not
+    change while the server runs."""
     if scene is None:
         return _disabled()
     port = scene.port or await run_in_threadpool(scene.start)
     gzip_ok = "gzip" in request.headers.get("accept-encoding", "")
-    key = (path, gzip_ok)
+    key = (id(scene), port, path, gzip_ok)
     cache: dict = request.app.state.viewer_page_cache
     hit = cache.get(key)
     if hit is None:
@@ -204,7 +214,11 @@ async def _proxy_get(request: Request, path: str) -> Response:
 
 @router.websocket("/viewer")
 async def viewer_socket(ws: WebSocket):
-    scene = _scene(ws)
+    await relay_socket(ws, _scene(ws))
+
+
+async def relay_socket(ws: WebSocket, scene: Any) -> None:
+    """Relay a browser's websocket to the viser server of ``scene``, both ways."""
     if scene is None:
         await ws.close(code=1013, reason="the 3D viewer is disabled")
         return
@@ -268,8 +282,69 @@ async def viewer_socket(ws: WebSocket):
 
 # -- playback controls ---------------------------------------------------------------------
 
-def _state(request: Request, st: dict) -> FastJSON:
-    return FastJSON({**st, "viewer": _scene(request) is not None})
+def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scene_attr: str,
+                          tag: str, what: str) -> None:
+    """Register ``GET {prefix}`` (state) and ``POST {prefix}/pause|resume|seek|speed|stop``
+    on ``target`` for the player ``app.state.<player_attr>``; ``viewer`` in the answers says
+    whether ``app.state.<scene_attr>`` (its 3D view) exists.  ``what`` names the playback
+    in the summaries."""
+
+    def player_of(request: Request) -> Player:
+        return getattr(request.app.state, player_attr)
+
+    def state(request: Request, st: dict) -> FastJSON:
+        return FastJSON({**st, "viewer": getattr(request.app.state, scene_attr, None) is not None})
+
+    def read(request: Request):
+        return state(request, player_of(request).state())
+
+    read.__doc__ = (f"The state of the {what}: ``state`` (idle | playing | paused | "
+                    "finished), ``t_s``, ``duration_s``, ``speed``, ``loop``, ``cycles_completed``.")
+
+    def pause(request: Request):
+        try:
+            return state(request, player_of(request).pause())
+        except PlaybackStateError as e:
+            return _conflict(e)
+
+    def resume(request: Request):
+        try:
+            return state(request, player_of(request).resume())
+        except PlaybackStateError as e:
+            return _conflict(e)
+
+    def seek(body: SeekIn, request: Request):
+        player = player_of(request)
+        st = player.state()
+        if st["state"] == "idle":
+            return _conflict(PlaybackStateError("seek", "idle", "playing, paused or finished"))
+        d = st["duration_s"]
+        if not (math.isfinite(body.t_s) and 0.0 <= body.t_s <= d):
+            raise InputError("t_s", body.t_s, f"0..{d:g} s (the playing trajectory's duration)",
+                             f"t_s = {body.t_s:g} s is outside the trajectory, 0..{d:g} s")
+        try:
+            return state(request, player.seek(body.t_s))
+        except PlaybackStateError as e:
+            return _conflict(e)
+        except ValueError:  # the run changed between the check and the seek
+            raise InputError("t_s", body.t_s, f"0..{player.state()['duration_s']:g} s") from None
+
+    def speed(body: SpeedIn, request: Request):
+        return state(request, player_of(request).set_speed(body.speed))
+
+    def stop(request: Request):
+        return state(request, player_of(request).stop())
+
+    tags = [tag]
+    suffix = prefix.removeprefix("/api/").replace("/", "_")  # read_playback, pause_ankle_playback
+    target.add_api_route(prefix, read, methods=["GET"], response_model=PlaybackStateOut, tags=tags,
+                         name=f"read_{suffix}", summary=f"Read the {what}")
+    for name, fn, extra in (("pause", pause, STATE_CONFLICT), ("resume", resume, STATE_CONFLICT),
+                            ("seek", seek, STATE_CONFLICT), ("speed", speed, None),
+                            ("stop", stop, None)):
+        target.add_api_route(f"{prefix}/{name}", fn, methods=["POST"], response_model=PlaybackStateOut,
+                             tags=tags, responses=extra, name=f"{name}_{suffix}",
+                             summary=f"{name.capitalize()} the {what}")
 
 
 def _conflict(e: PlaybackStateError) -> FastJSON:
@@ -277,55 +352,4 @@ def _conflict(e: PlaybackStateError) -> FastJSON:
                                  "msg": str(e)}]}, status_code=409)
 
 
-@router.get("/api/playback", response_model=PlaybackStateOut, tags=["playback"])
-def read_playback(request: Request):
-    """The playback state: ``state`` (idle | playing | paused | finished), ``t_s``,
-    ``duration_s``, ``speed``, ``loop``, ``cycles_completed``."""
-    return _state(request, _player(request).state())
-
-
-@router.post("/api/playback/pause", response_model=PlaybackStateOut, tags=["playback"],
-             responses=STATE_CONFLICT)
-def pause_playback(request: Request):
-    try:
-        return _state(request, _player(request).pause())
-    except PlaybackStateError as e:
-        return _conflict(e)
-
-
-@router.post("/api/playback/resume", response_model=PlaybackStateOut, tags=["playback"],
-             responses=STATE_CONFLICT)
-def resume_playback(request: Request):
-    try:
-        return _state(request, _player(request).resume())
-    except PlaybackStateError as e:
-        return _conflict(e)
-
-
-@router.post("/api/playback/seek", response_model=PlaybackStateOut, tags=["playback"],
-             responses=STATE_CONFLICT)
-def seek_playback(body: SeekIn, request: Request):
-    player = _player(request)
-    st = player.state()
-    if st["state"] == "idle":
-        return _conflict(PlaybackStateError("seek", "idle", "playing, paused or finished"))
-    d = st["duration_s"]
-    if not (math.isfinite(body.t_s) and 0.0 <= body.t_s <= d):
-        raise InputError("t_s", body.t_s, f"0..{d:g} s (the playing trajectory's duration)",
-                         f"t_s = {body.t_s:g} s is outside the trajectory, 0..{d:g} s")
-    try:
-        return _state(request, player.seek(body.t_s))
-    except PlaybackStateError as e:
-        return _conflict(e)
-    except ValueError:  # the run changed between the check and the seek
-        raise InputError("t_s", body.t_s, f"0..{player.state()['duration_s']:g} s") from None
-
-
-@router.post("/api/playback/speed", response_model=PlaybackStateOut, tags=["playback"])
-def speed_playback(body: SpeedIn, request: Request):
-    return _state(request, _player(request).set_speed(body.speed))
-
-
-@router.post("/api/playback/stop", response_model=PlaybackStateOut, tags=["playback"])
-def stop_playback(request: Request):
-    return _state(request, _player(request).stop())
+add_playback_controls(router, "/api/playback", "player", "scene", "playback", "leg playback")

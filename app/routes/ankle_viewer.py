@@ -1,0 +1,117 @@
+"""The ankle trainer in 3D: its own viser scene, proxied, and its own player.
+
+* ``GET /ankle-viewer/`` and ``/ankle-viewer/{path}``: viser's page of the ankle scene
+  (:class:`app.ankle_scene.AnkleScene`, its own loopback server, started on first use);
+  websocket ``/ankle-viewer`` relays to it (as ``/viewer`` does for the orthosis).
+* ``POST /api/ankle/playback``: the body of ``POST /api/ankle/validate`` plus ``speed``
+  and ``loop``; validates (ROM, inverse kinematics, k >= k_min) and plays in the 3D view.
+  A path that fails a check never plays: 409 with the failed checks and the violations.
+* ``GET /api/ankle/playback`` and ``POST /api/ankle/playback/pause|resume|seek|speed|stop``:
+  the same controls as the leg's player, on the ankle's player.
+
+The two players are independent: a therapist can watch the leg orthosis and the ankle
+trainer at once, in two tabs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, FastAPI, Request, WebSocket
+from fastapi.responses import RedirectResponse
+from pydantic import Field
+
+from robot import ankle_trainer as at
+from robot.design import ankle
+
+from ..ankle_scene import AnkleScene
+from ..errors import PLAYBACK_REFUSED
+from ..playback import MAX_SPEED, AnkleSamples, Player
+from ..responses import FastJSON
+from .ankle_trainer import AnkleValidateRequest, build_path
+from .viewer import PlaybackStateOut, add_playback_controls, install_lifecycle, proxy_get, relay_socket
+
+__all__ = ["router", "install_ankle_viewer", "AnklePlaybackRequest"]
+
+router = APIRouter()
+
+
+class AnklePlaybackRequest(AnkleValidateRequest):
+    speed: float = Field(1.0, gt=0, le=MAX_SPEED, allow_inf_nan=False,
+                         description="playback speed factor (1 = real time)")
+    loop: bool = Field(False, description="repeat until stopped")
+
+
+def install_ankle_viewer(app: FastAPI, settings: Any = None) -> None:
+    """Put ``app.state.ankle_scene`` (None with ``settings.enable_viewer`` false) and
+    ``app.state.ankle_player`` on the app and include the routes.  Call once per app."""
+    if getattr(app.state, "ankle_player", None) is not None:
+        raise RuntimeError("install_ankle_viewer was already called for this app")
+    enabled = bool(getattr(settings, "enable_viewer", True)) if settings is not None else True
+    rate = float(getattr(settings, "viewer_rate_hz", 60.0) or 60.0)
+    scene = AnkleScene() if enabled else None
+    player = Player(rate_hz=rate)
+    if scene is not None:
+        player.on_frame = scene.show_frame
+    app.state.ankle_scene = scene
+    app.state.ankle_player = player
+    if not hasattr(app.state, "viewer_page_cache"):
+        app.state.viewer_page_cache = {}
+    app.include_router(router)
+    install_lifecycle(app, player, scene)
+
+
+def _scene(request_or_ws) -> AnkleScene | None:
+    return getattr(request_or_ws.app.state, "ankle_scene", None)
+
+
+@router.get("/ankle-viewer", include_in_schema=False)
+def ankle_viewer_no_slash(request: Request):
+    query = request.url.query
+    return RedirectResponse("/ankle-viewer/" + (f"?{query}" if query else ""), status_code=307)
+
+
+@router.get("/ankle-viewer/", include_in_schema=False)
+async def ankle_viewer_page(request: Request):
+    return await proxy_get(request, "", _scene(request))
+
+
+@router.get("/ankle-viewer/{path:path}", include_in_schema=False)
+async def ankle_viewer_asset(path: str, request: Request):
+    return await proxy_get(request, path, _scene(request))
+
+
+@router.websocket("/ankle-viewer")
+async def ankle_viewer_socket(ws: WebSocket):
+    await relay_socket(ws, _scene(ws))
+
+
+@router.post("/api/ankle/playback", response_model=PlaybackStateOut, tags=["ankle trainer"],
+             responses=PLAYBACK_REFUSED)
+def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
+    """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
+    (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
+    checks and the violations (422 for malformed input)."""
+    design = ankle.make_design(req.lambdas)
+    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
+    path = build_path(req)
+    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom)
+    if not rep.valid:
+        failed = [c.name for c in rep.checks if not c.ok]
+        return FastJSON({"detail": {
+            "message": "not played: the exercise fails " + ", ".join(failed),
+            "failed": failed, "checks": [c.to_dict() for c in rep.checks],
+            "violations": [v.to_dict() for v in rep.violations[:20]]}}, status_code=409)
+    samples = AnkleSamples(path.t_s, path.psi_rad, path.theta_rad)
+    scene: AnkleScene | None = _scene(request)
+    if scene is not None:
+        scene.set_design(design, rep.r)
+        scene.set_path(np.asarray(path.psi_rad), np.asarray(path.theta_rad))
+        scene.start()
+    st = request.app.state.ankle_player.play(samples, speed=req.speed, loop=req.loop)
+    return FastJSON({**st, "viewer": scene is not None})
+
+
+add_playback_controls(router, "/api/ankle/playback", "ankle_player", "ankle_scene", "ankle trainer",
+                      "ankle playback")

@@ -1,0 +1,232 @@
+"""The ankle trainer in 3D (issue 7, item 5): its player, its REST controls, its proxied viser
+scene on a real uvicorn server, and the pose that reaches the scene.
+
+No timing assertions (machines are noisy): frames are counted, not timed.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import threading
+import time
+
+import httpx
+import numpy as np
+import pytest
+
+from app.playback import AnkleSamples, JointSamples
+
+from .conftest import free_port
+from .test_viewer import decode_frame
+
+ELLIPSE = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [30, 12], "period_s": 4}
+TOO_FAR = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [50, 12], "period_s": 4}  # theta 50 > 40
+
+
+# -- the samples -----------------------------------------------------------------------------
+
+def test_ankle_samples_interpolate_linearly_and_clamp():
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.01, 0.1, 50)) + 2.0
+    psi, theta = rng.uniform(-0.3, 0.3, 50), rng.uniform(-0.7, 0.7, 50)
+    s = AnkleSamples(t, psi, theta)
+    assert s.t_s[0] == 0.0 and len(s) == 50 and s.duration_s == pytest.approx(t[-1] - t[0])
+    for q in rng.uniform(-1.0, s.duration_s + 1.0, 200):
+        p, th = s.pose_at(q)
+        assert p == pytest.approx(np.interp(q, s.t_s, psi), abs=1e-12)
+        assert th == pytest.approx(np.interp(q, s.t_s, theta), abs=1e-12)
+    assert s.at(0.5)[:2] == s.pose_at(0.5)
+    with pytest.raises(ValueError):
+        AnkleSamples([0.0, 1.0, 1.0], [0, 0, 0], [0, 0, 0])
+    with pytest.raises(ValueError):
+        AnkleSamples([0.0, 1.0], [0, math.nan], [0, 0])
+    with pytest.raises(ValueError):
+        AnkleSamples([0.0, 1.0], [0, 0, 0], [0, 0])
+
+
+# -- REST, in process (no viser) ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def aclient(tmp_path_factory):
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+
+    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("ankle-play"), enable_viewer=False,
+                              devices_dir=tmp_path_factory.mktemp("ankle-play-devices")))
+    with TestClient(app) as c:
+        yield c
+
+
+def test_a_valid_exercise_plays_and_the_controls_drive_the_ankle_player(aclient):
+    c = aclient
+    t = c.post("/api/ankle/validate", json={"trajectory": ELLIPSE}).json()["samples"]["t_s"]
+    d = t[-1] - t[0]  # the period and the ramps in and out
+    r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "speed": 2.0, "loop": True})
+    assert r.status_code == 200, r.text
+    st = r.json()
+    assert st["state"] == "playing" and st["speed"] == 2.0 and st["loop"] is True
+    assert st["duration_s"] == pytest.approx(d) and d > 4.0 and st["viewer"] is False
+    # the leg's player is another player: untouched
+    assert c.get("/api/playback").json()["state"] == "idle"
+    assert c.post("/api/ankle/playback/pause").json()["state"] == "paused"
+    s = c.post("/api/ankle/playback/seek", json={"t_s": 1.5}).json()
+    assert s["state"] == "paused" and s["t_s"] == pytest.approx(1.5)
+    bad = c.post("/api/ankle/playback/seek", json={"t_s": d + 1.0})
+    assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "t_s"
+    assert f"0..{d:g} s" in bad.json()["detail"][0]["allowed"]
+    assert c.post("/api/ankle/playback/speed", json={"speed": 0.5}).json()["speed"] == 0.5
+    assert c.post("/api/ankle/playback/resume").json()["state"] == "playing"
+    assert c.get("/api/ankle/playback").json()["state"] == "playing"
+    assert c.post("/api/ankle/playback/stop").json()["state"] == "idle"
+    r = c.post("/api/ankle/playback/pause")
+    assert r.status_code == 409 and r.json()["detail"][0]["field"] == "state"
+
+
+def test_an_invalid_exercise_never_plays_and_says_why(aclient):
+    r = aclient.post("/api/ankle/playback", json={"trajectory": TOO_FAR})
+    assert r.status_code == 409, r.text
+    d = r.json()["detail"]
+    assert d["failed"] == ["rom"] and "rom" in d["message"]
+    v = d["violations"][0]
+    assert v["check"] == "rom" and "theta" in v["message"]
+    assert aclient.get("/api/ankle/playback").json()["state"] == "idle"
+    # unreachable at this lift: the IK check fails (r far below eq. 9's range)
+    r = aclient.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "r": 1.0})
+    assert r.status_code == 409 and "ik" in r.json()["detail"]["failed"]
+
+
+@pytest.mark.parametrize("body, field", [
+    ({"trajectory": ELLIPSE, "speed": 0}, "speed"),
+    ({"trajectory": ELLIPSE, "speed": 11}, "speed"),
+    ({"trajectory": ELLIPSE, "loop": "yes"}, "loop"),
+    ({"trajectory": ELLIPSE, "lambdas": [1, 1, 2.5, 5.5, 4.5]}, "lambdas"),
+    ({"trajectory": {**ELLIPSE, "period_s": -1}}, "trajectory.period_s"),
+])
+def test_malformed_playback_requests_are_422_naming_the_field(aclient, body, field):
+    r = aclient.post("/api/ankle/playback", json=body)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"][0]["field"] == field
+
+
+def test_a_restarted_app_plays_again(tmp_path):
+    """Shutdown closes the players; a second start (test clients, embedding apps) reopens
+    them instead of answering 500."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+
+    app = create_app(Settings(data_dir=tmp_path, enable_viewer=False, devices_dir=tmp_path / "dev"))
+    for _ in range(2):
+        with TestClient(app) as c:
+            r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE})
+            assert r.status_code == 200, r.text
+            assert r.json()["state"] == "playing"
+        assert app.state.ankle_player.state()["state"] == "idle"
+    app.state.player.reopen()
+    assert app.state.player.play(JointSamples([0, 1], [0, 0.1], [0, -0.1]))["state"] == "playing"
+    app.state.player.close()
+
+
+# -- a real server with the 3D view ------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def ankle_server(tmp_path_factory):
+    import uvicorn
+
+    from app.main import create_app
+    from app.settings import Settings
+
+    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("ankle-3d"),
+                              devices_dir=tmp_path_factory.mktemp("ankle-3d-devices")))
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
+                                           lifespan="on", ws_per_message_deflate=False))
+    thread = threading.Thread(target=server.run, name="test-uvicorn-ankle", daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not server.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("uvicorn did not start")
+        time.sleep(0.05)
+    try:
+        yield app, f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(15)
+
+
+pytestmark_http = pytest.mark.http
+
+
+@pytestmark_http
+def test_the_ankle_scene_is_proxied_on_its_own_viser_server(ankle_server):
+    app, base = ankle_server
+    r = httpx.get(base + "/ankle-viewer/", timeout=30)
+    assert r.status_code == 200 and b"<title>Viser</title>" in r.content
+    r = httpx.get(base + "/ankle-viewer", follow_redirects=False)
+    assert r.status_code == 307 and r.headers["location"] == "/ankle-viewer/"
+    scene = app.state.ankle_scene
+    assert scene.started and scene.host == "127.0.0.1"
+    assert scene.port not in (int(base.rsplit(":", 1)[1]), app.state.scene.port)
+
+
+async def _ankle_frames(url: str, seconds: float) -> tuple[int, set[str]]:
+    """Messages that move a node of the ankle scene, over ``seconds`` after a warm-up."""
+    import viser
+    from websockets.asyncio.client import connect
+
+    moved: set[str] = set()
+    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
+                       max_size=None, proxy=None, ping_interval=None) as ws:
+        t0 = time.monotonic()
+        t_count, t_end = t0 + 1.0, t0 + 1.0 + seconds
+        n = 0
+        while (now := time.monotonic()) < t_end:
+            try:
+                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
+            except TimeoutError:
+                break
+            if time.monotonic() < t_count or not isinstance(data, bytes | bytearray) or len(data) < 16:
+                continue
+            names = {str(m.get("name")) for m in decode_frame(data)
+                     if m.get("type") in ("SetPositionMessage", "SetOrientationMessage")}
+            if names:
+                n += 1
+                moved |= names
+        return n, moved
+
+
+@pytestmark_http
+def test_playing_streams_the_platform_and_the_scene_shows_the_players_pose(ankle_server):
+    app, base = ankle_server
+    with httpx.Client(base_url=base, timeout=60) as c:
+        r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "loop": True})
+        assert r.status_code == 200, r.text
+        assert r.json()["viewer"] is True
+        try:
+            n, moved = asyncio.run(_ankle_frames(base.replace("http://", "ws://") + "/ankle-viewer", 2.0))
+            print(f"\nankle scene: {n} pose messages in 2 s through /ankle-viewer; nodes moved: "
+                  f"{len(moved)}")
+            assert n > 10 and len(moved) >= 4
+            # paused and sought, the scene holds exactly the pose of the path at that time
+            c.post("/api/ankle/playback/pause")
+            smp = c.post("/api/ankle/validate", json={"trajectory": ELLIPSE}).json()["samples"]
+            ts, psi_ref, theta_ref = (np.asarray(smp[k], float) for k in ("t_s", "psi_deg", "theta_deg"))
+            scene = app.state.ankle_scene
+            for t in (0.0, 1.3, 2.9):
+                sent = scene.poses_sent
+                assert c.post("/api/ankle/playback/seek", json={"t_s": t}).status_code == 200
+                deadline = time.monotonic() + 10
+                while scene.poses_sent == sent and time.monotonic() < deadline:
+                    time.sleep(0.02)
+                psi, theta = scene.current_pose()
+                assert math.degrees(psi) == pytest.approx(np.interp(t, ts - ts[0], psi_ref), abs=1e-9)
+                assert math.degrees(theta) == pytest.approx(np.interp(t, ts - ts[0], theta_ref), abs=1e-9)
+        finally:
+            c.post("/api/ankle/playback/stop")
+        # the leg's scene did not move
+        assert app.state.player.state()["state"] == "idle"
