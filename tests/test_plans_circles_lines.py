@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from robot import InputError, make_leg
@@ -102,8 +102,18 @@ def ray_march_length(ws, start, angle, step=1e-5, max_len=1.6):
     return float(s[first_out - 1])
 
 
+def _lying(hip_max, knee_min):
+    return make_leg(thigh_mm=400, shank_mm=300, hip_min_deg=0, hip_max_deg=hip_max,
+                    knee_min_deg=knee_min, knee_max_deg=0, posture="lying", device="llr-ro-2018")
+
+
 @settings(max_examples=20, deadline=None)
 @given(legs())
+# found by this test: a ray exactly along S3's tangent at K once stopped at the start
+# (a root at t = 4e-9 taken for an exit), and a ray a hair (0.016 deg) past the tangent,
+# inside by contains()'s round-off margin, was refused as leaving at K
+@example(leg=_lying(27.21875, -67.21875))
+@example(leg=_lying(6.203125, -41.21875))
 def test_line_lengths_agree_with_a_fine_ray_march_within_a_tenth_of_a_millimetre(leg):
     ws = Workspace(leg)
     plan = plan_lines(ws, min_length_m=0.0)

@@ -60,37 +60,54 @@ def ray_exit_m(ws: Workspace, start_m, angles_rad) -> tuple[np.ndarray, np.ndarr
     Returns:
         ``(t_m (M,), arc_index (M,))``; ``t = 0`` and index ``-1`` where the ray does not
         enter the workspace at all.
+
+    A start on an arc's circle (the corner K lies on S2 and S3) meets that circle at
+    ``t = 0`` and ``t = -2 b`` (``b = d . (P - C)``): the root at the start is never an
+    exit, and the far root is one only when the workspace lies inside the circle (S1, S4;
+    where it lies outside, S2 and S3, the ray comes back to the workspace there).  A ray
+    that leaves K across such an arc by less than :meth:`Workspace.contains`'s round-off
+    margin (a direction a hair past the tangent: its deepest point is still "inside")
+    counts as entering, so the planner and the validator agree on every line.
     """
     P = np.asarray(start_m, dtype=float)
     th = np.asarray(angles_rad, dtype=float)
     d = np.column_stack([np.cos(th), np.sin(th)])
     best = np.full(th.shape, np.inf)
     which = np.full(th.shape, -1)
+    enters = np.full(th.shape, bool(ws.contains(P.reshape(1, 2))[0]))
     for idx, arc in enumerate(ws.arcs):
-        w = P - np.asarray(arc.center_m)
+        C = np.asarray(arc.center_m)
+        w = P - C
         b = d @ w
         c = w @ w - arc.radius_m**2
-        disc = b * b - c
-        ok = disc >= 0
-        sq = np.sqrt(np.where(ok, disc, 0.0))
         mid = 0.5 * (arc.start_rad + arc.end_rad)
         half = 0.5 * (arc.end_rad - arc.start_rad)
-        for sign in (-1.0, 1.0):
-            t = -b + sign * sq
-            q = P + t[:, None] * d - np.asarray(arc.center_m)
-            ang = np.arctan2(q[:, 1], q[:, 0])
-            on_span = np.abs(np.remainder(ang - mid + np.pi, 2 * np.pi) - np.pi) <= half + _SPAN_TOL
-            hit = ok & on_span & (t > 1e-9) & (t < best)
+
+        def on_span(q: np.ndarray, mid=mid, half=half) -> np.ndarray:
+            ang = np.arctan2(q[..., 1], q[..., 0])
+            return np.abs(np.remainder(ang - mid + np.pi, 2 * np.pi) - np.pi) <= half + _SPAN_TOL
+
+        sign = TANGENCY_SIGN[arc.name]
+        on_circle = abs(math.hypot(*w) - arc.radius_m) <= 1e-10 * max(arc.radius_m, 1.0)
+        if on_circle:
+            roots = [-2.0 * b] if sign < 0 else []
+            if on_span(w):
+                # the start is on this arc: the ray must head to the workspace's side
+                heads_in = sign * b >= -1e-12
+                if sign > 0:  # a hair past the tangent: inside within contains()'s margin?
+                    dip = P + np.maximum(-b, 0.0)[:, None] * d
+                    heads_in |= (b < 0) & ws.contains(dip)
+                enters &= heads_in
+        else:
+            disc = b * b - c
+            ok = disc >= 0
+            sq = np.sqrt(np.where(ok, disc, 0.0))
+            roots = [np.where(ok, -b - sq, -1.0), np.where(ok, -b + sq, -1.0)]
+        for t in roots:
+            q = w + t[:, None] * d
+            hit = on_span(q) & (t > 1e-9) & (t < best)
             best = np.where(hit, t, best)
             which = np.where(hit, idx, which)
-    # Does the ray enter the interior?  For each arc the start lies on, the direction
-    # must point to the workspace's side of that arc's circle (outside for s = +1, inside
-    # for s = -1); a start on no arc is interior if it is inside.
-    enters = np.full(th.shape, bool(ws.contains(P.reshape(1, 2))[0]))
-    for arc in ws.arcs:
-        w = P - np.asarray(arc.center_m)
-        if abs(math.hypot(*w) - arc.radius_m) <= 1e-12 * max(arc.radius_m, 1.0):
-            enters &= TANGENCY_SIGN[arc.name] * (d @ w) >= -1e-12
     best = np.where(enters & np.isfinite(best), best, 0.0)
     which = np.where(enters, which, -1)
     return best, which
