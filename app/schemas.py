@@ -69,6 +69,9 @@ class HealthOut(Out):
     version: str
     token_required: bool = Field(description="changes need 'Authorization: Bearer <token>' "
                                  "(remote mode)")
+    warnings: list[str] = Field(default_factory=list,
+                                description="problems the console works around, e.g. a user "
+                                "device file that was skipped")
 
 
 class ViewerAccessOut(Out):

@@ -13,6 +13,7 @@ field names say (mm, deg).
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 from collections.abc import Mapping
@@ -28,11 +29,14 @@ __all__ = [
     "JointSpec",
     "Device",
     "load_devices",
+    "device_file_problems",
     "get_device",
     "list_devices",
     "DEFAULT_DEVICE_ID",
     "PRESET_DIR",
 ]
+
+log = logging.getLogger("rehab_console.devices")
 
 PRESET_DIR = Path(__file__).parent / "data" / "devices"
 DEFAULT_DEVICE_ID = "orthosis-2014"
@@ -206,38 +210,62 @@ def _user_dir() -> Path | None:
     return Path(d) if d else None
 
 
-def load_devices(extra_dir: Path | str | None = None) -> dict[str, Device]:
+def load_devices(extra_dir: Path | str | None = None,
+                 problems: list[str] | None = None) -> dict[str, Device]:
     """All presets plus the user's files (``*.json`` in ``extra_dir``), keyed by id.
 
-    A user file with the id of a preset replaces that preset.
+    A user file with the id of a preset replaces that preset.  A user file that cannot be
+    read or is not a valid device is skipped (logged, and described in ``problems`` when
+    given): one bad file must not take every other device down.  A bad preset raises: it
+    ships with the code.
     """
     devices: dict[str, Device] = {}
-    dirs = [PRESET_DIR]
+    for path in sorted(PRESET_DIR.glob("*.json")):
+        with path.open(encoding="utf-8") as f:
+            dev = parse_device(json.load(f), where=f"device file {path.name}")
+        devices[dev.id] = dev
     user = Path(extra_dir) if extra_dir is not None else _user_dir()
-    if user is not None and user.is_dir():
-        dirs.append(user)
-    for d in dirs:
-        for path in sorted(d.glob("*.json")):
+    if user is None or not user.is_dir():
+        return devices
+    for path in sorted(user.glob("*.json")):
+        try:
             with path.open(encoding="utf-8") as f:
                 raw = json.load(f)
             dev = parse_device(raw, where=f"device file {path.name}")
-            devices[dev.id] = dev
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, InputError, TypeError,
+                ValueError, KeyError, AttributeError) as e:
+            text = f"device file {path} skipped: {e}"
+            log.warning(text)
+            if problems is not None:
+                problems.append(text)
+            continue
+        devices[dev.id] = dev
     return devices
 
 
 _CACHE: dict[str | None, dict[str, Device]] = {}
+_PROBLEMS: dict[str | None, list[str]] = {}
 
 
 def _devices() -> dict[str, Device]:
     key = os.environ.get("REHAB_CONSOLE_DEVICES_DIR")
     if key not in _CACHE:
-        _CACHE[key] = load_devices()
+        problems: list[str] = []
+        _CACHE[key] = load_devices(problems=problems)
+        _PROBLEMS[key] = problems
     return _CACHE[key]
+
+
+def device_file_problems() -> list[str]:
+    """Why user device files were skipped at the last load (empty when none were)."""
+    _devices()
+    return list(_PROBLEMS.get(os.environ.get("REHAB_CONSOLE_DEVICES_DIR"), []))
 
 
 def reload_devices() -> None:
     """Forget the cached device files (after a user adds or edits one)."""
     _CACHE.clear()
+    _PROBLEMS.clear()
 
 
 def list_devices() -> list[Device]:

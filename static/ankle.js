@@ -3,7 +3,7 @@
 // (ROM, inverse kinematics, k >= threshold) by POST /api/ankle/validate, and the platform
 // animated in three 2D projections of the joint positions the server computes.
 "use strict";
-import { api, openViewer } from "/static/common.js";
+import { api, openViewer, showServerWarnings } from "/static/common.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -533,4 +533,4 @@ function start() {
   openViewer($("ankle-viewer"), "/ankle-viewer/", "ankle trainer");
   updateMean().then(validate);
 }
-start();
+start(); showServerWarnings();

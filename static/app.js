@@ -1,6 +1,6 @@
 // Rehab Console: the therapist page. Plain ES module; the numbers come from the REST API.
 "use strict";
-import { api, openViewer } from "/static/common.js";
+import { api, openViewer, showServerWarnings } from "/static/common.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -702,4 +702,4 @@ function loadLeg(leg) {
   $("side").value = leg.side || "right"; $("posture").value = leg.posture || "sitting";
 }
 window.__rc.loadLeg = loadLeg; window.__rc.refresh = refresh;
-init().catch((e) => status("Could not start: " + e.message, "bad"));
+init().catch((e) => status("Could not start: " + e.message, "bad")); showServerWarnings();

@@ -84,3 +84,25 @@ export async function openViewer(iframe, src, what) {
   viewerListeners.push(() => { if (granted && iframe.isConnected) iframe.src = src; });
   return true;
 }
+
+// What the server works around (a user device file it skipped, ...): a banner above the page.
+export async function showServerWarnings() {
+  let h = null;
+  try { h = await (await fetch("/api/health")).json(); } catch { return; }
+  if (!h || !h.warnings || !h.warnings.length) return;
+  const div = Object.assign(document.createElement("div"), { id: "server-warnings", className: "banner warn", role: "alert" });
+  div.textContent = "The server reports: " + h.warnings.join(" · ");
+  document.querySelector("main").before(div);
+}
+
+// Save what `path` answers as a file (with the token: patient data needs it in remote mode).
+export async function download(path, filename) {
+  const headers = auth.token ? { authorization: "Bearer " + auth.token } : {};
+  let r = await fetch(path, { headers });
+  if (r.status === 401 && await askToken(Boolean(auth.token))) r = await fetch(path, { headers: { authorization: "Bearer " + auth.token } });
+  if (!r.ok) throw new Error(`download failed (${r.status})`);
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(await r.blob());
+  a.download = filename; a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+}

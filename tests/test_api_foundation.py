@@ -187,3 +187,45 @@ def test_over_http_a_chunked_oversize_body_gets_413(live_server):
                    headers={"content-type": "application/json"})
     assert r.status_code == 413
     assert httpx.get(live_server + "/api/health", timeout=10).status_code == 200
+
+
+def test_a_malformed_user_device_file_is_skipped_and_reported(tmp_path):
+    """One bad file in the user's device folder must not take every device down: it is
+    skipped, the others load, and /api/health says which file and why."""
+    import json as _json
+
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+    from robot.devices import PRESET_DIR, load_devices, reload_devices
+
+    folder = tmp_path / "devices"
+    folder.mkdir()
+    good = _json.loads((PRESET_DIR / "orthosis-2014.json").read_text(encoding="utf-8"))
+    good["id"] = "clinic-copy"
+    (folder / "clinic-copy.json").write_text(_json.dumps(good), encoding="utf-8")
+    (folder / "broken.json").write_text('{"id": "broken", "joints": ', encoding="utf-8")
+    no_joints = {k: v for k, v in good.items() if k != "joints"} | {"id": "no-joints"}
+    (folder / "no-joints.json").write_text(_json.dumps(no_joints), encoding="utf-8")
+    (folder / "latin1.json").write_bytes(b'{"id": "caf\xe9"}')
+
+    problems: list[str] = []
+    devs = load_devices(folder, problems)
+    assert {"orthosis-2014", "llr-ro-2018", "clinic-copy"} <= set(devs)
+    assert not {"broken", "no-joints"} & set(devs)
+    assert len(problems) == 3 and all("skipped" in p for p in problems)
+    assert any("broken.json" in p for p in problems) and any("latin1.json" in p for p in problems)
+    assert any("no-joints.json" in p and "joints" in p for p in problems)
+
+    app = create_app(Settings(data_dir=tmp_path / "data", devices_dir=folder, enable_viewer=False))
+    try:
+        with TestClient(app) as c:
+            ids = {d["id"] for d in c.get("/api/devices").json()}
+            assert {"orthosis-2014", "clinic-copy"} <= ids and "broken" not in ids
+            warnings = c.get("/api/health").json()["warnings"]
+            assert len(warnings) == 3 and any("broken.json" in w for w in warnings)
+            r = c.post("/api/workspace", json={"leg": ORTHOSIS_LEG, "device": "clinic-copy"})
+            assert r.status_code == 200, r.text
+    finally:
+        reload_devices()

@@ -3,6 +3,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 
 from robot import list_devices
+from robot.devices import device_file_problems
 
 from .. import __version__
 from ..responses import FastJSON
@@ -19,9 +20,11 @@ def _token(request: Request) -> str | None:
 @router.get("/health", response_model=HealthOut)
 def read_health(request: Request):
     """``token_required``: whether changes need ``Authorization: Bearer <token>`` (remote
-    mode); the pages ask for the token once when it is."""
+    mode); the pages ask for the token once when it is.  ``warnings``: what the console
+    works around (a user device file it skipped, and why)."""
     return FastJSON({"status": "ok", "version": __version__,
-                     "token_required": _token(request) is not None})
+                     "token_required": _token(request) is not None,
+                     "warnings": device_file_problems()})
 
 
 @router.post("/viewer-access", response_model=ViewerAccessOut)
