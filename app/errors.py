@@ -22,6 +22,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from robot.errors import InputError, format_value
 
 from .responses import FastJSON
+from .security import is_private
 
 __all__ = ["install_error_handlers", "input_error_response", "allowed_for",
            "document_error_responses", "FieldErrorOut", "FieldErrorsOut", "ValidationErrorItemOut",
@@ -424,10 +425,11 @@ def add_error_responses(schema: dict, *, max_body_bytes: int | None = None,
     - 413 on every operation that takes a body (BodyLimitMiddleware);
     - 422 in this app's shape (``field``, ``value``, ``allowed``) wherever FastAPI put its
       own, and on every operation that takes a body or parameters;
-    - 403 on every mutating operation: a browser request from another site's page
-      (TokenMiddleware, :func:`app.security.cross_site`);
-    - with ``token``: a bearer security scheme and 401 on every mutating operation
-      (TokenMiddleware).
+    - 403 on every operation: a change a browser sends from another site's page
+      (:func:`app.security.cross_site`), or any browser request to a loopback console
+      through a host name that is not loopback (:func:`app.security.foreign_host`);
+    - with ``token``: a bearer security scheme and 401 on every mutating operation and on
+      every read of patient data (:func:`app.security.is_private`; TokenMiddleware).
 
     Idempotent; returns ``schema``.
     """
@@ -437,8 +439,9 @@ def add_error_responses(schema: dict, *, max_body_bytes: int | None = None,
     r422 = _json_response("the request is malformed or outside a range; each item names "
                           "the field, the value and what is allowed",
                           _component(schema, ValidationErrorOut))
-    r403 = _json_response("cross-site request refused: a browser sent it from another "
-                          "site's page", _component(schema, FieldErrorsOut))
+    r403 = _json_response("refused: a browser sent a change from another site's page, or "
+                          "reached a loopback console through another host name (DNS "
+                          "rebinding)", _component(schema, FieldErrorsOut))
     r401 = None
     if token:
         r401 = _json_response("missing or wrong access token (remote mode): send "
@@ -446,7 +449,7 @@ def add_error_responses(schema: dict, *, max_body_bytes: int | None = None,
         schema["components"].setdefault("securitySchemes", {})["bearer"] = {
             "type": "http", "scheme": "bearer",
             "description": "the access token of a console served on a non-loopback address"}
-    for item in schema.get("paths", {}).values():
+    for path, item in schema.get("paths", {}).items():
         for method, op in item.items():
             if method not in ("get", "put", "post", "delete", "options", "head", "patch", "trace"):
                 continue
@@ -455,9 +458,8 @@ def add_error_responses(schema: dict, *, max_body_bytes: int | None = None,
                 responses.setdefault("413", r413)
             if "requestBody" in op or op.get("parameters") or "422" in responses:
                 responses["422"] = r422
-            if method in _MUTATING_METHODS:
-                responses.setdefault("403", r403)
-            if r401 is not None and method in _MUTATING_METHODS:
+            responses.setdefault("403", r403)  # cross-site (mutating) or DNS rebinding (any)
+            if r401 is not None and (method in _MUTATING_METHODS or is_private(path)):
                 responses.setdefault("401", r401)
                 op.setdefault("security", [{"bearer": []}])
     return schema

@@ -10,7 +10,8 @@ from urllib.parse import urlsplit
 
 from .responses import FastJSON
 
-__all__ = ["BodyLimitMiddleware", "TokenMiddleware", "VIEWER_COOKIE", "cross_site", "viewer_cookie_value"]
+__all__ = ["BodyLimitMiddleware", "TokenMiddleware", "VIEWER_COOKIE", "PRIVATE_PREFIXES", "cross_site",
+           "foreign_host", "is_private", "viewer_cookie_value"]
 
 #: The cookie that lets a browser's 3D viewer open its websocket in remote mode (browsers
 #: cannot put an ``Authorization`` header on a websocket, and viser's client drops the
@@ -18,6 +19,8 @@ __all__ = ["BodyLimitMiddleware", "TokenMiddleware", "VIEWER_COOKIE", "cross_sit
 VIEWER_COOKIE = "rehab_viewer"
 
 _MUTATING = {"POST", "PUT", "PATCH", "DELETE"}
+#: Patient data: in remote mode reading it needs the token too (not only changing it).
+PRIVATE_PREFIXES = ("/api/patients", "/api/sessions")
 
 
 class BodyLimitMiddleware:
@@ -111,11 +114,54 @@ def cross_site(scope) -> str | None:
     return None
 
 
+def is_private(path: str) -> bool:
+    """Whether ``path`` serves patient data (see :data:`PRIVATE_PREFIXES`)."""
+    return any(path == p or path.startswith(p + "/") or path.startswith(p + ".")
+               for p in PRIVATE_PREFIXES)
+
+
+def _loopback_name(host: str) -> bool:
+    if host.startswith("["):  # [::1]:8000
+        name = host[1:host.find("]")] if "]" in host else host[1:]
+    else:
+        name = host.rsplit(":", 1)[0] if host.count(":") == 1 else host
+    name = name.rstrip(".")
+    if name in ("localhost", "::1") or name.endswith(".localhost"):
+        return True
+    parts = name.split(".")
+    return len(parts) == 4 and parts[0] == "127" and all(p.isdigit() and int(p) < 256 for p in parts)
+
+
+def foreign_host(scope) -> str | None:
+    """Why a browser request to a loopback console names another host, or None.
+
+    DNS rebinding: a page at ``http://evil.example:8000`` whose name is made to resolve to
+    127.0.0.1 reaches a loopback console *as the same origin*, so neither CORS nor
+    :func:`cross_site` stops it.  The ``Host`` it sends is still ``evil.example:8000``:
+    a browser request (one with ``Origin`` or ``Sec-Fetch-*`` headers) whose Host is not a
+    loopback name (localhost, 127.x.x.x, [::1]) is refused.  Programs (curl, a robot
+    controller, test clients) send no such headers and are not affected.
+    """
+    browser = False
+    host = ""
+    for name, value in scope.get("headers", []):
+        if name == b"host":
+            host = value.decode("latin-1").strip().lower()
+        elif name == b"origin" or name.startswith(b"sec-fetch-"):
+            browser = True
+    if not browser or _loopback_name(host):
+        return None
+    return f"Host: {host or '(none)'}"
+
+
 class TokenMiddleware:
     """Who may change things: with a token set, mutating routes need
     ``Authorization: Bearer <token>`` (401 otherwise) and the viewer websockets need that
     header or the viewer cookie (:data:`VIEWER_COOKIE`, closed with 4401 / refused with 403
-    otherwise).  Always, token or not, a
+    otherwise); so do the routes of patient data (:data:`PRIVATE_PREFIXES`), reads
+    included.  Without a token (a loopback console) a browser request through a host name
+    that is not loopback is refused with 403 (:func:`foreign_host`, DNS rebinding).
+    Always, token or not, a
     mutating request or a websocket that a browser sends from another site's page is
     refused with 403 (:func:`cross_site`): a page elsewhere must not be able to start a
     playback on a console that serves on loopback without a token (a cross-site
@@ -129,20 +175,23 @@ class TokenMiddleware:
     async def __call__(self, scope, receive, send):
         if scope["type"] not in ("http", "websocket"):
             return await self.app(scope, receive, send)
-        needs = scope["type"] == "websocket" or scope.get("method") in _MUTATING
+        if self.token is None:
+            rebound = foreign_host(scope)
+            if rebound is not None:
+                return await self._refuse(scope, receive, send, "host", rebound,
+                                          "a loopback name: localhost, 127.0.0.1 or [::1]",
+                                          f"request through another host name refused ({rebound}): "
+                                          "open the console at http://127.0.0.1 or http://localhost")
+        needs = scope["type"] == "websocket" or scope.get("method") in _MUTATING \
+            or (self.token is not None and is_private(scope.get("path", "")))
         if not needs:
             return await self.app(scope, receive, send)
         foreign = cross_site(scope)
         if foreign is not None:
-            if scope["type"] == "websocket":
-                await send({"type": "websocket.close", "code": 4403})
-                return
-            resp = FastJSON({"detail": [{
-                "field": "origin", "value": foreign,
-                "allowed": "requests from this console's own pages (same origin)",
-                "msg": f"cross-site request refused ({foreign}): open the console's own page "
-                       "to make changes"}]}, status_code=403)
-            return await resp(scope, receive, send)
+            return await self._refuse(scope, receive, send, "origin", foreign,
+                                      "requests from this console's own pages (same origin)",
+                                      f"cross-site request refused ({foreign}): open the console's "
+                                      "own page to make changes")
         if self.token is not None and not self._ok(scope):
             if scope["type"] == "websocket":
                 await send({"type": "websocket.close", "code": 4401})
@@ -152,6 +201,15 @@ class TokenMiddleware:
                             headers={"WWW-Authenticate": "Bearer"})
             return await resp(scope, receive, send)
         return await self.app(scope, receive, send)
+
+    @staticmethod
+    async def _refuse(scope, receive, send, field: str, value: str, allowed: str, msg: str):
+        if scope["type"] == "websocket":
+            await send({"type": "websocket.close", "code": 4403})
+            return
+        resp = FastJSON({"detail": [{"field": field, "value": value, "allowed": allowed, "msg": msg}]},
+                        status_code=403)
+        await resp(scope, receive, send)
 
     def _ok(self, scope) -> bool:
         cookie = None

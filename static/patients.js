@@ -1,5 +1,6 @@
 // Patient records on the therapist page: choose or create a patient, save the current
 // plan, see the plans (stale ones marked) and the session history; export and import.
+import { download } from "/static/common.js";
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -137,7 +138,11 @@ async function showSessions() {
   if (!sessions.length) { box.innerHTML = '<p class="note">No sessions yet.</p>'; return; }
   const rows = sessions.map((s) => `<tr><td>${when(s.started_at)}</td><td>${esc(s.plan_name)}</td><td>${s.duration_s === null ? "running" : s.duration_s.toFixed(1) + " s"}</td><td>${s.cycles_completed}</td><td>${s.stopped_early ? "stopped early" : s.ended_at ? "completed" : "–"}</td></tr>`).join("");
   box.innerHTML = `<table class="sessions"><thead><tr><th>started</th><th>plan</th><th>length</th><th>cycles</th><th>end</th></tr></thead><tbody>${rows}</tbody></table>
-    <a href="/api/sessions.csv?patient=${S.patientId}" download="sessions.csv">⤓ sessions as CSV</a>`;
+    <a href="/api/sessions.csv?patient=${S.patientId}" download="sessions.csv" id="sessions-csv">⤓ sessions as CSV</a>`;
+  $("sessions-csv").addEventListener("click", (ev) => {
+    ev.preventDefault();
+    download(`/api/sessions.csv?patient=${S.patientId}`, "sessions.csv").catch((e) => { $("patient-msg").textContent = "✗ " + e.message; });
+  });
 }
 
 async function exportPatient() {

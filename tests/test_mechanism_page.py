@@ -441,13 +441,19 @@ def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, art
     def state() -> dict:
         return httpx.get(pages_server + "/api/ankle/playback", timeout=30).json()
 
+    def leg_state() -> tuple:
+        st = httpx.get(pages_server + "/api/playback", timeout=30).json()
+        return st["state"], st["duration_s"]
+
+    leg_before = leg_state()  # the server is shared: other tests may have played a leg plan
     pg.click("#play")
     deadline = time.monotonic() + 30
     while state()["state"] != "playing" and time.monotonic() < deadline:
         time.sleep(0.1)
     st = state()
     assert st["state"] == "playing" and st["viewer"] is True and st["duration_s"] > 30
-    assert httpx.get(pages_server + "/api/playback", timeout=30).json()["state"] == "idle"
+    if leg_before[0] != "playing":  # the leg's player is another player: untouched
+        assert leg_state() == leg_before
 
     # a viewer client (as the iframe loads it) gets the pose stream through /ankle-viewer
     viewer = pg.context.new_page()

@@ -215,28 +215,31 @@ def test_every_mutating_operation_needs_the_token(remote):
 
 def test_with_the_token_a_patient_is_created_read_updated_and_deleted(remote):
     with httpx.Client(base_url=remote, timeout=30) as c:
-        before = c.get("/api/patients").json()
+        before = c.get("/api/patients", headers=_auth()).json()
         body = {"code": "SEC-1", "leg": ORTHOSIS_LEG}
         assert c.post("/api/patients", json=body).status_code == 401
-        assert c.get("/api/patients").json() == before  # nothing was stored
+        assert c.get("/api/patients", headers=_auth()).json() == before  # nothing was stored
         r = c.post("/api/patients", json=body, headers=_auth())
         assert r.status_code == 201, r.text
         pid = r.json()["id"]
-        assert c.get(f"/api/patients/{pid}").status_code == 200  # GETs need no token
-        assert c.get("/api/patients").status_code == 200
-        assert c.get(f"/api/patients/{pid}/export").status_code == 200
-        assert c.get("/api/sessions.csv").status_code == 200
+        # patient data: in remote mode reading it needs the token as well
+        for path in (f"/api/patients/{pid}", "/api/patients", f"/api/patients/{pid}/export",
+                     f"/api/patients/{pid}/plans", "/api/sessions", "/api/sessions.csv",
+                     f"/api/sessions?patient={pid}"):
+            assert c.get(path).status_code == 401, path
+            assert c.get(path, headers=_auth("x" * 40)).status_code == 401, path
+            assert c.get(path, headers=_auth()).status_code == 200, path
         upd = {**body, "notes": "changed"}
         assert c.put(f"/api/patients/{pid}", json=upd).status_code == 401
         assert c.put(f"/api/patients/{pid}", json=upd, headers=_auth("x" * 40)).status_code == 401
         r = c.put(f"/api/patients/{pid}", json=upd, headers=_auth())
         assert r.status_code == 200 and r.json()["notes"] == "changed"
         assert c.delete(f"/api/patients/{pid}").status_code == 401
-        assert c.get(f"/api/patients/{pid}").status_code == 200
+        assert c.get(f"/api/patients/{pid}", headers=_auth()).status_code == 200
         # the scheme is case-insensitive (RFC 7235)
         assert c.delete(f"/api/patients/{pid}",
                         headers={"Authorization": f"bearer {TOKEN}"}).status_code == 204
-        assert c.get(f"/api/patients/{pid}").status_code == 404
+        assert c.get(f"/api/patients/{pid}", headers=_auth()).status_code == 404
 
 
 def test_computations_need_the_token_too(remote):
@@ -253,12 +256,15 @@ def test_the_schema_documents_the_token(remote):
     assert spec["components"]["securitySchemes"]["bearer"] == {
         "type": "http", "scheme": "bearer",
         "description": "the access token of a console served on a non-loopback address"}
+    private = 0
     for path, item in spec["paths"].items():
         for method, op in item.items():
-            if method in ("post", "put", "delete"):
+            if method in ("post", "put", "delete") or path.startswith(("/api/patients", "/api/sessions")):
                 assert "401" in op["responses"] and op["security"] == [{"bearer": []}], path
+                private += method == "get"
             else:
                 assert "401" not in op["responses"], path
+    assert private >= 6  # the reads of patient data
 
 
 def _ws_status(url: str, **kw) -> int:
@@ -402,7 +408,8 @@ def test_the_token_from_a_file(remote_file):
         assert c.post("/api/patients", json=body, headers=_auth(TOKEN)).status_code == 401
         r = c.post("/api/patients", json=body, headers=_auth(FILE_TOKEN))
         assert r.status_code == 201, r.text
-        assert c.get(f"/api/patients/{r.json()['id']}").status_code == 200
+        assert c.get(f"/api/patients/{r.json()['id']}").status_code == 401
+        assert c.get(f"/api/patients/{r.json()['id']}", headers=_auth(FILE_TOKEN)).status_code == 200
     ws = remote_file.replace("http://", "ws://") + "/viewer"
     assert _ws_status(ws) == 403
     assert _ws_status(ws, additional_headers=_auth(FILE_TOKEN)) == 101
@@ -422,9 +429,10 @@ def test_no_cors(request, server):
                                          "Access-Control-Request-Headers": "authorization,content-type"})
             assert r.status_code >= 400, (path, r.status_code)  # the preflight fails
             assert not any(h.lower().startswith("access-control-") for h in r.headers), r.headers
-        for path in ("/api/health", "/api/patients", "/openapi.json", "/"):
-            r = c.get(path, headers={"Origin": EVIL})
-            assert r.status_code == 200
+        for path in ("/api/health", "/api/devices", "/api/patients", "/openapi.json", "/"):
+            r = c.get(path, headers={"Origin": EVIL, **(_auth() if server == "remote" else {})})
+            # patient data in remote mode is guarded like a change: cross-site is refused
+            assert r.status_code == (403 if server == "remote" and path == "/api/patients" else 200)
             assert "access-control-allow-origin" not in r.headers, (path, r.headers)
             assert "access-control-allow-credentials" not in r.headers
 
@@ -458,6 +466,44 @@ def test_a_page_elsewhere_cannot_change_anything(local, headers):
         assert c.get("/api/patients", headers=headers).status_code == 200  # reads are not changes
     ws = local.replace("http://", "ws://") + "/viewer"
     assert _ws_status(ws, origin=EVIL) == 403
+    assert _ws_status(ws, origin=local) == 101
+
+
+def test_dns_rebinding_is_refused_on_a_loopback_console(local):
+    """A page at evil.example whose name is made to resolve to 127.0.0.1 is the *same
+    origin* to the browser: it sends its own Host.  A browser request (Origin or
+    Sec-Fetch-* headers) whose Host is not a loopback name gets 403; loopback names, and
+    programs that send no browser headers, are unaffected."""
+    port = local.rsplit(":", 1)[1]
+    evil_host = f"evil.example:{port}"
+    rebound = {"Host": evil_host, "Origin": f"http://{evil_host}", "Sec-Fetch-Site": "same-origin"}
+    nav = {"Host": evil_host, "Sec-Fetch-Site": "none", "Sec-Fetch-Mode": "navigate"}
+    with httpx.Client(base_url=local, timeout=30) as c:
+        for method, path, body, headers in [
+                ("GET", "/", None, nav),
+                ("GET", "/api/patients", None, rebound),
+                ("GET", "/api/sessions.csv", None, rebound),
+                ("POST", "/api/playback/stop", {}, rebound),
+                ("POST", "/api/patients", {"code": "REBIND", "leg": ORTHOSIS_LEG}, rebound)]:
+            r = c.request(method, path, json=body, headers=headers)
+            assert r.status_code == 403, (method, path, r.status_code, r.text)
+            [item] = r.json()["detail"]
+            assert item["field"] == "host" and evil_host in item["value"]
+            assert "127.0.0.1" in item["allowed"] and "localhost" in item["allowed"]
+        assert all(p["code"] != "REBIND" for p in c.get("/api/patients").json())
+        for host in (f"127.0.0.1:{port}", f"localhost:{port}", f"[::1]:{port}", "127.0.0.1",
+                     f"app.localhost:{port}"):
+            r = c.get("/api/health", headers={"Host": host, "Sec-Fetch-Site": "same-origin"})
+            assert r.status_code == 200, host
+        for host in (f"127.0.0.1.evil.example:{port}", f"localhost.evil.example:{port}",
+                     f"0.0.0.0:{port}", f"127.0.0.256:{port}", ""):
+            r = c.get("/api/health", headers={"Host": host, "Sec-Fetch-Site": "same-origin"})
+            assert r.status_code == 403, host
+        # a program naming any host (a reverse proxy, curl --resolve) is not a browser
+        assert c.get("/api/health", headers={"Host": evil_host}).status_code == 200
+    ws = local.replace("http://", "ws://") + "/viewer"
+    assert _ws_status(ws, additional_headers={"Host": evil_host},
+                      origin=f"http://{evil_host}") == 403
     assert _ws_status(ws, origin=local) == 101
 
 
