@@ -42,16 +42,15 @@ Thread safety: every public method takes the scene's lock; pose updates are grou
 from __future__ import annotations
 
 import contextlib
-import io
 import logging
 import math
-import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from app.scene import wxyz_from_matrix
+from app.viser_scene import ViserScene
 from robot.ankle_trainer import mechanism_points
 from robot.design.ankle import (
     PSI_RANGE_RAD,
@@ -485,7 +484,7 @@ def _rhombus_prism(half_u: float, half_v: float, thick: float) -> tuple[np.ndarr
 # --------------------------------------------------------------------------------------
 # the scene
 # --------------------------------------------------------------------------------------
-class AnkleScene:
+class AnkleScene(ViserScene):
     """The viser server and the ankle trainer drawn in it (see the module docstring).
 
     Every method works before :meth:`start` and after :meth:`stop`: the state is kept and
@@ -501,11 +500,8 @@ class AnkleScene:
         a1_m = float(a1_m)
         if not math.isfinite(a1_m) or a1_m <= 0:
             raise ValueError(f"a1_m must be a positive length in metres, got {a1_m!r}")
-        self.host = host
-        self._requested_port = int(port)
+        super().__init__(host=host, port=port, label="Rehab Console ankle 3D")
         self.a1_m = a1_m
-        self._lock = threading.RLock()
-        self._server = None
         design = make_design(TABLE2_LAMBDAS)
         self._rig = AnkleRig(design, mid_r(design), a1_m)
         self._pose: tuple[float, float] | None = None     # the last requested pose
@@ -517,51 +513,17 @@ class AnkleScene:
         self.poses_sent = 0
         self._settle()
 
-    # -- lifecycle -------------------------------------------------------------------
-    @property
-    def started(self) -> bool:
-        return self._server is not None
+    # -- lifecycle (ViserScene) ------------------------------------------------------------
+    def _on_start(self) -> None:
+        self._apply_camera_preset()
+        self._build_gui()
+        self._rebuild()
 
-    @property
-    def port(self) -> int | None:
-        s = self._server
-        return None if s is None else int(s.get_port())
-
-    @property
-    def server(self):
-        return self._server
-
-    def start(self) -> int:
-        """Start viser (idempotent) and draw the current state; returns its port."""
-        with self._lock:
-            if self._server is None:
-                import viser
-
-                with contextlib.redirect_stdout(io.StringIO()):
-                    server = viser.ViserServer(host=self.host, port=self._requested_port,
-                                               label="Rehab Console ankle 3D", verbose=False)
-                log.info("ankle viser listening on %s:%d", self.host, server.get_port())
-                server.gui.configure_theme(show_share_button=False, show_logo=False,
-                                           brand_color=(30, 100, 220))
-                server.scene.set_up_direction("+z")
-                self._server = server
-                self._apply_camera_preset()
-                self._build_gui()
-                self._rebuild()
-            return int(self._server.get_port())
-
-    def stop(self) -> None:
-        with self._lock:
-            server, self._server = self._server, None
-            self._rig.nodes.clear()
-            self._rig.bad = False
-            self._gui_status = None
-            self._drawn = False
-        if server is not None:
-            try:
-                server.stop()
-            except Exception:
-                log.exception("ankle viser stop failed")
+    def _on_stop(self) -> None:
+        self._rig.nodes.clear()
+        self._rig.bad = False
+        self._gui_status = None
+        self._drawn = False
 
     # -- public drawing API --------------------------------------------------------------
     @property

@@ -91,6 +91,18 @@ def _vector(name: str, value: Any, n: int | None) -> np.ndarray:
     return a
 
 
+def _time_base(t_s: Any) -> np.ndarray:
+    """Sample times as a read-only array from 0: at least two, strictly increasing."""
+    t = _vector("t_s", t_s, None)
+    if t.shape[0] < 2:
+        raise ValueError("playback needs at least two samples")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("t_s must increase strictly")
+    t = t - t[0]
+    t.flags.writeable = False
+    return t
+
+
 @dataclass(frozen=True, eq=False)
 class JointSamples:
     """Joint angles sampled in time (SI), ready to play.
@@ -107,14 +119,8 @@ class JointSamples:
     points_m: np.ndarray | None = None
 
     def __post_init__(self):
-        t = _vector("t_s", self.t_s, None)
+        t = _time_base(self.t_s)
         n = t.shape[0]
-        if n < 2:
-            raise ValueError("playback needs at least two samples")
-        if not np.all(np.diff(t) > 0):
-            raise ValueError("t_s must increase strictly")
-        t = t - t[0]
-        t.flags.writeable = False
         s = object.__setattr__
         s(self, "t_s", t)
         s(self, "hip_rad", _vector("hip_rad", self.hip_rad, n))
@@ -181,14 +187,8 @@ class AnkleSamples:
     theta_rad: np.ndarray
 
     def __post_init__(self):
-        t = _vector("t_s", self.t_s, None)
+        t = _time_base(self.t_s)
         n = t.shape[0]
-        if n < 2:
-            raise ValueError("playback needs at least two samples")
-        if not np.all(np.diff(t) > 0):
-            raise ValueError("t_s must increase strictly")
-        t = t - t[0]
-        t.flags.writeable = False
         object.__setattr__(self, "t_s", t)
         object.__setattr__(self, "psi_rad", _vector("psi_rad", self.psi_rad, n))
         object.__setattr__(self, "theta_rad", _vector("theta_rad", self.theta_rad, n))

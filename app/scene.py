@@ -37,12 +37,9 @@ Thread safety: every public method takes the scene's lock; pose updates are grou
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import logging
 import math
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -54,6 +51,8 @@ from robot.leg import Leg, forward_kinematics, make_leg
 from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
+
+from .viser_scene import ViserScene
 
 __all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix"]
 
@@ -491,7 +490,7 @@ def _as_device(device: Device | str | None, leg: Leg) -> Device:
     return get_device(device if device is not None else leg.device_id)
 
 
-class OrthosisScene:
+class OrthosisScene(ViserScene):
     """The viser server and everything drawn in it (see the module docstring).
 
     Args:
@@ -501,11 +500,8 @@ class OrthosisScene:
     """
 
     def __init__(self, *, host: str = "127.0.0.1", port: int = 0, lateral_m: float = LATERAL_M):
-        self.host = host
-        self._requested_port = int(port)
+        super().__init__(host=host, port=port, label="Rehab Console 3D")
         self.lateral_m = float(lateral_m)
-        self._lock = threading.RLock()
-        self._server = None
         self._leg: Leg | None = None
         self._device: Device | None = None
         self._trajectory: np.ndarray | None = None
@@ -519,55 +515,18 @@ class OrthosisScene:
         self._gui_both = None
         self.poses_sent = 0
 
-    # -- lifecycle -------------------------------------------------------------------
-    @property
-    def started(self) -> bool:
-        return self._server is not None
+    # -- lifecycle (ViserScene) ------------------------------------------------------------
+    def _on_start(self) -> None:
+        self._apply_camera_preset()
+        self._build_gui()
+        if self._leg is None:
+            self._leg = make_leg(**DEMO_LEG)
+        self._rebuild()
 
-    @property
-    def port(self) -> int | None:
-        s = self._server
-        return None if s is None else int(s.get_port())
-
-    @property
-    def server(self):
-        return self._server
-
-    def start(self) -> int:
-        """Start viser (idempotent) and draw the current state; returns its port."""
-        with self._lock:
-            if self._server is None:
-                import viser
-
-                # viser prints a banner with its internal address; users open the
-                # console's /viewer/ instead, so keep it out of the console output
-                with contextlib.redirect_stdout(io.StringIO()):
-                    server = viser.ViserServer(host=self.host, port=self._requested_port,
-                                               label="Rehab Console 3D", verbose=False)
-                log.info("viser listening on %s:%d (proxied at /viewer/)", self.host,
-                         server.get_port())
-                server.gui.configure_theme(show_share_button=False, show_logo=False,
-                                           brand_color=(30, 100, 220))
-                server.scene.set_up_direction("+z")
-                self._server = server
-                self._apply_camera_preset()
-                self._build_gui()
-                if self._leg is None:
-                    self._leg = make_leg(**DEMO_LEG)
-                self._rebuild()
-            return int(self._server.get_port())
-
-    def stop(self) -> None:
-        with self._lock:
-            server, self._server = self._server, None
-            self._rigs.clear()
-            self._static.clear()
-            self._gui_both = None
-        if server is not None:
-            try:
-                server.stop()
-            except Exception:
-                log.exception("viser stop failed")
+    def _on_stop(self) -> None:
+        self._rigs.clear()
+        self._static.clear()
+        self._gui_both = None
 
     # -- public drawing API --------------------------------------------------------------
     def set_leg(self, leg: Leg, device: Device | str | None = None) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import socket
@@ -73,6 +74,31 @@ def wait_for(url: str, proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
             pass
         time.sleep(0.1)
     raise TimeoutError(url)
+
+
+@contextlib.contextmanager
+def serve_in_thread(app, **config):
+    """Serve ``app`` with uvicorn on a free loopback port in a thread (lifespan on);
+    yields the base URL and stops the server afterwards."""
+    import threading
+
+    import uvicorn
+
+    port = free_port()
+    cfg = {"log_level": "warning", "lifespan": "on", "ws_per_message_deflate": False, **config}
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, **cfg))
+    thread = threading.Thread(target=server.run, name=f"test-uvicorn-{port}", daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not server.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("uvicorn did not start")
+        time.sleep(0.05)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(15)
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import threading
 import time
 
 import httpx
@@ -17,7 +16,7 @@ import pytest
 
 from app.playback import AnkleSamples, JointSamples
 
-from .conftest import free_port
+from .conftest import serve_in_thread
 from .test_viewer import decode_frame
 
 ELLIPSE = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [30, 12], "period_s": 4}
@@ -135,28 +134,13 @@ def test_a_restarted_app_plays_again(tmp_path):
 
 @pytest.fixture(scope="module")
 def ankle_server(tmp_path_factory):
-    import uvicorn
-
     from app.main import create_app
     from app.settings import Settings
 
     app = create_app(Settings(data_dir=tmp_path_factory.mktemp("ankle-3d"),
                               devices_dir=tmp_path_factory.mktemp("ankle-3d-devices")))
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
-                                           lifespan="on", ws_per_message_deflate=False))
-    thread = threading.Thread(target=server.run, name="test-uvicorn-ankle", daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("uvicorn did not start")
-        time.sleep(0.05)
-    try:
-        yield app, f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(15)
+    with serve_in_thread(app) as base:
+        yield app, base
 
 
 pytestmark_http = pytest.mark.http

@@ -5,39 +5,16 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 import time
 
 import pytest
 
-from tests.conftest import ORTHOSIS_LEG, free_port
+from tests.conftest import ORTHOSIS_LEG
 
 ENV = "REHAB_CONSOLE_DEVICES_DIR"
 HIP_PSO = {"a1_mm": 188.37070208650871, "b1_mm": 200.0, "r1_mm": 200.0, "beta1_deg": 138.32085878220667}
 KNEE_PSO = {"a2_mm": 93.26397437560125, "b2_mm": 77.61555577244692, "beta2_deg": 65.666894859436}
 KNEE_UNOPT = {"a2_mm": 80.0, "b2_mm": 60.0, "beta2_deg": 80.0}
-
-
-def _wire(app, settings):
-    """create_app plus the studio's routers, unless create_app includes them already."""
-    from app.routes import ankle_trainer, devices_custom
-
-    paths = {getattr(r, "path", None) for r in app.routes}
-    if "/api/devices/custom" not in paths:
-        devices_custom.install_custom_devices(app, settings)
-        app.include_router(devices_custom.router)
-    if "/api/ankle/validate" not in paths:
-        app.include_router(ankle_trainer.router)
-    return app
-
-
-def _wired_in_create_app() -> bool:
-    import inspect
-
-    from app import main
-
-    src = inspect.getsource(main)
-    return "devices_custom" in src and "ankle_trainer" in src
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +28,7 @@ def devices_app(tmp_path_factory):
     # devices_dir explicitly None: REHAB_CONSOLE_DEVICES_DIR, set process-wide by any other
     # app of this worker, would otherwise be read into Settings
     settings = Settings(data_dir=data, enable_viewer=False, devices_dir=None)
-    app = _wire(create_app(settings), settings)
+    app = create_app(settings)
     yield app, data
     if before is None:
         os.environ.pop(ENV, None)
@@ -203,40 +180,9 @@ def test_the_registry_follows_the_app_after_another_app_moved_it(dclient, device
 # the pages in a browser
 # --------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def pages_server(request, tmp_path_factory):
-    """The console with the studio's routes: ``live_server`` once create_app wires them,
-    else create_app plus the routers under uvicorn in a thread."""
-    if _wired_in_create_app():
-        yield request.getfixturevalue("live_server")
-        return
-    import uvicorn
-
-    from app.main import create_app
-    from app.settings import Settings
-    from robot.devices import reload_devices
-
-    before = os.environ.get(ENV)
-    settings = Settings(data_dir=tmp_path_factory.mktemp("pages-data"), enable_viewer=False)
-    app = _wire(create_app(settings), settings)
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("the test server did not start")
-        time.sleep(0.05)
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(timeout=15)
-        if before is None:
-            os.environ.pop(ENV, None)
-        else:
-            os.environ[ENV] = before
-        reload_devices()
+def pages_server(live_server):
+    """The real console (``python -m app serve``) with the studio's pages."""
+    return live_server
 
 
 @pytest.fixture()

@@ -22,7 +22,7 @@ from robot.leg import forward_kinematics, inverse_kinematics, make_leg
 from robot.mechanism import HipESCM, KneeESCM
 from robot.workspace import Workspace
 
-from .conftest import ORTHOSIS_LEG, filled_fraction
+from .conftest import ORTHOSIS_LEG, filled_fraction, serve_in_thread
 
 # -- helpers --------------------------------------------------------------------------
 
@@ -244,35 +244,14 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def viewer_server():
+def viewer_server(tmp_path_factory):
     """The console with the viewer, served by uvicorn on a free loopback port (a thread)."""
-    import uvicorn
-
     from app.main import create_app
-    from app.routes.viewer import install_viewer
     from app.settings import Settings
 
-    settings = Settings()
-    app = create_app(settings)
-    if getattr(app.state, "player", None) is None:  # until create_app wires it
-        install_viewer(app, settings)
-    if app.state.scene is None:
-        pytest.skip("the viewer is disabled in these settings")
-    port = _free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
-                                           lifespan="on", ws_per_message_deflate=False))
-    thread = threading.Thread(target=server.run, name="test-uvicorn", daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("uvicorn did not start")
-        time.sleep(0.05)
-    try:
-        yield app, f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(15)
+    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("viewer-data")))
+    with serve_in_thread(app) as base:
+        yield app, base
 
 
 pytestmark_http = pytest.mark.http

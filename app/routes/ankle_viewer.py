@@ -18,8 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, FastAPI, Request, WebSocket
-from fastapi.responses import RedirectResponse
+from fastapi import APIRouter, FastAPI, Request
 from pydantic import Field
 
 from robot import ankle_trainer as at
@@ -30,7 +29,7 @@ from ..errors import PLAYBACK_REFUSED
 from ..playback import MAX_SPEED, AnkleSamples, Player
 from ..responses import FastJSON
 from .ankle_trainer import AnkleValidateRequest, build_path
-from .viewer import PlaybackStateOut, add_playback_controls, install_lifecycle, proxy_get, relay_socket
+from .viewer import PlaybackStateOut, add_playback_controls, add_viewer_proxy, install_lifecycle
 
 __all__ = ["router", "install_ankle_viewer", "AnklePlaybackRequest"]
 
@@ -62,29 +61,11 @@ def install_ankle_viewer(app: FastAPI, settings: Any = None) -> None:
     install_lifecycle(app, player, scene)
 
 
-def _scene(request_or_ws) -> AnkleScene | None:
-    return getattr(request_or_ws.app.state, "ankle_scene", None)
+def _scene(request) -> AnkleScene | None:
+    return getattr(request.app.state, "ankle_scene", None)
 
 
-@router.get("/ankle-viewer", include_in_schema=False)
-def ankle_viewer_no_slash(request: Request):
-    query = request.url.query
-    return RedirectResponse("/ankle-viewer/" + (f"?{query}" if query else ""), status_code=307)
-
-
-@router.get("/ankle-viewer/", include_in_schema=False)
-async def ankle_viewer_page(request: Request):
-    return await proxy_get(request, "", _scene(request))
-
-
-@router.get("/ankle-viewer/{path:path}", include_in_schema=False)
-async def ankle_viewer_asset(path: str, request: Request):
-    return await proxy_get(request, path, _scene(request))
-
-
-@router.websocket("/ankle-viewer")
-async def ankle_viewer_socket(ws: WebSocket):
-    await relay_socket(ws, _scene(ws))
+add_viewer_proxy(router, "/ankle-viewer", "ankle_scene")
 
 
 @router.post("/api/ankle/playback", response_model=PlaybackStateOut, tags=["ankle trainer"],

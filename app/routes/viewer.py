@@ -42,7 +42,7 @@ from ..responses import FastJSON
 from ..scene import OrthosisScene
 
 __all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
-           "add_playback_controls", "PlaybackStateOut", "SeekIn", "SpeedIn"]
+           "add_viewer_proxy", "add_playback_controls", "PlaybackStateOut", "SeekIn", "SpeedIn"]
 
 log = logging.getLogger("rehab_console.viewer")
 
@@ -153,10 +153,6 @@ def start_playback(app_state: Any, samples: Any, speed: float = 1.0, loop: bool 
     return player.play(js, speed=speed, loop=loop)
 
 
-def _scene(request_or_ws) -> OrthosisScene | None:
-    return getattr(request_or_ws.app.state, "scene", None)
-
-
 def _disabled() -> FastJSON:
     return FastJSON({"detail": [{"field": "viewer", "value": False, "allowed": "enable_viewer=true",
                                  "msg": "the 3D viewer is disabled on this server"}]},
@@ -165,20 +161,36 @@ def _disabled() -> FastJSON:
 
 # -- viser's page ------------------------------------------------------------------------
 
-@router.get("/viewer", include_in_schema=False)
-def viewer_no_slash(request: Request):
-    query = request.url.query
-    return RedirectResponse("/viewer/" + (f"?{query}" if query else ""), status_code=307)
+def add_viewer_proxy(target: APIRouter, path: str, scene_attr: str) -> None:
+    """Serve the viser server of ``app.state.<scene_attr>`` at ``{path}/`` (page and assets)
+    and ``{path}`` (its websocket, where viser's client opens it: the page URL without the
+    trailing slash); ``GET {path}`` redirects to ``{path}/``."""
+
+    def scene_of(request_or_ws) -> Any:
+        return getattr(request_or_ws.app.state, scene_attr, None)
+
+    async def no_slash(request: Request):
+        query = request.url.query
+        return RedirectResponse(f"{path}/" + (f"?{query}" if query else ""), status_code=307)
+
+    async def page(request: Request):
+        return await proxy_get(request, "", scene_of(request))
+
+    async def asset(asset_path: str, request: Request):
+        return await proxy_get(request, asset_path, scene_of(request))
+
+    async def socket(ws: WebSocket):
+        await relay_socket(ws, scene_of(ws))
+
+    name = scene_attr
+    target.add_api_route(path, no_slash, methods=["GET"], include_in_schema=False, name=f"{name}_redirect")
+    target.add_api_route(f"{path}/", page, methods=["GET"], include_in_schema=False, name=f"{name}_page")
+    target.add_api_route(f"{path}/{{asset_path:path}}", asset, methods=["GET"], include_in_schema=False,
+                         name=f"{name}_asset")
+    target.add_api_websocket_route(path, socket, name=f"{name}_socket")
 
 
-@router.get("/viewer/", include_in_schema=False)
-async def viewer_page(request: Request):
-    return await proxy_get(request, "", _scene(request))
-
-
-@router.get("/viewer/{path:path}", include_in_schema=False)
-async def viewer_asset(path: str, request: Request):
-    return await proxy_get(request, path, _scene(request))
+add_viewer_proxy(router, "/viewer", "scene")
 
 
 async def proxy_get(request: Request, path: str, scene: Any) -> Response:
@@ -211,11 +223,6 @@ async def proxy_get(request: Request, path: str, scene: Any) -> Response:
 
 
 # -- viser's websocket -------------------------------------------------------------------
-
-@router.websocket("/viewer")
-async def viewer_socket(ws: WebSocket):
-    await relay_socket(ws, _scene(ws))
-
 
 async def relay_socket(ws: WebSocket, scene: Any) -> None:
     """Relay a browser's websocket to the viser server of ``scene``, both ways."""
