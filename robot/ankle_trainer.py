@@ -25,10 +25,10 @@ minimum-jerk out-and-back, the free curve the 4-3-...-3-4 (open) or periodic cub
 (closed) smoothing of seed 001.
 
 Inside, angles are radians; the REST layer gives and receives degrees.  This module uses
-two private helpers of :mod:`robot.design.ankle` (``_geometry``, ``_index_arrays``, and
-the eq. 8-9 / eq. 5 interval helpers): they are the batched geometry that
-``inverse_kinematics`` and ``local_index`` use, but those raise at the first
-unreachable pose, and a trainer needs the verdict of every sample.
+the batched, non-raising layer of :mod:`robot.design.ankle` (``mechanism_geometry``,
+``index_arrays``, ``rrr_r_interval``, ``pss_r_interval``): the geometry that
+``inverse_kinematics`` and ``local_index`` are built on, which never raises, because those
+raise at the first unreachable pose and a trainer needs the verdict of every sample.
 """
 
 from __future__ import annotations
@@ -453,10 +453,10 @@ def reachable_r_intervals(design: AnkleDesign, psi_rad: np.ndarray, theta_rad: n
     lo = np.zeros(np.broadcast(psi, theta).shape)
     hi = np.full(lo.shape, np.inf)
     for i in (1, 3):
-        a, b = ankle._rrr_r_interval(design, theta, i)
+        a, b = ankle.rrr_r_interval(design, theta, i)
         lo, hi = np.maximum(lo, a), np.minimum(hi, b)
     for i in (2, 4):
-        a, b = ankle._pss_r_interval(design, psi, i)
+        a, b = ankle.pss_r_interval(design, psi, i)
         lo, hi = np.maximum(lo, a), np.minimum(hi, b)
     return lo, hi
 
@@ -509,10 +509,10 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
     # -- inverse kinematics and k, every sample at once -------------------------------
     rv = np.full(n, rr)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        g = ankle._geometry(design, rv, ps, th)
+        g = ankle.mechanism_geometry(design, rv, ps, th)
         reachable = np.asarray(g["ok"], dtype=bool)
         failed = np.stack([~np.asarray(g["limbs"][i]["ok"], dtype=bool) for i in (1, 2, 3, 4)], -1)
-        parts = ankle._index_arrays(g)
+        parts = ankle.index_arrays(g)
     k = np.where(reachable, parts["k"], np.nan)
     case = np.where(reachable, parts["case"], 0).astype(int)
     joints = np.stack([g["limbs"][i]["joint"] for i in (1, 2, 3, 4)], -1)
@@ -631,7 +631,7 @@ def mechanism_points(design: AnkleDesign, r: float, psi_rad, theta_rad) -> dict[
     ps = np.atleast_1d(np.asarray(psi_rad, dtype=float))
     th = np.atleast_1d(np.asarray(theta_rad, dtype=float))
     with np.errstate(invalid="ignore", divide="ignore"):
-        g = ankle._geometry(design, np.full(ps.shape, float(r)), ps, th)
+        g = ankle.mechanism_geometry(design, np.full(ps.shape, float(r)), ps, th)
     ok = np.asarray(g["ok"], dtype=bool)
     L = g["limbs"]
     B = np.stack([np.asarray(L[i]["B"])[0] if np.ndim(L[i]["B"]) > 1 else L[i]["B"]

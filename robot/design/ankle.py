@@ -129,15 +129,19 @@ __all__ = [
     "feasible_r_range",
     "forward_kinematics",
     "generalized_jacobian",
+    "index_arrays",
     "index_map",
     "inverse_kinematics",
     "local_index",
     "make_design",
     "mean_index",
+    "mechanism_geometry",
     "mid_r",
     "optimise_design",
+    "pss_r_interval",
     "reachable_r",
     "rotation_matrix",
+    "rrr_r_interval",
 ]
 
 #: Eq. 24: lower and upper bounds of lambda1..lambda6.
@@ -314,8 +318,11 @@ def rotation_matrix(psi_rad, theta_rad) -> np.ndarray:
     ], -2)
 
 
-def _geometry(d: AnkleDesign, r, psi, theta) -> dict:
+def mechanism_geometry(d: AnkleDesign, r, psi, theta) -> dict:
     """Every point, direction and joint value of the mechanism, batched over the poses.
+
+    Never raises for a pose that does not assemble: ``ok`` says which do (the public
+    functions above it raise instead).
 
     Returns a dict with the frame vectors (``u``, ``v``, ``w0``, ``rv``: ``(..., 3)``) and
     ``limbs[i]`` (i = 1..4) holding ``a`` (O'A_i), ``B``, ``P``, ``A`` (absolute points),
@@ -370,7 +377,7 @@ def _geometry(d: AnkleDesign, r, psi, theta) -> dict:
     return g
 
 
-def _rrr_r_interval(d: AnkleDesign, theta: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+def rrr_r_interval(d: AnkleDesign, theta: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 8-9 for limb i (1 or 3): the open interval of r that closes its triangle.
 
     With ``h = r + (i-2) a1 sin theta`` (the height of A_i above the base line) and
@@ -387,7 +394,7 @@ def _rrr_r_interval(d: AnkleDesign, theta: np.ndarray, i: int) -> tuple[np.ndarr
     return lo, hi
 
 
-def _pss_r_interval(d: AnkleDesign, psi: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+def pss_r_interval(d: AnkleDesign, psi: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
     """The reach of rod i (2 or 4), ``|c_y,i| < l22`` (eq. 5), as an interval of r.
 
     ``c_y,2 = a2 cos psi - b2 - r sin psi`` and ``c_y,4 = b2 - a2 cos psi - r sin psi``;
@@ -420,10 +427,10 @@ def reachable_r(design: AnkleDesign, psi_rad: float, theta_rad: float) -> tuple[
     lo, hi = 0.0, math.inf
     th, ps = np.asarray(float(theta_rad)), np.asarray(float(psi_rad))
     for i in (1, 3):
-        a, b = _rrr_r_interval(design, th, i)
+        a, b = rrr_r_interval(design, th, i)
         lo, hi = max(lo, float(a)), min(hi, float(b))
     for i in (2, 4):
-        a, b = _pss_r_interval(design, ps, i)
+        a, b = pss_r_interval(design, ps, i)
         lo, hi = max(lo, float(a)), min(hi, float(b))
     return lo, hi
 
@@ -462,10 +469,10 @@ def feasible_r_range(
     theta = np.linspace(*theta_range_rad, _RANGE_SAMPLES)
     psi = np.linspace(*psi_range_rad, _RANGE_SAMPLES)
     for i in (1, 3):
-        r0, r1 = _rrr_r_interval(design, theta, i)
+        r0, r1 = rrr_r_interval(design, theta, i)
         lo, hi = max(lo, _sampled_extremum(r0, "max")), min(hi, _sampled_extremum(r1, "min"))
     for i in (2, 4):
-        r0, r1 = _pss_r_interval(design, psi, i)
+        r0, r1 = pss_r_interval(design, psi, i)
         lo, hi = max(lo, _sampled_extremum(r0, "max")), min(hi, _sampled_extremum(r1, "min"))
     return lo, hi
 
@@ -547,7 +554,7 @@ def inverse_kinematics(design: AnkleDesign, r, psi_rad, theta_rad) -> AnkleJoint
             reaches it; ``[j]`` names the flat index in a batch).
     """
     r, psi, theta = _check_pose(r, psi_rad, theta_rad)
-    g = _geometry(design, r, psi, theta)
+    g = mechanism_geometry(design, r, psi, theta)
     scalar = g["r"].ndim == 0
     if not np.all(g["ok"]):
         _raise_unreachable(design, g, scalar)
@@ -590,7 +597,7 @@ def forward_kinematics(
                          "joints must be four finite numbers")
 
     def residual(x: np.ndarray) -> np.ndarray:
-        g = _geometry(design, x[0], x[1], x[2])
+        g = mechanism_geometry(design, x[0], x[1], x[2])
         L = g["limbs"]
         return np.array([L[1]["joint"], L[2]["joint"], L[3]["joint"], L[4]["joint"]]) - q
 
@@ -602,7 +609,7 @@ def forward_kinematics(
         ps = np.radians(np.linspace(-60.0, 60.0, 13))
         ts = np.radians(np.linspace(-80.0, 80.0, 17))
         R_, P_, T_ = np.meshgrid(rs, ps, ts, indexing="ij")
-        g = _geometry(design, R_, P_, T_)
+        g = mechanism_geometry(design, R_, P_, T_)
         L = g["limbs"]
         res = np.stack([L[i]["joint"] for i in (1, 2, 3, 4)], -1) - q
         cost = np.where(g["ok"], np.sum(res**2, -1), np.inf)
@@ -614,7 +621,7 @@ def forward_kinematics(
         x0 = np.asarray(guess, float)
     sol = least_squares(residual, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     x = sol.x
-    g = _geometry(design, x[0], x[1], x[2])
+    g = mechanism_geometry(design, x[0], x[1], x[2])
     err = float(np.linalg.norm(residual(x)))
     if not bool(g["ok"]) or not err <= tol:
         raise InputError(
@@ -698,7 +705,7 @@ class GeneralizedJacobian:
 def generalized_jacobian(design: AnkleDesign, r, psi_rad, theta_rad) -> GeneralizedJacobian:
     """Eq. 10-14 at a pose or a batch of poses (raises :class:`InputError` if unreachable)."""
     r, psi, theta = _check_pose(r, psi_rad, theta_rad)
-    g = _geometry(design, r, psi, theta)
+    g = mechanism_geometry(design, r, psi, theta)
     if not np.all(g["ok"]):
         _raise_unreachable(design, g, g["r"].ndim == 0)
     wa, ta, wc, _ = _screws(g)
@@ -743,7 +750,7 @@ def _couple_ratio(c: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.divide(xi, n, out=np.zeros_like(xi), where=n > 0)
 
 
-def _index_arrays(g: dict) -> dict[str, np.ndarray]:
+def index_arrays(g: dict) -> dict[str, np.ndarray]:
     """ITI, OTI, CTI and k of the four cases, shape ``(..., 4)``; k and the best case."""
     wa, ta, wc, p_in = _screws(g)
     rv = g["rv"]
@@ -802,11 +809,11 @@ def local_index(design: AnkleDesign, r, psi_rad, theta_rad) -> LocalIndex:
         InputError: a non-finite input or an unreachable pose, as :func:`inverse_kinematics`.
     """
     r, psi, theta = _check_pose(r, psi_rad, theta_rad)
-    g = _geometry(design, r, psi, theta)
+    g = mechanism_geometry(design, r, psi, theta)
     scalar = g["r"].ndim == 0
     if not np.all(g["ok"]):
         _raise_unreachable(design, g, scalar)
-    parts = _index_arrays(g)
+    parts = index_arrays(g)
     frozen = {}
     for key, value in parts.items():
         a = np.array(value)
@@ -856,8 +863,8 @@ def index_map(
             raise InputError(name, None, "a non-empty grid of finite angles",
                              f"the {name} grid must be non-empty and finite")
     P, T = np.meshgrid(psi, theta, indexing="ij")
-    g = _geometry(design, rr, P, T)
-    k = _index_arrays(g)["k"]
+    g = mechanism_geometry(design, rr, P, T)
+    k = index_arrays(g)["k"]
     return np.where(g["ok"], k, np.nan)
 
 
@@ -870,8 +877,8 @@ def _mean_index_unchecked(design: AnkleDesign, r_values: np.ndarray, n_psi: int,
     psi = _midpoints(*PSI_RANGE_RAD, n_psi)
     theta = _midpoints(*THETA_RANGE_RAD, n_theta)
     R_, P_, T_ = np.meshgrid(r_values, psi, theta, indexing="ij")
-    g = _geometry(design, R_, P_, T_)
-    k = _index_arrays(g)["k"]
+    g = mechanism_geometry(design, R_, P_, T_)
+    k = index_arrays(g)["k"]
     if not np.all(g["ok"]):
         return float("nan")
     return float(k.mean())
