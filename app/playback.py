@@ -34,6 +34,7 @@ otherwise.  All public methods are thread-safe.
 
 from __future__ import annotations
 
+import contextvars
 import logging
 import math
 import threading
@@ -277,6 +278,7 @@ class Player:
         self._frames = 0
         self._closed = False
         self._thread: threading.Thread | None = None
+        self._context: contextvars.Context | None = None
 
     # -- wiring ------------------------------------------------------------------------
     @property
@@ -311,9 +313,11 @@ class Player:
         :class:`AnkleSamples`."""
         js = samples if isinstance(samples, AnkleSamples) else JointSamples.coerce(samples)
         sp = _speed(speed)
+        context = contextvars.copy_context()  # the caller's (its app's device folder, ...)
         with self._cond:
             self._check_open()
             ended = self._end_run_locked()
+            self._context = context
             self._samples = js
             self._speed = sp
             self._loop = bool(loop)
@@ -499,10 +503,14 @@ class Player:
                 self._pending_frame = False
                 frame, ended = self._tick_locked()
                 playing = self._state == PLAYING
+                context = self._context
             callback = self._on_frame
             if frame is not None and callback is not None:
                 try:
-                    callback(frame)
+                    if context is not None:  # frames run in the context of the play() call
+                        context.run(callback, frame)
+                    else:
+                        callback(frame)
                 except Exception:
                     log.exception("playback on_frame callback failed")
             if ended is not None:

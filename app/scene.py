@@ -647,7 +647,7 @@ class OrthosisScene(ViserScene):
         @both.on_update
         def _(event) -> None:
             if bool(both.value) != self._bilateral:
-                self.set_bilateral(bool(both.value), self._phase)
+                self.run_in_context(self.set_bilateral, bool(both.value), self._phase)
 
     def _rebuild(self) -> None:
         """Redraw everything from the stored state (lock held, server running)."""

@@ -10,6 +10,7 @@ anything but loopback.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import io
 import logging
 import threading
@@ -34,6 +35,7 @@ class ViserScene:
         self.label = label
         self._lock = threading.RLock()
         self._server = None
+        self._context: contextvars.Context | None = None
 
     @property
     def started(self) -> bool:
@@ -65,6 +67,9 @@ class ViserScene:
                                            brand_color=(30, 100, 220))
                 server.scene.set_up_direction("+z")
                 self._server = server
+                # the request that starts the view (its app's device folder, ...): GUI
+                # callbacks run in viser's threads and need it to resolve device ids
+                self._context = contextvars.copy_context()
                 self._on_start()
             return int(self._server.get_port())
 
@@ -78,6 +83,12 @@ class ViserScene:
                 server.stop()
             except Exception:
                 log.exception("%s: viser stop failed", self.label)
+
+    def run_in_context(self, fn, *args):
+        """Call ``fn(*args)`` in the context of the request that started the view (from a
+        GUI callback, which runs in one of viser's threads)."""
+        ctx = self._context.copy() if self._context is not None else contextvars.copy_context()
+        return ctx.run(fn, *args)
 
     def _on_start(self) -> None:  # pragma: no cover - subclasses draw
         pass

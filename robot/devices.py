@@ -1,10 +1,11 @@
 """Device presets: the adjustment ranges and limits of a rehabilitation robot.
 
 Presets are JSON files in ``robot/data/devices/``; a user adds a device by dropping a
-file of the same shape into a directory named by ``REHAB_CONSOLE_DEVICES_DIR`` (or
-passed to :func:`load_devices`).  Values that a seed does not publish carry
-``"assumed": true`` and a ``basis`` sentence, and stay marked as assumed all the way to
-the page.
+file of the same shape into a directory: the one :func:`use_devices_dir` makes current
+(a context variable: each app of the console sets its own for its requests), else the
+one named by ``REHAB_CONSOLE_DEVICES_DIR``, or one passed to :func:`load_devices`.
+Values that a seed does not publish carry ``"assumed": true`` and a ``basis`` sentence,
+and stay marked as assumed all the way to the page.
 
 Inside `robot` every value is SI (metres, radians, N m); the file is in the units its
 field names say (mm, deg).
@@ -12,11 +13,13 @@ field names say (mm, deg).
 
 from __future__ import annotations
 
+import contextvars
 import json
 import logging
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -34,6 +37,8 @@ __all__ = [
     "list_devices",
     "DEFAULT_DEVICE_ID",
     "PRESET_DIR",
+    "reload_devices",
+    "use_devices_dir",
 ]
 
 log = logging.getLogger("rehab_console.devices")
@@ -205,9 +210,29 @@ def parse_device(raw: Mapping[str, Any], where: str = "device") -> Device:
     )
 
 
+_DIR: contextvars.ContextVar[str | None] = contextvars.ContextVar("rehab_devices_dir", default=None)
+
+
+def _user_key() -> str | None:
+    return _DIR.get() or os.environ.get("REHAB_CONSOLE_DEVICES_DIR") or None
+
+
 def _user_dir() -> Path | None:
-    d = os.environ.get("REHAB_CONSOLE_DEVICES_DIR")
+    d = _user_key()
     return Path(d) if d else None
+
+
+@contextmanager
+def use_devices_dir(folder: Path | str | None) -> Iterator[None]:
+    """Within this block (and the threads and tasks it starts, which copy the context),
+    the user's device files are those in ``folder``: the console's middleware wraps every
+    request of an app in its own folder, so two apps in one process never see each
+    other's devices."""
+    token = _DIR.set(str(folder) if folder is not None else None)
+    try:
+        yield
+    finally:
+        _DIR.reset(token)
 
 
 def load_devices(extra_dir: Path | str | None = None,
@@ -248,7 +273,7 @@ _PROBLEMS: dict[str | None, list[str]] = {}
 
 
 def _devices() -> dict[str, Device]:
-    key = os.environ.get("REHAB_CONSOLE_DEVICES_DIR")
+    key = _user_key()
     if key not in _CACHE:
         problems: list[str] = []
         _CACHE[key] = load_devices(problems=problems)
@@ -259,7 +284,7 @@ def _devices() -> dict[str, Device]:
 def device_file_problems() -> list[str]:
     """Why user device files were skipped at the last load (empty when none were)."""
     _devices()
-    return list(_PROBLEMS.get(os.environ.get("REHAB_CONSOLE_DEVICES_DIR"), []))
+    return list(_PROBLEMS.get(_user_key(), []))
 
 
 def reload_devices() -> None:

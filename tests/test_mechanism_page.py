@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from pathlib import Path
 
 import pytest
 
@@ -164,16 +165,70 @@ def test_a_device_patient_records_use_is_kept_unless_forced(dclient):
     dclient.delete(f"/api/patients/{p.json()['id']}")
 
 
-def test_the_registry_follows_the_app_after_another_app_moved_it(dclient, devices_app, tmp_path):
-    """REHAB_CONSOLE_DEVICES_DIR is process-wide: a write points it back at its own app."""
-    from robot.devices import reload_devices
+def test_two_apps_in_one_process_each_see_their_own_devices(tmp_path):
+    """The device folder is per app (a context variable set for each request), not a
+    process-wide environment variable: a device saved in one app does not exist in the
+    other, before or after, and the environment is left alone."""
+    from fastapi.testclient import TestClient
 
-    assert dclient.post("/api/devices", json={"id": "studio-moved"}).status_code == 201
-    os.environ[ENV] = str(tmp_path)  # as another create_app in this process would
-    reload_devices()
-    assert dclient.get("/api/devices/custom").json()[0]["id"] == "studio-moved"
-    assert "studio-moved" in [x["id"] for x in dclient.get("/api/devices").json()]
-    assert dclient.delete("/api/devices/studio-moved").status_code == 200
+    from app.main import create_app
+    from app.settings import Settings
+
+    env_before = os.environ.get(ENV)
+    apps = [create_app(Settings(data_dir=tmp_path / name, devices_dir=tmp_path / name / "dev",
+                                enable_viewer=False)) for name in ("a", "b")]
+    assert os.environ.get(ENV) == env_before
+    with TestClient(apps[0]) as a, TestClient(apps[1]) as b:
+        assert a.post("/api/devices", json={"id": "only-in-a"}).status_code == 201
+        assert b.post("/api/devices", json={"id": "only-in-b"}).status_code == 201
+        for c, mine, theirs in ((a, "only-in-a", "only-in-b"), (b, "only-in-b", "only-in-a")):
+            ids = [d["id"] for d in c.get("/api/devices").json()]
+            assert mine in ids and theirs not in ids
+            assert [d["id"] for d in c.get("/api/devices/custom").json()] == [mine]
+            body = {"leg": ORTHOSIS_LEG}
+            assert c.post("/api/workspace", json={**body, "device": mine}).status_code == 200
+            r = c.post("/api/workspace", json={**body, "device": theirs})
+            assert r.status_code == 422 and r.json()["detail"][0]["field"] == "device"
+        assert b.delete("/api/devices/only-in-a").status_code == 404
+        assert a.delete("/api/devices/only-in-a").status_code == 200
+    assert os.environ.get(ENV) == env_before
+
+
+def test_the_player_thread_resolves_devices_in_the_context_that_started_it(tmp_path):
+    """Frames are drawn in the playback thread: it sees the device folder of the request
+    that called play() (the scene looks devices up by id)."""
+    import threading
+
+    from app.playback import JointSamples, Player
+    from robot.devices import get_device, reload_devices, use_devices_dir
+
+    folder = tmp_path / "dev"
+    folder.mkdir()
+    raw = json.loads((Path(__file__).resolve().parents[1] / "robot" / "data" / "devices"
+                      / "orthosis-2014.json").read_text(encoding="utf-8"))
+    raw["id"] = "thread-device"
+    (folder / "thread-device.json").write_text(json.dumps(raw), encoding="utf-8")
+    seen: list[str] = []
+    got = threading.Event()
+
+    def on_frame(frame):
+        try:
+            seen.append(get_device("thread-device").id)
+        except Exception as e:  # the failure this test is about
+            seen.append(type(e).__name__)
+        got.set()
+
+    player = Player(on_frame)
+    try:
+        reload_devices()
+        with use_devices_dir(folder):
+            player.play(JointSamples([0.0, 1.0], [0.1, 0.2], [-0.5, -0.4]))
+        assert got.wait(10)
+        player.stop()
+    finally:
+        player.close()
+        reload_devices()
+    assert seen and seen[0] == "thread-device", seen
 
 
 # --------------------------------------------------------------------------------------

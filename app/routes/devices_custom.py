@@ -19,10 +19,10 @@ an unknown id, 409 while patient records use it unless ``?force=true``).
 ``GET /api/devices/custom`` lists the custom ones.
 
 The folder is ``settings.devices_dir`` when set, else ``settings.data_dir / "devices"``
-(created by the first save).  The registry (:mod:`robot.devices`) reads the folder named by
-``REHAB_CONSOLE_DEVICES_DIR``; :func:`install_custom_devices` (called by ``create_app``)
-points it there.  That variable is process-wide: with several apps in one process (tests)
-the last one installed, or the last one that wrote a device, wins.
+(created by the first save).  :func:`install_custom_devices` (called by ``create_app``)
+adds a middleware that makes it the registry's folder for every request of this app
+(:func:`robot.devices.use_devices_dir`, a context variable: several apps in one process
+each see their own devices).
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ from robot.devices import (
     load_devices,
     parse_device,
     reload_devices,
+    use_devices_dir,
 )
 from robot.errors import InputError, UnknownDeviceError
 from robot.mechanism import HipESCM, KneeESCM, KneeLimits
@@ -59,7 +60,6 @@ __all__ = ["router", "install_custom_devices", "custom_devices_dir", "preset_ids
 log = logging.getLogger("rehab_console.devices")
 router = APIRouter(prefix="/api/devices", tags=["devices"])
 _LOCK = threading.Lock()
-ENV = "REHAB_CONSOLE_DEVICES_DIR"
 ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
 
 DeviceId = Annotated[str, Field(min_length=1, max_length=64, pattern=ID_PATTERN,
@@ -120,33 +120,41 @@ def custom_devices_dir(settings: Any) -> Path:
 
 
 def install_custom_devices(app: FastAPI, settings: Any) -> Path:
-    """Point the device registry at the custom-devices folder (created by the first save).
+    """Make the custom-devices folder this app's device folder (created by the first save).
 
-    Call once from ``create_app`` (before any request).  A malformed file already in the
-    folder is logged here (robot.devices refuses to load any device until it is fixed).
+    Call once from ``create_app`` (before any request).  Adds the middleware that wraps
+    every request (and websocket) of the app in :func:`robot.devices.use_devices_dir`.
+    A malformed file already in the folder is skipped by the registry and reported by
+    ``GET /api/health``; it is logged here at start.
     """
     folder = custom_devices_dir(settings)
     app.state.custom_devices_dir = folder
-    _activate(folder)
-    try:
-        load_devices(folder)
-    except (InputError, OSError, ValueError) as e:
-        log.error("a device file in %s is malformed: %s", folder, e)
+    app.add_middleware(DevicesDirMiddleware, folder=folder)
+    problems: list[str] = []
+    load_devices(folder, problems)
+    for text in problems:
+        log.error("%s", text)
     return folder
 
 
-def _activate(folder: Path) -> None:
-    if os.environ.get(ENV) != str(folder):
-        os.environ[ENV] = str(folder)
-    reload_devices()
+class DevicesDirMiddleware:
+    """Every request of this app sees the device files of its own folder."""
+
+    def __init__(self, app, folder: Path):
+        self.app = app
+        self.folder = folder
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] not in ("http", "websocket"):
+            return await self.app(scope, receive, send)
+        with use_devices_dir(self.folder):
+            return await self.app(scope, receive, send)
 
 
 def _folder(request: Request) -> Path:
     folder = getattr(request.app.state, "custom_devices_dir", None)
-    if folder is None:  # the router without install_custom_devices: derive it once
-        folder = install_custom_devices(request.app, request.app.state.settings)
-    elif os.environ.get(ENV) != str(folder):  # another app in this process moved it
-        _activate(folder)
+    if folder is None:
+        raise RuntimeError("install_custom_devices was not called for this app")
     return folder
 
 
@@ -351,7 +359,6 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
         raise _retag(e, e.field) from None
     mechanism, warnings = _mechanism_report(device, raw)
     with _LOCK:
-        _activate(folder)
         files = _custom_files(folder)
         existing = files.get(req.id)
         if existing is None:
@@ -393,7 +400,6 @@ def delete_custom_device(
                                      "msg": f"{msg}; allowed: the id of a custom device"}]},
                         status_code=422)
     with _LOCK:
-        _activate(folder)
         path = _custom_files(folder).get(device_id)
         if path is None:
             return FastJSON({"detail": f"custom device {device_id!r} not found"}, status_code=404)
