@@ -16,6 +16,11 @@ sample, vectorised over the whole path:
 ``k_min``
     the local transmission index k (eq. 21-22) never falls below a threshold (default
     0.5; Table 2's design spans 0.61..0.82 over the task workspace at the middle r).
+``speed``, ``acceleration``
+    the plate's angular speed and acceleration, each of theta and psi, within limits
+    (defaults 60 deg/s and 300 deg/s^2: assumed console defaults, seed 003 gives none);
+    exact for the formula paths (ellipse, line, drawn curve), finite differences for
+    given samples.  :meth:`AnklePath.time_scaled` checks a playback at another speed.
 
 Paths are built by :func:`ellipse_path`, :func:`line_path`, :func:`freeform_path` or
 given as samples (:func:`samples_path`).  The timing re-uses the sagittal trajectories
@@ -51,6 +56,8 @@ __all__ = [
     "AnkleROM",
     "AnkleViolation",
     "DEFAULT_K_MIN",
+    "DEFAULT_MAX_ACCEL_DPS2",
+    "DEFAULT_MAX_SPEED_DPS",
     "DEFAULT_ROM",
     "MAX_SAMPLES",
     "ellipse_path",
@@ -63,12 +70,17 @@ __all__ = [
 ]
 
 DEFAULT_K_MIN = 0.5
+#: Console defaults for the foot plate's angular speed and acceleration (each of theta and
+#: psi).  ASSUMED: seed 003 gives no speeds; slow passive motion suits spastic ankles
+#: (the stretch reflex is velocity dependent).  A request sets its own.
+DEFAULT_MAX_SPEED_DPS = 60.0
+DEFAULT_MAX_ACCEL_DPS2 = 300.0
 #: Most samples a path may have (an hour at 50 Hz is 180 001).
 MAX_SAMPLES = 200_000
 #: Angles beyond this (deg) are refused outright: no ankle and no mechanism goes there.
 MAX_ANGLE_DEG = 90.0
 DEFAULT_SAMPLE_HZ = 50.0
-CHECKS = ("rom", "ik", "k_min")
+CHECKS = ("rom", "ik", "k_min", "speed", "acceleration")
 _LIMB_KIND = {1: "RRR", 2: "P-S-S", 3: "RRR", 4: "P-S-S"}
 _LIMB_EQ = {1: "eq. 8", 2: "eq. 5", 3: "eq. 8", 4: "eq. 5"}
 
@@ -145,6 +157,10 @@ class AnklePath:
     psi_rad: np.ndarray
     kind: str = "samples"
     spec: dict = field(default_factory=dict, compare=False)
+    #: (N, 2) [theta, psi] rates (rad/s) and accelerations (rad/s^2) of the path, exact
+    #: where the path comes from a formula; None: by finite differences of the samples
+    rate_rad_s: np.ndarray | None = field(default=None, compare=False)
+    acc_rad_s2: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, dtype=float)
@@ -171,6 +187,13 @@ class AnklePath:
         object.__setattr__(self, "t_s", _ro(t))
         object.__setattr__(self, "theta_rad", _ro(th))
         object.__setattr__(self, "psi_rad", _ro(ps))
+        for name in ("rate_rad_s", "acc_rad_s2"):
+            a = getattr(self, name)
+            if a is not None:
+                a = np.asarray(a, dtype=float)
+                if a.shape != (n, 2) or not np.all(np.isfinite(a)):
+                    raise ValueError(f"{name} must be finite, shape ({n}, 2)")
+                object.__setattr__(self, name, _ro(a))
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -178,6 +201,31 @@ class AnklePath:
     @property
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0])
+
+    def rates(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(rate (N, 2) rad/s, acceleration (N, 2) rad/s^2)`` of [theta, psi]: the
+        path's own (exact) ones, else finite differences of the samples."""
+        if self.rate_rad_s is not None and self.acc_rad_s2 is not None:
+            return self.rate_rad_s, self.acc_rad_s2
+        q = np.stack([self.theta_rad, self.psi_rad], -1)
+        t = self.t_s
+        if len(t) >= 3:
+            v = np.gradient(q, t, axis=0, edge_order=1)
+            a = np.gradient(v, t, axis=0, edge_order=1)
+        else:
+            v = np.repeat(np.diff(q, axis=0) / np.diff(t)[:, None], len(t), axis=0)
+            a = np.zeros_like(v)
+        return v, a
+
+    def time_scaled(self, speed: float) -> AnklePath:
+        """The same path played ``speed`` times faster: times / speed, rates * speed,
+        accelerations * speed^2."""
+        s = float(speed)
+        if not (math.isfinite(s) and s > 0):
+            raise ValueError(f"speed must be a positive number, got {speed!r}")
+        v, a = self.rates()
+        return AnklePath(self.t_s / s, self.theta_rad, self.psi_rad, self.kind, self.spec,
+                         v * s, a * (s * s))
 
 
 def _sample_hz(sample_hz: Any) -> float:
@@ -247,14 +295,15 @@ def ellipse_path(center_deg: Sequence[float], radii_deg: Sequence[float], period
     except InputError as e:
         raise _relabel(e, "trajectory") from None
     t = _times(circ.total_duration_s, hz)
-    p, _, _ = circ.evaluate(t)
+    p, v, a = circ.evaluate(t)
     theta = np.radians(ct + at * p[:, 0])
     psi = np.radians(cp + ap * p[:, 1])
+    scale = np.radians([at, ap])
     spec = {"kind": "ellipse", "center_deg": [ct, cp], "radii_deg": [at, ap],
             "period_s": circ.period_s, "cycles": circ.cycles,
             "start_angle_deg": float(start_angle_deg), "direction": "ccw" if direction > 0 else "cw",
             "ramp_s": circ.ramp_s}
-    return AnklePath(t, theta, psi, "ellipse", spec)
+    return AnklePath(t, theta, psi, "ellipse", spec, v * scale, a * scale)
 
 
 def line_path(start_deg: Sequence[float], end_deg: Sequence[float], duration_s: float, *,
@@ -274,13 +323,14 @@ def line_path(start_deg: Sequence[float], end_deg: Sequence[float], duration_s: 
     except InputError as err:
         raise _relabel(err, "trajectory") from None
     t = _times(line.total_duration_s, hz)
-    p, _, _ = line.evaluate(t)
+    p, v, a = line.evaluate(t)
     u = p[:, 0]
     theta = np.radians(s[0] + u * (e[0] - s[0]))
     psi = np.radians(s[1] + u * (e[1] - s[1]))
+    span = np.radians([e[0] - s[0], e[1] - s[1]])
     spec = {"kind": "line", "start_deg": list(s), "end_deg": list(e),
             "duration_s": line.duration_s, "cycles": line.cycles}
-    return AnklePath(t, theta, psi, "line", spec)
+    return AnklePath(t, theta, psi, "line", spec, v[:, :1] * span, a[:, :1] * span)
 
 
 def freeform_path(waypoints_deg: Sequence[Sequence[float]], duration_s: float, *,
@@ -315,10 +365,10 @@ def freeform_path(waypoints_deg: Sequence[Sequence[float]], duration_s: float, *
     except InputError as e:
         raise _relabel(e, "trajectory") from None
     t = _times(ff.total_duration_s, hz)
-    p, _, _ = ff.evaluate(t)
+    p, v, a = ff.evaluate(t)
     spec = {"kind": "freeform", "waypoints_deg": [list(q) for q in pts],
             "duration_s": ff.duration_s, "closed": ff.closed, "cycles": ff.cycles}
-    return AnklePath(t, p[:, 0], p[:, 1], "freeform", spec)
+    return AnklePath(t, p[:, 0], p[:, 1], "freeform", spec, v, a)
 
 
 def samples_path(theta_deg: Sequence[float], psi_deg: Sequence[float],
@@ -484,15 +534,22 @@ def _samples_text(a: int, b: int, t: np.ndarray) -> str:
 
 
 def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = None,
-                  k_min: float = DEFAULT_K_MIN, rom: AnkleROM | None = None) -> AnkleReport:
-    """Check every sample of ``path`` at lift ``r`` (default: the middle of eq. 9's range).
+                  k_min: float = DEFAULT_K_MIN, rom: AnkleROM | None = None,
+                  max_speed_dps: float = DEFAULT_MAX_SPEED_DPS,
+                  max_accel_dps2: float = DEFAULT_MAX_ACCEL_DPS2) -> AnkleReport:
+    """Check every sample of ``path`` at lift ``r`` (default: the middle of eq. 9's range):
+    the ROM, the inverse kinematics, k >= ``k_min``, and the plate's angular speed and
+    acceleration (each of theta and psi) within ``max_speed_dps`` / ``max_accel_dps2``.
 
     Raises:
         InputError: ``r`` not a finite number in 0..100 (units of a1), ``k_min`` outside
-            0..1, or a design whose eq. 9 range is empty when ``r`` is not given.
+            0..1, a speed or acceleration limit outside its range, or a design whose eq. 9
+            range is empty when ``r`` is not given.
     """
     rom = DEFAULT_ROM if rom is None else rom
     k_min = _num("k_min", k_min, lo=0.0, hi=1.0)
+    vmax = _num("max_speed_dps", max_speed_dps, lo=1e-3, hi=1000.0, unit="deg/s")
+    amax = _num("max_accel_dps2", max_accel_dps2, lo=1e-3, hi=100000.0, unit="deg/s^2")
     r_range = ankle.feasible_r_range(design)
     rr = ankle.mid_r(design) if r is None else _num("r", r, lo=0.0, hi=100.0, unit="(units of a1)")
     th, ps, t = path.theta_rad, path.psi_rad, path.t_s
@@ -523,7 +580,13 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
         rates = np.repeat(np.diff(joints, axis=0) / np.diff(t)[:, None], n, axis=0)
     r_lo, r_hi = reachable_r_intervals(design, ps, th)
     k_ok = reachable & (k >= k_min - 1e-12)
-    ok = rom_ok & reachable & k_ok
+    plate_v, plate_a = path.rates()
+    speed = np.degrees(np.abs(plate_v))   # (N, 2) deg/s: theta, psi
+    accel = np.degrees(np.abs(plate_a))
+    speed_worst, accel_worst = speed.max(axis=1), accel.max(axis=1)
+    speed_ok = speed_worst <= vmax * (1 + 1e-9)
+    accel_ok = accel_worst <= amax * (1 + 1e-9)
+    ok = rom_ok & reachable & k_ok & speed_ok & accel_ok
 
     # -- reasons per sample -------------------------------------------------------------
     reasons: list[str | None] = [None] * n
@@ -550,6 +613,12 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
         elif not k_ok[i]:
             parts_i.append(f"k_min: transmission index k = {k[i]:.3f} below {k_min:g} "
                            f"(best case {case[i]})")
+        for name, arr, lim, unit in (("speed", speed, vmax, "deg/s"),
+                                     ("acceleration", accel, amax, "deg/s^2")):
+            over = [f"{axis} {arr[i, j]:.1f} {unit}" for j, axis in enumerate(("theta", "psi"))
+                    if arr[i, j] > lim * (1 + 1e-9)]
+            if over:
+                parts_i.append(f"{name}: {' and '.join(over)} beyond {lim:g} {unit}")
         reasons[i] = "; ".join(parts_i)
 
     # -- checks and stretches ------------------------------------------------------------
@@ -609,6 +678,23 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
     k_bad = reachable & ~k_ok
     add("k_min", k_bad, np.where(reachable, k, np.nan), False, k_min, "",
         f"transmission index k >= {k_min:g} at every reachable sample", k_text)
+
+    def rate_text(name, arr, worst, lim, unit):
+        def text(a, b, w):
+            j = int(np.argmax(arr[w]))
+            axis = ("theta", "psi")[j]
+            return (float(worst[w]), lim,
+                    f"{_samples_text(a, b, t)} move the plate too fast: {axis} {name} "
+                    f"{worst[w]:.1f} {unit} at sample {w} ({_pose(path, w)}), above {lim:g} "
+                    f"{unit}; a longer period or duration, or a smaller range, lowers it")
+        return text
+
+    add("speed", ~speed_ok, speed_worst, True, vmax, "deg/s",
+        f"plate angular speed (theta, psi) <= {vmax:g} deg/s at every sample",
+        rate_text("speed", speed, speed_worst, vmax, "deg/s"))
+    add("acceleration", ~accel_ok, accel_worst, True, amax, "deg/s^2",
+        f"plate angular acceleration (theta, psi) <= {amax:g} deg/s^2 at every sample",
+        rate_text("acceleration", accel, accel_worst, amax, "deg/s^2"))
     violations.sort(key=lambda v: (v.index, CHECKS.index(v.check)))
 
     return AnkleReport(

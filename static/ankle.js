@@ -14,7 +14,8 @@ const LAMBDA_NAMES = ["a2/a1: platform radius of the P-S-S limbs", "b1/a1: base 
   "b2/a1: base radius of the P-S-S limbs", "l21/a1: distal link of the RRR limbs",
   "l22/a1: rod of the P-S-S limbs", "l11/a1: actuated link of the RRR limbs"];
 const TASK = { theta: [-40, 40], psi: [-20, 20] };
-const CHECK_LABELS = { rom: "Within the patient's ROM", ik: "Reachable (inverse kinematics)", k_min: "Transmission index k" };
+const CHECK_LABELS = { rom: "Within the patient's ROM", ik: "Reachable (inverse kinematics)", k_min: "Transmission index k",
+  speed: "Plate speed", acceleration: "Plate acceleration" };
 
 const S = {
   map: null, mapKey: null, result: null, waypoints: [], frame: 0, playing: false, raf: null,
@@ -81,6 +82,7 @@ function placeErrors(err) {
       const key = m[0].replace(/^rom\./, ""); target = [`err-rom-${key}`, `rom-${key}`];
     } else if (f === "r") target = ["err-r", "lift-r"];
     else if (f === "k_min") target = ["err-k_min", "k_min"];
+    else if (f === "max_speed_dps" || f === "max_accel_dps2") target = [`err-${f}`, f];
     else if (f.startsWith("trajectory") || f === "sample_hz") target = ["err-traj", null];
     if (target && $(target[0])) { $(target[0]).textContent = x.msg; if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
     else rest.push(x.msg);
@@ -231,7 +233,7 @@ function drawPath(ctx, g) {
     ctx.lineWidth = 1.5; ctx.strokeStyle = "#0b3b2a"; ctx.stroke();
     for (let i = 0; i < n; i++) {
       if (s.ok[i]) continue;
-      ctx.fillStyle = !s.rom_ok[i] ? "#c62828" : !s.reachable[i] ? "#5a0000" : "#ff8f00";
+      ctx.fillStyle = !s.rom_ok[i] ? "#c62828" : !s.reachable[i] ? "#5a0000" : !s.k_ok[i] ? "#ff8f00" : "#6a1b9a";
       ctx.beginPath(); ctx.arc(g.x(s.theta_deg[i]), g.y(s.psi_deg[i]), 3, 0, 2 * Math.PI); ctx.fill();
     }
     const f = Math.min(S.frame, n - 1);
@@ -297,14 +299,16 @@ async function validate() {
   clearErrors();
   const tr = readTrajectory();
   const rom = readRom(), r = num("lift-r"), kmin = num("k_min");
-  if (tr.kind === "freeform" && tr.waypoints_deg.length < 2) {
-    $("err-traj").textContent = "Click at least two waypoints on the map.";
+  const need = tr.kind === "freeform" && tr.closed ? 3 : 2;
+  if (tr.kind === "freeform" && tr.waypoints_deg.length < need) {
+    $("err-traj").textContent = `Click at least ${need === 3 ? "three waypoints on the map (a closed loop needs three)" : "two waypoints on the map"}.`;
     S.result = null; renderResult();
     try { await updateMap(mapBox(rom, tr)); } catch (e) { placeErrors(e); }
     drawMap(); window.__ankle.ready = true; return;
   }
   const body = { lambdas: readLambdas(), trajectory: tr, rom, k_min: kmin === null ? 0.5 : kmin, include_geometry: true };
   if (r !== null) body.r = r;
+  for (const f of ["max_speed_dps", "max_accel_dps2"]) { const v = num(f); if (v !== null) body[f] = v; }
   try {
     const box = mapBox(rom, tr);
     const [res] = await Promise.all([api("/api/ankle/validate", body), updateMap(box)]);
@@ -317,7 +321,10 @@ async function validate() {
     status(res.valid ? "Exercise valid" : `${res.failing.length} of ${res.samples.t_s.length} samples fail`, res.valid ? "ok" : "bad");
   } catch (e) {
     if (seq !== S.seq) return;
-    placeErrors(e); status("Check the inputs", "bad");
+    // the verdict and the drawing were of the last valid inputs, not of these
+    S.result = null; S.body = null; renderResult(); drawMap();
+    if (S.serverPlaying) stopServer();
+    placeErrors(e); status("Check the inputs: nothing is validated until they are fixed", "bad");
   } finally { window.__ankle.ready = true; }
 }
 let vTimer = null;

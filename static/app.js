@@ -100,7 +100,15 @@ function serverErrors(e) {
 async function refresh() {
   const { leg, errors } = readLeg();
   showErrors(errors);
-  if (Object.keys(errors).length) { status("Fix the fields marked ✗ to see the workspace.", "bad"); return; }
+  if (Object.keys(errors).length) {
+    // what is drawn and any verdict belong to the last valid leg, not to this form: grey
+    // the drawing, drop the verdict, and let nothing be validated, saved or played
+    S.formInvalid = true; S.pendingKey = null;
+    invalidate(); $("ws").classList.add("stale");
+    status("Fix the fields marked ✗ to see the workspace (the drawing is of the last valid leg).", "bad");
+    return;
+  }
+  S.formInvalid = false;
   const body = { leg, device: S.device.id };
   const key = JSON.stringify(body);
   S.pendingKey = key;
@@ -109,6 +117,7 @@ async function refresh() {
       api("/api/workspace", body), api("/api/plans/circles", body), api("/api/plans/lines", body)]);
     if (S.pendingKey !== key) return; // a newer edit is on its way
     S.leg = leg; S.ws = ws; S.circles = circles; S.lines = lines;
+    $("ws").classList.remove("stale");
     $("posture-note").textContent = ws.notes.join(" ");
     $("posture-note").className = ws.notes.length ? "note warn" : "note";
     setupPlanTools();
@@ -123,6 +132,12 @@ async function refresh() {
     showErrors(serverErrors(e));
     status(e.message, "bad");
   }
+}
+
+// the longest line's place in the list (the answer holds it twice, as two JSON objects)
+function longestLineIndex() {
+  const L = S.lines, best = L && L.longest;
+  return best ? L.lines.findIndex((l) => l.angle_deg === best.angle_deg) : -1;
 }
 
 function setupPlanTools() {
@@ -142,7 +157,7 @@ function setupPlanTools() {
   updateRadiusSlider();
   const ls = $("line-angle");
   ls.max = Math.max(0, S.lines.lines.length - 1);
-  const li = S.lines.lines.indexOf(S.lines.longest);
+  const li = longestLineIndex();
   S.lineIndex = Math.min(S.lineIndex ?? li, S.lines.lines.length - 1);
   if (S.lineIndex < 0 || !S.lineTouched) S.lineIndex = li;
   ls.value = S.lineIndex;
@@ -508,6 +523,7 @@ function renderChecklist(v) {
 }
 
 async function validateNow() {
+  if (S.formInvalid) { status("Fix the fields marked ✗ first: nothing is validated for a leg the form does not hold.", "bad"); return null; }
   const t = currentTrajectory();
   if (!t) { status("Choose or draw a trajectory first.", "bad"); return null; }
   const tv = timeValue();
@@ -608,6 +624,7 @@ function exportJson() {
 
 // ---------------------------------------------------------------- playback
 async function play() {
+  if (S.formInvalid) { $("play-msg").textContent = "✗ Fix the fields marked ✗ first: nothing plays for a leg the form does not hold."; return; }
   const t = currentTrajectory();
   if (!t) { $("play-msg").textContent = "✗ Choose or draw a trajectory first."; return; }
   if (!S.validation) await validateNow();
@@ -620,7 +637,8 @@ async function play() {
   } catch (e) {
     const d = e.data && e.data.detail;
     const msgs = d && d.violations ? d.violations.slice(0, 3).map((v) => v.message) : [e.message];
-    $("play-msg").textContent = `✗ Not played: ${d && d.message ? d.message + " " : ""}${msgs.join("; ")}`;
+    const why = d && d.message ? d.message.replace(/^not played:\s*/i, "") + ". " : "";
+    $("play-msg").textContent = `✗ Not played: ${why}${msgs.join("; ")}`;
   }
 }
 function startPolling() {
@@ -661,7 +679,7 @@ async function init() {
   $("circle-radius").addEventListener("input", (e) => { S.radiusIndex = Number(e.target.value); S.radiusTouched = true; updateRadiusSlider(); invalidate(); drawAll(); });
   $("use-largest").addEventListener("click", () => { S.domain = "largest"; $("circle-domain").value = "largest"; S.radiusTouched = false; updateRadiusSlider(); invalidate(); drawAll(); });
   $("line-angle").addEventListener("input", (e) => { S.lineIndex = Number(e.target.value); S.lineTouched = true; updateLineInfo(); invalidate(); drawAll(); });
-  $("use-longest").addEventListener("click", () => { S.lineIndex = S.lines.lines.indexOf(S.lines.longest); S.lineTouched = false; $("line-angle").value = S.lineIndex; updateLineInfo(); invalidate(); drawAll(); });
+  $("use-longest").addEventListener("click", () => { S.lineIndex = longestLineIndex(); S.lineTouched = false; $("line-angle").value = S.lineIndex; updateLineInfo(); invalidate(); drawAll(); });
   for (const r of document.querySelectorAll('input[name="draw-kind"]')) r.addEventListener("change", (e) => { S.draw.kind = e.target.value; clearDraw(); });
   $("draw-closed").addEventListener("change", (e) => { S.draw.closed = e.target.checked; afterDrawEdit(); });
   $("draw-undo").addEventListener("click", undoDraw);

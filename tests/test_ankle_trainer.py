@@ -17,6 +17,9 @@ from robot.design import ankle
 
 DESIGN = ankle.make_design(ankle.TABLE2_LAMBDAS)
 WIDE = at.AnkleROM(-45.0, 45.0, -85.0, 85.0)
+#: for tests about the other checks: rates no path of theirs reaches
+ANY_RATE = {"max_speed_dps": 1000.0, "max_accel_dps2": 100000.0}
+CHECK_NAMES = ["rom", "ik", "k_min", "speed", "acceleration"]
 
 
 # --------------------------------------------------------------------------------------
@@ -58,7 +61,7 @@ def test_an_ellipse_inside_the_task_workspace_passes_every_check():
     path = at.ellipse_path([0, 0], [30, 12], 4.0)
     rep = at.validate_path(DESIGN, path)
     assert rep.valid and rep.ok.all()
-    assert [c.name for c in rep.checks] == ["rom", "ik", "k_min"]
+    assert [c.name for c in rep.checks] == CHECK_NAMES
     assert all(c.ok and c.count == 0 for c in rep.checks)
     assert rep.violations == ()
     assert all(r is None for r in rep.reasons)
@@ -82,7 +85,7 @@ def test_the_ellipse_timing_starts_and_ends_at_rest_and_closes():
 
 def test_the_vectorised_ik_and_k_agree_with_the_pose_by_pose_functions():
     path = at.line_path([-35, -15], [38, 18], 3.0, sample_hz=20)
-    rep = at.validate_path(DESIGN, path)
+    rep = at.validate_path(DESIGN, path, **ANY_RATE)
     assert rep.valid
     for i in range(0, len(path), 7):
         j = ankle.inverse_kinematics(DESIGN, rep.r, path.psi_rad[i], path.theta_rad[i])
@@ -121,7 +124,7 @@ def test_the_reachable_lift_interval_matches_the_scalar_function():
 
 def test_a_path_beyond_the_rom_fails_at_the_first_sample_outside_with_the_reason():
     path = at.ellipse_path([0, 0], [45, 12], 4.0)
-    rep = at.validate_path(DESIGN, path)
+    rep = at.validate_path(DESIGN, path, **ANY_RATE)
     assert not rep.valid
     outside = np.flatnonzero(np.abs(np.degrees(path.theta_rad)) > 40 + 1e-9)
     assert rep.check("rom").first_index == int(outside[0]) == 0
@@ -136,7 +139,7 @@ def test_a_path_beyond_the_rom_fails_at_the_first_sample_outside_with_the_reason
 
 def test_a_path_through_low_k_fails_with_the_samples_below_the_threshold():
     path = at.line_path([0, 0], [75, 30], 4.0)
-    rep = at.validate_path(DESIGN, path, rom=WIDE, k_min=0.5)
+    rep = at.validate_path(DESIGN, path, rom=WIDE, k_min=0.5, **ANY_RATE)
     assert not rep.valid and rep.check("rom").ok and rep.check("ik").ok
     k = np.array([ankle.local_index(DESIGN, rep.r, p, t).k
                   for p, t in zip(path.psi_rad, path.theta_rad, strict=True)])
@@ -149,7 +152,7 @@ def test_a_path_through_low_k_fails_with_the_samples_below_the_threshold():
     v = [x for x in rep.violations if x.check == "k_min"][0]
     assert v.index == int(low[0]) and "below the threshold 0.5" in v.message
     # a lower threshold passes the same path
-    assert at.validate_path(DESIGN, path, rom=WIDE, k_min=0.2).valid
+    assert at.validate_path(DESIGN, path, rom=WIDE, k_min=0.2, **ANY_RATE).valid
 
 
 def test_an_unreachable_pose_fails_naming_the_limb_and_the_lift_that_would_reach_it():
@@ -172,16 +175,16 @@ def test_an_unreachable_pose_fails_naming_the_limb_and_the_lift_that_would_reach
 
 
 def test_an_orientation_no_lift_reaches_is_said_so():
-    path = at.samples_path([0.0, 0.0], [0.0, 60.0])
-    rep = at.validate_path(DESIGN, path, rom=at.AnkleROM(-70, 70, -40, 40))
+    path = at.samples_path([0.0, 0.0], [0.0, 60.0], [0.0, 2.0])
+    rep = at.validate_path(DESIGN, path, rom=at.AnkleROM(-70, 70, -40, 40), **ANY_RATE)
     assert not rep.reachable[1]
     assert "no lift r reaches this orientation" in rep.reasons[1]
     assert rep.violations[0].value is None
 
 
 def test_the_checks_stack_on_one_sample():
-    path = at.samples_path([0, 50], [0, 45])  # outside the default ROM and unreachable
-    rep = at.validate_path(DESIGN, path)
+    path = at.samples_path([0, 50], [0, 45], [0, 2])  # outside the default ROM and unreachable
+    rep = at.validate_path(DESIGN, path, **ANY_RATE)
     assert rep.reasons[0] is None
     assert rep.reasons[1].startswith("rom: ") and "; ik: " in rep.reasons[1]
 
@@ -257,7 +260,7 @@ def test_rest_a_valid_ellipse(tclient):
     assert r.status_code == 200, r.text
     d = r.json()
     assert d["valid"] is True and d["failing"] == [] and d["violations"] == []
-    assert [c["name"] for c in d["checks"]] == ["rom", "ik", "k_min"]
+    assert [c["name"] for c in d["checks"]] == CHECK_NAMES
     s = d["samples"]
     n = len(s["t_s"])
     assert n == 301 and len(s["k"]) == n and all(s["ok"]) and all(x is None for x in s["reason"])
@@ -277,14 +280,15 @@ def test_rest_geometry_for_the_animation(tclient):
 
 
 def test_rest_a_path_beyond_the_rom_names_the_samples_and_the_reason(tclient):
-    body = {"trajectory": {"theta_deg": [0, 20, 44, 20, 0], "psi_deg": [0, 5, 5, 5, 0]}}
+    body = {"trajectory": {"theta_deg": [0, 20, 44, 20, 0], "psi_deg": [0, 5, 5, 5, 0]},
+            "sample_hz": 1, **ANY_RATE}
     d = tclient.post("/api/ankle/validate", json=body).json()
     assert d["valid"] is False and d["failing"] == [2]
     v = d["violations"][0]
     assert v["check"] == "rom" and v["index"] == 2 and v["end_index"] == 2
     assert v["value"] == pytest.approx(4.0) and "leave the patient's ROM" in v["message"]
     assert d["samples"]["reason"][2].startswith("rom: theta 44.0 deg")
-    assert d["samples"]["t_s"] == pytest.approx([0, 0.02, 0.04, 0.06, 0.08])  # 50 Hz default
+    assert d["samples"]["t_s"] == pytest.approx([0, 1, 2, 3, 4])  # 1 / sample_hz apart
 
 
 def test_rest_an_unreachable_pose_fails_with_its_index(tclient):
@@ -307,7 +311,7 @@ def test_rest_an_unreachable_pose_fails_with_its_index(tclient):
 def test_rest_a_low_k_pose_fails_with_its_index(tclient):
     body = {"trajectory": {"kind": "line", "start_deg": [0, 0], "end_deg": [75, 30], "duration_s": 4},
             "rom": {"psi_min_deg": -45, "psi_max_deg": 45, "theta_min_deg": -85, "theta_max_deg": 85},
-            "k_min": 0.5}
+            "k_min": 0.5, **ANY_RATE}
     d = tclient.post("/api/ankle/validate", json=body).json()
     assert d["valid"] is False
     kv = [v for v in d["violations"] if v["check"] == "k_min"]
@@ -380,3 +384,55 @@ def test_rest_never_answers_500(tclient, center, radii, period, r, kmin):
         assert all((x is None) == ok for x, ok in zip(d["samples"]["reason"], d["samples"]["ok"],
                                                        strict=True))
         assert math.isfinite(d["r"])
+
+
+def test_the_plate_speed_and_acceleration_are_exact_and_agree_with_finite_differences():
+    """Formula paths carry their exact rates; a 1 kHz finite difference of the samples
+    agrees; the limits fail at the samples where the rate passes them."""
+    path = at.ellipse_path([0, 0], [30, 12], 4.0, sample_hz=1000)
+    v, a = path.rates()
+    q = np.stack([path.theta_rad, path.psi_rad], -1)
+    fd_v = np.gradient(q, path.t_s, axis=0)
+    fd_a = np.gradient(fd_v, path.t_s, axis=0)
+    assert np.abs(np.degrees(v - fd_v))[1:-1].max() < 1e-3
+    assert np.abs(np.degrees(a - fd_a))[2:-2].max() < 0.05
+    rep = at.validate_path(DESIGN, path)
+    sp = rep.check("speed")
+    assert sp.ok and sp.worst == pytest.approx(30 * 2 * math.pi / 4, rel=1e-9)  # a omega
+    assert rep.check("acceleration").ok
+    tight = at.validate_path(DESIGN, path, max_speed_dps=45.0)
+    bad = np.degrees(np.abs(v)).max(axis=1) > 45.0
+    assert not tight.valid and np.array_equal(tight.failing_indices, np.flatnonzero(bad))
+    assert tight.check("speed").first_index == int(np.flatnonzero(bad)[0])
+    assert "move the plate too fast: theta speed" in tight.violations[0].message
+    assert tight.reasons[int(np.flatnonzero(bad)[0])].startswith("speed: theta ")
+    # played twice as fast: twice the speed, four times the acceleration
+    fast = path.time_scaled(2.0)
+    v2, a2 = fast.rates()
+    assert np.allclose(fast.t_s, path.t_s / 2) and np.allclose(v2, 2 * v) and np.allclose(a2, 4 * a)
+    assert at.validate_path(DESIGN, fast).check("speed").worst == pytest.approx(2 * sp.worst)
+    # given samples: by finite differences
+    t = np.linspace(0, 4, 401)
+    s = at.samples_path(20 * np.sin(t), np.zeros_like(t), t)
+    vs, _ = s.rates()
+    assert np.degrees(vs[5:-5, 0]) == pytest.approx(20 * np.cos(t[5:-5]), abs=0.02)
+
+
+def test_a_too_fast_exercise_fails_speed_and_acceleration():
+    rep = at.validate_path(DESIGN, at.ellipse_path([0, 0], [30, 12], 0.5))
+    assert not rep.valid and rep.check("rom").ok and rep.check("ik").ok
+    assert not rep.check("speed").ok and not rep.check("acceleration").ok
+    line = at.validate_path(DESIGN, at.line_path([-30, 0], [30, 15], 1.0, sample_hz=400))
+    # min-jerk: peak 1.875 * 60 deg / 0.5 s = 225 deg/s for theta
+    assert line.check("speed").worst == pytest.approx(1.875 * 60 / 0.5, rel=1e-6)
+
+
+def test_rest_a_tiny_period_is_refused_for_speed(tclient):
+    body = {"trajectory": {**ELLIPSE, "period_s": 0.01, "cycles": 1000}}
+    d = tclient.post("/api/ankle/validate", json=body).json()
+    assert d["valid"] is False
+    failed = {c["name"] for c in d["checks"] if not c["ok"]}
+    assert {"speed", "acceleration"} <= failed
+    for field, value in (("max_speed_dps", 0), ("max_speed_dps", 2000), ("max_accel_dps2", -1)):
+        r = tclient.post("/api/ankle/validate", json={"trajectory": ELLIPSE, field: value})
+        assert r.status_code == 422 and r.json()["detail"][0]["field"] == field

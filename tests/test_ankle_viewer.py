@@ -20,7 +20,7 @@ from .conftest import serve_in_thread
 from .test_viewer import decode_frame
 
 ELLIPSE = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [30, 12], "period_s": 4}
-TOO_FAR = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [50, 12], "period_s": 4}  # theta 50 > 40
+TOO_FAR = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [50, 12], "period_s": 8}  # theta 50 > 40
 
 
 # -- the samples -----------------------------------------------------------------------------
@@ -63,10 +63,10 @@ def test_a_valid_exercise_plays_and_the_controls_drive_the_ankle_player(aclient)
     c = aclient
     t = c.post("/api/ankle/validate", json={"trajectory": ELLIPSE}).json()["samples"]["t_s"]
     d = t[-1] - t[0]  # the period and the ramps in and out
-    r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "speed": 2.0, "loop": True})
+    r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "speed": 1.2, "loop": True})
     assert r.status_code == 200, r.text
     st = r.json()
-    assert st["state"] == "playing" and st["speed"] == 2.0 and st["loop"] is True
+    assert st["state"] == "playing" and st["speed"] == 1.2 and st["loop"] is True
     assert st["duration_s"] == pytest.approx(d) and d > 4.0 and st["viewer"] is False
     # the leg's player is another player: untouched
     assert c.get("/api/playback").json()["state"] == "idle"
@@ -214,3 +214,27 @@ def test_playing_streams_the_platform_and_the_scene_shows_the_players_pose(ankle
             c.post("/api/ankle/playback/stop")
         # the leg's scene did not move
         assert app.state.player.state()["state"] == "idle"
+
+
+def test_the_ankle_speed_factor_is_validated_as_played(aclient):
+    """The ellipse (30, 12) deg at 4 s peaks at 47.1 deg/s and 74 deg/s^2: x1.2 plays
+    (56.5 deg/s), x2 (94 deg/s) is refused at the start and as a later change."""
+    c = aclient
+    r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "speed": 2.0})
+    assert r.status_code == 409
+    d = r.json()["detail"]
+    assert d["failed"] == ["speed"] and "at speed x2" in d["message"]
+    assert c.get("/api/ankle/playback").json()["state"] == "idle"
+    r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "loop": True})
+    assert r.status_code == 200
+    try:
+        r = c.post("/api/ankle/playback/speed", json={"speed": 2.0})
+        assert r.status_code == 409 and r.json()["detail"]["failed"] == ["speed"]
+        assert c.get("/api/ankle/playback").json()["speed"] == 1.0
+        r = c.post("/api/ankle/playback/speed", json={"speed": 1.2})
+        assert r.status_code == 200 and r.json()["speed"] == 1.2
+        # with the patient's own, higher limit x2 plays
+        r = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "speed": 2.0, "max_speed_dps": 100})
+        assert r.status_code == 200 and r.json()["speed"] == 2.0
+    finally:
+        c.post("/api/ankle/playback/stop")

@@ -240,3 +240,43 @@ def test_a_patient_is_created_a_plan_saved_played_and_recorded(page, artifacts):
     page.wait_for_selector("#plans-list li.warn")
     assert page.locator("#plans-list li.warn button:has-text('Play')").is_disabled()
     page.screenshot(path=str(artifacts / "page-records.png"), full_page=True)
+
+
+def test_the_longest_line_is_chosen_on_load_and_validates(page):
+    """Largest line right after the page opens: the longest line is selected (the answer
+    holds it twice, as two JSON objects) and validates."""
+    page.click("#mode-line")
+    info = page.inner_text("#line-info")
+    longest = page.evaluate("window.__rc.state.lines.longest")
+    assert not info.startswith("No line fits") and f"{longest['length_mm']:.1f} mm" in info
+    assert page.evaluate("window.__rc.state.lineIndex") == page.evaluate(
+        "(L => L.lines.findIndex(l => l.angle_deg === L.longest.angle_deg))(window.__rc.state.lines)")
+    page.fill("#time-value", "20")
+    page.click("#validate")
+    page.wait_for_selector("#checklist li")
+    assert "Safe to run" in page.inner_text("#verdict") or "✓" in page.inner_text("#verdict")
+
+
+def test_an_invalid_field_drops_the_verdict_and_nothing_plays(page):
+    """A verdict belongs to the leg it was computed for: once a field is invalid the
+    verdict goes, the drawing is greyed, and Validate and Play refuse."""
+    page.click("#mode-circle")
+    page.click("#use-largest")
+    page.fill("#time-value", "20")
+    page.click("#validate")
+    page.wait_for_selector("#checklist li")
+    assert page.inner_text("#verdict").strip()
+    set_field(page, "thigh_mm", 0)
+    page.wait_for_function("document.getElementById('err-thigh_mm').textContent !== ''")
+    assert page.inner_text("#verdict").strip() == ""
+    assert page.locator("#checklist li").count() == 0
+    assert "stale" in (page.get_attribute("#ws", "class") or "")
+    assert page.is_disabled("#save-plan")
+    state = page.evaluate("fetch('/api/playback').then(r => r.json()).then(j => j.state)")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('play-msg').textContent.includes('Fix the fields')")
+    assert page.evaluate("fetch('/api/playback').then(r => r.json()).then(j => j.state)") == state
+    page.click("#validate")
+    assert "Fix the fields" in page.inner_text("#status")
+    set_field(page, "thigh_mm", 420)
+    page.wait_for_function("!(document.getElementById('ws').getAttribute('class') || '').includes('stale')")

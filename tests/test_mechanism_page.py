@@ -374,6 +374,29 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
     assert 0 < frame < samples - 1 and pg.input_value("#seek") == str(frame)
     pg.fill("#el-period", "4")
 
+    # too fast: a 1 s period needs 94 deg/s of theta, above the 60 deg/s default
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#el-period", "1")
+    pg.wait_for_function(f"window.__ankle.state.validations > {n} && "
+                         "document.getElementById('verdict').textContent.includes('Not valid')")
+    assert pg.get_attribute("#check-speed", "class") == "bad"
+    assert pg.get_attribute("#check-rom", "class") == "ok"
+    assert "move the plate too fast" in pg.inner_text("#violations")
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#max_speed_dps", "200")
+    pg.fill("#max_accel_dps2", "2000")
+    pg.wait_for_function(f"window.__ankle.state.validations > {n} && "
+                         "document.getElementById('verdict').textContent.startsWith('✓ Valid')")
+    # an invalid input drops the verdict (it was of the last valid inputs)
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#rom-theta_min_deg", "50")
+    pg.wait_for_function("document.getElementById('err-rom-theta_min_deg').textContent !== ''")
+    assert pg.inner_text("#verdict").strip() == ""
+    pg.fill("#rom-theta_min_deg", "-40")
+    pg.fill("#max_speed_dps", "60")
+    pg.fill("#max_accel_dps2", "300")
+    pg.fill("#el-period", "4")
+
     # beyond the ROM
     n = pg.evaluate("window.__ankle.state.validations")
     pg.fill("#el-at", "45")

@@ -107,6 +107,12 @@ class AnkleValidateRequest(In):
                             "P joint in units of a1; default the middle of eq. 9's range")
     trajectory: AnkleTrajectoryIn
     k_min: float = Field(at.DEFAULT_K_MIN, ge=0, le=1, description="lowest allowed k")
+    max_speed_dps: float = Field(at.DEFAULT_MAX_SPEED_DPS, gt=0, le=1000,
+                                 description="fastest allowed plate rotation, each of theta and "
+                                 "psi (deg/s; the default is an assumed console default)")
+    max_accel_dps2: float = Field(at.DEFAULT_MAX_ACCEL_DPS2, gt=0, le=100000,
+                                  description="largest allowed plate angular acceleration, each "
+                                  "of theta and psi (deg/s^2; an assumed console default)")
     rom: AnkleRomIn | None = None
     sample_hz: float = Field(at.DEFAULT_SAMPLE_HZ, ge=1, le=1000)
     include_geometry: bool = Field(False, description="joint centres for drawing the "
@@ -170,15 +176,28 @@ def _deg_or_null(a: np.ndarray) -> np.ndarray:
     return np.degrees(a)  # NaN -> null in FastJSON
 
 
-@router.post("/validate", response_model=AnkleValidateOut)
-def create_ankle_validation(req: AnkleValidateRequest):
-    """Check an ankle exercise at every sample: inside the patient's ROM, reachable by the
-    inverse kinematics (eq. 1-8) at the lift r, and k (eq. 21-22) never below ``k_min``.
-    Each failing sample has a ``reason``; ``violations`` group them into stretches."""
+def validate_request(req: AnkleValidateRequest, speed: float = 1.0):
+    """``(design, path, report)`` of a request; ``speed`` checks the path played that many
+    times faster (the playback speed factor)."""
     design = ankle.make_design(req.lambdas)
     rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
     path = build_path(req)
-    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom)
+    if speed != 1.0:
+        path = path.time_scaled(speed)
+    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
+                           max_speed_dps=req.max_speed_dps, max_accel_dps2=req.max_accel_dps2)
+    return design, path, rep
+
+
+@router.post("/validate", response_model=AnkleValidateOut)
+def create_ankle_validation(req: AnkleValidateRequest):
+    """Check an ankle exercise at every sample: inside the patient's ROM, reachable by the
+    inverse kinematics (eq. 1-8) at the lift r, k (eq. 21-22) never below ``k_min``, and
+    the plate's angular speed and acceleration within ``max_speed_dps`` and
+    ``max_accel_dps2``.  Each failing sample has a ``reason``; ``violations`` group them
+    into stretches."""
+    design, path, rep = validate_request(req)
+    rom = rep.rom
     j = rep.joints
     samples = {
         "t_s": path.t_s, "theta_deg": np.degrees(path.theta_rad), "psi_deg": np.degrees(path.psi_rad),

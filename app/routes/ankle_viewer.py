@@ -22,13 +22,12 @@ from fastapi import APIRouter, FastAPI, Request
 from pydantic import Field
 
 from robot import ankle_trainer as at
-from robot.design import ankle
 
 from ..ankle_scene import AnkleScene
 from ..errors import PLAYBACK_REFUSED
 from ..playback import MAX_SPEED, AnkleSamples, Player
 from ..responses import FastJSON
-from .ankle_trainer import AnkleValidateRequest, build_path
+from .ankle_trainer import AnkleValidateRequest, validate_request
 from .viewer import PlaybackStateOut, add_playback_controls, add_viewer_proxy, install_lifecycle
 
 __all__ = ["router", "install_ankle_viewer", "AnklePlaybackRequest"]
@@ -74,24 +73,34 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
     """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
     (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
     checks and the violations (422 for malformed input)."""
-    design = ankle.make_design(req.lambdas)
-    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
-    path = build_path(req)
-    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom)
+    design, path, rep = validate_request(req, speed=req.speed)
     if not rep.valid:
-        failed = [c.name for c in rep.checks if not c.ok]
-        return FastJSON({"detail": {
-            "message": "not played: the exercise fails " + ", ".join(failed),
-            "failed": failed, "checks": [c.to_dict() for c in rep.checks],
-            "violations": [v.to_dict() for v in rep.violations[:20]]}}, status_code=409)
-    samples = AnkleSamples(path.t_s, path.psi_rad, path.theta_rad)
+        return _refused(rep, req.speed)
+    # the player runs the path's own time at ``speed``: undo the check's time scaling
+    samples = AnkleSamples(path.t_s * req.speed, path.psi_rad, path.theta_rad)
     scene: AnkleScene | None = _scene(request)
     if scene is not None:
         scene.set_design(design, rep.r)
         scene.set_path(np.asarray(path.psi_rad), np.asarray(path.theta_rad))
         scene.start()
     st = request.app.state.ankle_player.play(samples, speed=req.speed, loop=req.loop)
+    request.app.state.ankle_player_speed_check = lambda speed: _failed_at(req, speed)
     return FastJSON({**st, "viewer": scene is not None})
+
+
+def _refused(rep: at.AnkleReport, speed: float) -> FastJSON:
+    failed = [c.name for c in rep.checks if not c.ok]
+    at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
+    return FastJSON({"detail": {
+        "message": f"not played: the exercise fails {', '.join(failed)}{at_speed}",
+        "failed": failed, "checks": [c.to_dict() for c in rep.checks],
+        "violations": [v.to_dict() for v in rep.violations[:20]]}}, status_code=409)
+
+
+def _failed_at(req: AnklePlaybackRequest, speed: float) -> FastJSON | None:
+    """The 409 of the playing exercise at another speed factor, or None if it passes."""
+    _, _, rep = validate_request(req, speed=speed)
+    return None if rep.valid else _refused(rep, speed)
 
 
 add_playback_controls(router, "/api/ankle/playback", "ankle_player", "ankle_scene", "ankle trainer",

@@ -14,7 +14,7 @@ from ..errors import PLAYBACK_REFUSED
 from ..responses import FastJSON
 from ..store_schemas import PlanIn, PlanOut
 from .patients import _NOT_FOUND, PatientId, StoreDep, plan_payload, profile_leg, save_plan
-from .validation import limits_of, report_payload, trajectory_of
+from .validation import limits_of, refusal, report_payload, trajectory_of
 from .viewer import start_playback
 
 router = APIRouter(tags=["patients"])
@@ -82,13 +82,21 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     from ..schemas import LimitsIn
 
     limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
-    rep = validate(leg, traj.sample(100.0), limits_of(leg, limits))
-    if not rep.valid:  # device files can change too
-        return FastJSON({"detail": {"message": "not played: the plan now fails "
-                                    + ", ".join(rep.failed), "failed": rep.failed}}, status_code=409)
-    state = start_playback(request.app.state, {"t_s": rep.t_s, "hip_rad": rep.hip_rad,
+    lim = limits_of(leg, limits)
+
+    def at_speed(factor: float):
+        """None if the plan passes played at ``factor``, else the 409 (device files and
+        the speed factor can change what passes)."""
+        rep = validate(leg, traj.sample(100.0).time_scaled(factor), lim)
+        return rep, (None if rep.valid else refusal(rep, traj.total_duration_s, factor, "the plan"))
+
+    rep, refused = at_speed(speed)
+    if refused is not None:
+        return refused
+    state = start_playback(request.app.state, {"t_s": rep.t_s * speed, "hip_rad": rep.hip_rad,
                                                "knee_rad": rep.knee_rad, "points_m": rep.p_m},
-                           speed=speed, loop=loop, leg=leg, device=leg.device)
+                           speed=speed, loop=loop, leg=leg, device=leg.device,
+                           check_speed=lambda factor: at_speed(factor)[1])
     record_session_start(request.app, plan_id)
     return FastJSON(state)
 

@@ -72,11 +72,24 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
     }
 
 
-def run_validation(req: ValidateRequest) -> tuple[Leg, Trajectory, Report]:
+def run_validation(req: ValidateRequest, speed: float = 1.0) -> tuple[Leg, Trajectory, Report]:
+    """Validate a request's trajectory; ``speed`` checks it played that many times faster
+    (a playback speed factor: joint speeds x speed, accelerations x speed^2; the report's
+    times are then the played ones, ``t / speed``)."""
     leg = to_leg(req.leg, req.device)
     traj = trajectory_of(req.trajectory)
     lim = limits_of(leg, req.limits)
-    return leg, traj, validate(leg, traj.sample(req.sample_hz), lim)
+    return leg, traj, validate(leg, traj.sample(req.sample_hz).time_scaled(speed), lim)
+
+
+def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the trajectory") -> FastJSON:
+    """The 409 of a playback that does not pass: the failed checks and the violations."""
+    payload = report_payload(rep, duration_s, include_samples=False)
+    at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
+    return FastJSON({"detail": {
+        "message": f"not played: {what} fails {', '.join(rep.failed)}{at_speed}",
+        "failed": rep.failed, "checks": payload["checks"],
+        "violations": payload["violations"][:20]}}, status_code=409)
 
 
 @router.post("/validate", response_model=ValidationOut)

@@ -36,7 +36,7 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 
 from robot.errors import InputError
 
-from ..errors import STATE_CONFLICT
+from ..errors import PLAYBACK_REFUSED, STATE_CONFLICT
 from ..playback import MAX_SPEED, JointSamples, PlaybackStateError, Player
 from ..responses import FastJSON
 from ..scene import OrthosisScene
@@ -119,7 +119,8 @@ def install_lifecycle(app: FastAPI, player: Player, scene: Any) -> None:
 
 
 def start_playback(app_state: Any, samples: Any, speed: float = 1.0, loop: bool = False, *,
-                   leg: Any = None, device: Any = None, points_m: Any = None) -> dict:
+                   leg: Any = None, device: Any = None, points_m: Any = None,
+                   check_speed: Any = None) -> dict:
     """Show and play already-validated samples; returns the player state.
 
     Args:
@@ -131,6 +132,9 @@ def start_playback(app_state: Any, samples: Any, speed: float = 1.0, loop: bool 
         leg, device: when given, the scene shows this leg on this device first.
         points_m: the trajectory ``(N, 2)`` to draw (default: the samples' points, or
             the forward kinematics of their angles when ``leg`` is given).
+        check_speed: ``speed -> None`` if the trajectory passes validation played at that
+            speed factor, else the 409 response to give; ``POST /api/playback/speed``
+            asks it before changing the speed (None: any speed in range is accepted).
 
     Raises:
         ValueError: malformed samples or speed (the caller has validated the plan; this
@@ -138,6 +142,7 @@ def start_playback(app_state: Any, samples: Any, speed: float = 1.0, loop: bool 
     """
     js = JointSamples.coerce(samples)
     player: Player = app_state.player
+    app_state.player_speed_check = check_speed
     scene: OrthosisScene | None = getattr(app_state, "scene", None)
     if scene is not None:
         if leg is not None:
@@ -337,7 +342,16 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
             raise InputError("t_s", body.t_s, f"0..{player.state()['duration_s']:g} s") from None
 
     def speed(body: SpeedIn, request: Request):
-        return state(request, player_of(request).set_speed(body.speed))
+        """Change the speed factor.  When the playing trajectory was validated, it is
+        validated again as played at the new speed: 409 with the failed checks if it does
+        not pass (the speed stays as it was)."""
+        player = player_of(request)
+        check = getattr(request.app.state, f"{player_attr}_speed_check", None)
+        if check is not None and player.state()["state"] != "idle" and body.speed != player.state()["speed"]:
+            refused = check(body.speed)
+            if refused is not None:
+                return refused
+        return state(request, player.set_speed(body.speed))
 
     def stop(request: Request):
         return state(request, player_of(request).stop())
@@ -347,7 +361,7 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
     target.add_api_route(prefix, read, methods=["GET"], response_model=PlaybackStateOut, tags=tags,
                          name=f"read_{suffix}", summary=f"Read the {what}")
     for name, fn, extra in (("pause", pause, STATE_CONFLICT), ("resume", resume, STATE_CONFLICT),
-                            ("seek", seek, STATE_CONFLICT), ("speed", speed, None),
+                            ("seek", seek, STATE_CONFLICT), ("speed", speed, PLAYBACK_REFUSED),
                             ("stop", stop, None)):
         target.add_api_route(f"{prefix}/{name}", fn, methods=["POST"], response_model=PlaybackStateOut,
                              tags=tags, responses=extra, name=f"{name}_{suffix}",

@@ -124,6 +124,16 @@ class Samples:
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
 
+    def time_scaled(self, speed: float) -> Samples:
+        """The same motion played ``speed`` times faster: times / speed, velocities *
+        speed, accelerations * speed^2 (what a playback speed factor does to the leg)."""
+        s = float(speed)
+        if not (math.isfinite(s) and s > 0):
+            raise ValueError(f"speed must be a positive number, got {speed!r}")
+        if s == 1.0:
+            return self
+        return Samples(self.t_s / s, self.p_m, self.v_m_s * s, self.a_m_s2 * (s * s))
+
     @property
     def points_mm(self) -> np.ndarray:
         return to_points_mm(self.p_m)
