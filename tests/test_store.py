@@ -565,3 +565,48 @@ def test_the_migrations_ship_inside_the_package_and_run_from_the_alembic_command
     sql = subprocess.run(cmd + ["upgrade", "head", "--sql"], env=env, cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout
     assert "CREATE TABLE patients" in sql
+
+
+def test_a_playback_is_recorded_under_a_plan_only_when_it_is_that_plan(api):
+    """POST /api/playback with plan_id records a session of that plan: it must be the
+    plan's trajectory on its patient's stored leg, current and valid; anything else is a
+    409 (404 for an unknown plan) and records nothing."""
+    p = new_patient(api, "PB-1")
+    c = api.post("/api/plans/circles", json={"leg": ORTHOSIS_LEG}).json()["largest"]
+    traj = {"kind": "circle", "center_mm": c["center_mm"], "radius_mm": c["radius_mm"] - 10,
+            "period_s": 20.0}
+    plan = api.post(f"/api/patients/{p['id']}/plans", json={"name": "circle", "trajectory": traj})
+    assert plan.status_code == 201 and plan.json()["valid"] is True, plan.text
+    pid = plan.json()["id"]
+    body = {"leg": ORTHOSIS_LEG, "trajectory": traj, "patient_id": p["id"], "plan_id": pid}
+
+    def sessions() -> int:
+        return len(api.get("/api/sessions", params={"patient_id": p["id"]}).json())
+
+    try:
+        for change, needle in (({"trajectory": {**traj, "radius_mm": traj["radius_mm"] - 5}}, "trajectory"),
+                               ({"leg": {**ORTHOSIS_LEG, "thigh_mm": ORTHOSIS_LEG["thigh_mm"] + 10}}, "leg"),
+                               ({"limits": {"margin_deg": 1}}, "limits")):
+            r = api.post("/api/playback", json={**body, **change})
+            assert r.status_code == 409, (change, r.text)
+            assert needle in r.json()["detail"]["message"]
+        assert api.post("/api/playback", json={**body, "plan_id": 10**6}).status_code == 404
+        assert sessions() == 0
+        r = api.post("/api/playback", json=body)
+        assert r.status_code == 200, r.text
+        api.post("/api/playback/stop")
+        assert sessions() == 1
+        # the query names: patient and patient_id filter alike; two different ones are a 422
+        assert api.get("/api/sessions", params={"patient": p["id"]}).json() == \
+            api.get("/api/sessions", params={"patient_id": p["id"]}).json()
+        r = api.get("/api/sessions", params={"patient": p["id"], "patient_id": p["id"] + 1})
+        assert r.status_code == 422 and r.json()["detail"][0]["field"] == "patient_id"
+        assert api.get("/api/sessions.csv", params={"patient_id": p["id"]}).text.count("\n") == 2
+        # a changed profile makes the plan stale: not played as that plan
+        upd = api.put(f"/api/patients/{p['id']}",
+                      json={"code": "PB-1", "leg": {**ORTHOSIS_LEG, "hip_max_deg": 60}})
+        assert upd.status_code == 200
+        r = api.post("/api/playback", json=body)
+        assert r.status_code == 409 and r.json()["detail"]["stale"] is True
+    finally:
+        api.post("/api/playback/stop")

@@ -21,7 +21,7 @@ from fastapi import APIRouter, Depends, FastAPI, Path, Query, Request, Response
 from sqlalchemy.exc import OperationalError
 
 from robot import Leg
-from robot.errors import UnknownDeviceError
+from robot.errors import InputError, UnknownDeviceError
 
 from ..deps import to_leg
 from ..responses import FastJSON
@@ -218,18 +218,29 @@ def import_patient(doc: PatientExportIn, store: StoreDep,
 
 @router.get("/api/sessions", response_model=list[SessionOut], operation_id="list_sessions",
             responses=_NOT_FOUND)
-def list_sessions(store: StoreDep, patient: PatientFilter = None, limit: Limit = 1000,
-                  offset: Offset = 0):
-    """Each playback of a plan: plan, start, end, cycles completed, stopped early or not."""
-    return FastJSON([s.to_dict() for s in store.list_sessions(patient, limit=limit, offset=offset)])
+def list_sessions(store: StoreDep, patient: PatientFilter = None, patient_id: PatientFilter = None,
+                  limit: Limit = 1000, offset: Offset = 0):
+    """Each playback of a plan: plan, start, end, cycles completed, stopped early or not.
+    ``patient`` (or ``patient_id``, the name the bodies use) keeps one patient's."""
+    who = _one_patient(patient, patient_id)
+    return FastJSON([s.to_dict() for s in store.list_sessions(who, limit=limit, offset=offset)])
+
+
+def _one_patient(patient: int | None, patient_id: int | None) -> int | None:
+    if patient is not None and patient_id is not None and patient != patient_id:
+        raise InputError("patient_id", patient_id, f"the same as patient = {patient}, or left out",
+                         "patient and patient_id name two patients")
+    return patient if patient is not None else patient_id
 
 
 @router.get("/api/sessions.csv", response_class=Response, operation_id="sessions_csv",
             responses=_NOT_FOUND | {
     200: {"content": {"text/csv": {"schema": {"type": "string"}}},
           "description": "one row per session, with a header row"}})
-def sessions_csv(store: StoreDep, patient: PatientFilter = None):
-    """The session history as CSV (UTC times, ISO 8601)."""
+def sessions_csv(store: StoreDep, patient: PatientFilter = None, patient_id: PatientFilter = None):
+    """The session history as CSV (UTC times, ISO 8601); ``patient`` or ``patient_id``
+    keeps one patient's."""
+    patient = _one_patient(patient, patient_id)
     name = "sessions.csv" if patient is None else f"sessions-patient-{patient}.csv"
     return Response(store.sessions_csv(patient), media_type="text/csv; charset=utf-8",
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
