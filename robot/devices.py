@@ -139,7 +139,9 @@ class Device:
 
 
 def _deg_limit(limit: Limit) -> dict[str, Any]:
-    return Limit(math.degrees(limit.value), limit.assumed, limit.basis).to_dict()
+    """In degrees as the file gives it: 12 significant digits drop the round trip's
+    noise (60 deg/s, not 59.99999999999999)."""
+    return Limit(float(f"{math.degrees(limit.value):.12g}"), limit.assumed, limit.basis).to_dict()
 
 
 def _plain(obj: Any) -> Any:

@@ -229,3 +229,17 @@ def test_a_malformed_user_device_file_is_skipped_and_reported(tmp_path):
             assert r.status_code == 200, r.text
     finally:
         reload_devices()
+
+
+def test_device_limits_come_back_as_the_files_give_them(client):
+    """Degrees survive the trip through radians: 60 deg/s, not 59.99999999999999."""
+    import json as _json
+
+    from robot.devices import PRESET_DIR
+
+    for dev in client.get("/api/devices").json():
+        raw = _json.loads((PRESET_DIR / f"{dev['id']}.json").read_text(encoding="utf-8"))
+        for joint, spec in raw["joints"].items():
+            for key in ("max_speed_dps", "max_accel_dps2"):
+                want = spec[key]["value"] if isinstance(spec[key], dict) else spec[key]
+                assert dev["joints"][joint][key]["value"] == want, (dev["id"], joint, key)

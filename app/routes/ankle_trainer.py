@@ -70,7 +70,7 @@ class AnkleLineIn(In):
 
 class AnkleFreeformIn(In):
     kind: Literal["freeform"]
-    waypoints_deg: list[PairDeg] = Field(min_length=2, max_length=2000)
+    waypoints_deg: list[PairDeg] = Field(min_length=2, max_length=10_000)
     duration_s: Seconds
     closed: bool = False
     cycles: Cycles = 1

@@ -38,6 +38,8 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
     for v in rep.violations:
         d = v.to_dict()
         d["value"] = _r(v.value)
+        if "limit" in d:
+            d["limit"] = _r(d["limit"])
         violations.append(d)
     samples = None
     if include_samples:

@@ -81,7 +81,7 @@ MAX_SAMPLES = 2_000_000
 #: Highest sampling rate accepted.
 MAX_SAMPLE_HZ = 10_000.0
 #: Most waypoints a drawn curve may have.
-MAX_WAYPOINTS = 100_000
+MAX_WAYPOINTS = 10_000
 #: Largest |x| or |y| of any point, metres (10 m: far beyond any leg, far from overflow).
 MAX_COORD_M = 10.0
 #: Shortest chord between consecutive waypoints, metres (1 um); shorter is a duplicate.

@@ -25,6 +25,11 @@ __all__ = ["Line", "LinePlan", "plan_lines", "ray_exit_m"]
 _SPAN_TOL = 1e-9  # rad
 
 
+def _deg(rad: float) -> float:
+    """Degrees as the user typed them (12 significant digits: no round-trip noise)."""
+    return float(f"{math.degrees(rad):.12g}")
+
+
 @dataclass(frozen=True)
 class Line:
     angle_rad: float
@@ -123,16 +128,16 @@ def plan_lines(ws: Workspace, *, angle_min_rad: float = math.radians(-60),
         InputError: min above max, a non-positive step, or more than ``max_lines`` angles.
     """
     if not angle_min_rad <= angle_max_rad:
-        raise InputError("angle_min_deg", math.degrees(angle_min_rad),
+        raise InputError("angle_min_deg", _deg(angle_min_rad),
                          f"<= angle_max_deg = {math.degrees(angle_max_rad):g}",
                          "angle_min_deg must not exceed angle_max_deg")
     if not angle_step_rad > 0:
-        raise InputError("angle_step_deg", math.degrees(angle_step_rad), "> 0 deg")
+        raise InputError("angle_step_deg", _deg(angle_step_rad), "> 0 deg")
     if min_length_m < 0:
         raise InputError("min_length_mm", min_length_m * 1e3, ">= 0 mm")
     n = int(math.floor((angle_max_rad - angle_min_rad) / angle_step_rad + 1e-9)) + 1
     if n > max_lines:
-        raise InputError("angle_step_deg", math.degrees(angle_step_rad),
+        raise InputError("angle_step_deg", _deg(angle_step_rad),
                          f">= {math.degrees(angle_max_rad - angle_min_rad) / max_lines:.3g} deg",
                          f"the angles would make {n} lines (at most {max_lines})")
     angles = angle_min_rad + angle_step_rad * np.arange(n)
