@@ -226,7 +226,7 @@ class Violation:
     end_s: float
     start_index: int
     end_index: int
-    value: float
+    value: float | None  # None: it could not be computed there (the leg cannot reach)
     limit: float
     unit: str
     joint: str | None
@@ -289,7 +289,8 @@ def _stretches(check: str, mask: np.ndarray, score: np.ndarray, t: np.ndarray,
         i = a + int(np.argmax(score[a:b]))
         value, limit, message = describe(i)
         out.append(Violation(check, float(t[i]), i, float(t[a]), float(t[b - 1]), a, b - 1,
-                             float(value), float(limit), unit, joint, message))
+                             None if value is None else float(value), float(limit), unit, joint,
+                             message))
     return out
 
 
@@ -449,20 +450,29 @@ def validate(leg: Leg, samples: Samples, limits: Limits | None = None, *,
         best = (-1.0, None, 0.0, 0.0)  # ratio, joint, value, limit
         first = None
         vs: list[Violation] = []
+        unchecked = 0
         for j in joints:
             a = np.abs(values[j])
             L = limits_by_joint[j]
-            mask = ~(a <= L * (1 + _REL))  # NaN (no finite rate) counts as a violation
+            # NaN: no finite value (the leg cannot reach the point): it cannot be verified,
+            # so it fails, and the message says why rather than quoting a number
+            unknown = np.isnan(a)
+            mask = ~(a <= L * (1 + _REL))
             mask_all |= mask
-            peak = float(a.max())
-            if math.isnan(peak):
-                peak = math.inf
-                a = np.where(np.isnan(a), np.inf, a)
-            ratio = peak / L if L > 0 else math.inf
-            if ratio > best[0]:
+            unchecked = max(unchecked, int(unknown.sum()))
+            known = a[~unknown]
+            peak = float(known.max()) if known.size else math.nan
+            if unknown.any():
+                a = np.where(unknown, np.inf, a)  # the stretch's worst sample: an unknown one
+            ratio = peak / L if L > 0 and math.isfinite(peak) else -1.0
+            if ratio > best[0] or best[1] is None:
                 best = (ratio, j, peak, L)
 
-            def describe(i, j=j, a=a, L=L):
+            def describe(i, j=j, a=a, L=L, unknown=unknown):
+                if unknown[i]:
+                    return (None, to_unit(L),
+                            f"{j} {name.removeprefix('joint_')} cannot be checked at {_fmt_t(t[i])}: "
+                            "the leg cannot reach the point there (see the workspace check)")
                 return (to_unit(a[i]), to_unit(L),
                         f"{j} {verb} {to_unit(a[i]):.1f} {unit} at {_fmt_t(t[i])}; the limit is "
                         f"{to_unit(L):g} {unit}")
@@ -475,12 +485,19 @@ def validate(leg: Leg, samples: Samples, limits: Limits | None = None, *,
         violations += vs
         _, j, peak, L = best
         is_assumed = any(lim.assumed.get(f"{jj}_{assumed_key}", False) for jj in joints)
-        summary = (f"{j} peaks at {to_unit(peak):.1f} {unit} of {to_unit(L):g} {unit}"
-                   if not vs else vs[0].message)
+        known_bad = [v for v in vs if v.value is not None]
+        if not vs:
+            summary = f"{j} peaks at {to_unit(peak):.1f} {unit} of {to_unit(L):g} {unit}"
+        elif known_bad:
+            summary = known_bad[0].message
+        else:
+            summary = (f"cannot be checked at {unchecked} sample(s) the leg cannot reach (see the "
+                       "workspace check)" + (f"; elsewhere {j} peaks at {to_unit(peak):.1f} {unit} of "
+                                             f"{to_unit(L):g} {unit}" if math.isfinite(peak) else ""))
         if is_assumed:
             summary += " (device limit assumed, not published)"
-        checks.append(Check(name, not vs, "error", to_unit(peak), to_unit(L), unit, first, j,
-                            summary, is_assumed))
+        checks.append(Check(name, not vs, "error", to_unit(peak) if math.isfinite(peak) else None,
+                            to_unit(L), unit, first, j, summary, is_assumed))
 
     joint_check("joint_speed", rates, lim.max_speed_rad_s, "deg/s", math.degrees, "turns at",
                 "max_speed_dps")

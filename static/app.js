@@ -184,7 +184,7 @@ function updateLineInfo() {
 // ---------------------------------------------------------------- the trajectory
 function timeValue() { return Number($("time-value").value); }
 function currentTrajectory() {
-  const T = timeValue(), cycles = Math.max(1, Math.round(Number($("cycles").value) || 1));
+  const T = timeValue(), cycles = readCycles();
   if (S.mode === "circle") {
     const c = currentDomainCircles()[S.radiusIndex];
     return c ? { kind: "circle", center_mm: c.center_mm, radius_mm: c.radius_mm, period_s: T, cycles } : null;
@@ -522,7 +522,20 @@ function renderChecklist(v) {
     : `✗ Not safe: ${failed.map((c) => CHECK_LABELS[c.name] || c.name).join(", ")}. ${v.violations[0] ? v.violations[0].message : ""}`;
 }
 
+// cycles as typed: a whole number 1..1000, never rounded or clamped behind the user's back
+function readCycles() {
+  const raw = $("cycles").value.trim(), n = Number(raw);
+  return raw !== "" && Number.isInteger(n) && n >= 1 && n <= 1000 ? n : NaN;
+}
+function cyclesOk() {
+  const ok = Number.isFinite(readCycles());
+  $("err-cycles").textContent = ok ? "" : "a whole number of cycles, 1…1000";
+  $("cycles").setAttribute("aria-invalid", ok ? "false" : "true");
+  return ok;
+}
+
 async function validateNow() {
+  if (!cyclesOk()) { status("Fix the number of cycles first.", "bad"); return null; }
   if (S.formInvalid) { status("Fix the fields marked ✗ first: nothing is validated for a leg the form does not hold.", "bad"); return null; }
   const t = currentTrajectory();
   if (!t) { status("Choose or draw a trajectory first.", "bad"); return null; }
@@ -544,6 +557,8 @@ async function validateNow() {
 }
 
 async function fastestSafe() {
+  if (!cyclesOk()) { status("Fix the number of cycles first.", "bad"); return; }
+  if (S.formInvalid) { status("Fix the fields marked ✗ first.", "bad"); return; }
   const t = currentTrajectory();
   if (!t) { status("Choose or draw a trajectory first.", "bad"); return; }
   status("Searching the fastest safe timing…");
@@ -624,6 +639,7 @@ function exportJson() {
 
 // ---------------------------------------------------------------- playback
 async function play() {
+  if (!cyclesOk()) { $("play-msg").textContent = "✗ Fix the number of cycles first."; return; }
   if (S.formInvalid) { $("play-msg").textContent = "✗ Fix the fields marked ✗ first: nothing plays for a leg the form does not hold."; return; }
   const t = currentTrajectory();
   if (!t) { $("play-msg").textContent = "✗ Choose or draw a trajectory first."; return; }
@@ -697,7 +713,7 @@ async function init() {
   });
   document.addEventListener("keydown", (e) => { if ((e.ctrlKey || e.metaKey) && e.key === "z" && S.mode === "draw") { undoDraw(); e.preventDefault(); } });
   $("time-value").addEventListener("input", () => { invalidate(); drawAll(); });
-  $("cycles").addEventListener("input", () => { invalidate(); });
+  $("cycles").addEventListener("input", () => { invalidate(); cyclesOk(); });
   $("validate").addEventListener("click", validateNow);
   $("fastest").addEventListener("click", fastestSafe);
   $("export-csv").addEventListener("click", exportCsv);

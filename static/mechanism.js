@@ -83,7 +83,18 @@ function kneeLimits() {
   const k = escmOf(S.device, "knee") || {};
   return { d2: [k.d2_min_mm ?? 15, k.d2_max_mm ?? 80], screw: [k.screw_min_mm ?? 60, k.screw_max_mm ?? 230] };
 }
-function force() { const f = Number($("force_n").value); return isFinite(f) && f > 0 ? f : 1000; }
+// the screw force as typed: a number 1..100000 N, or NaN (never a silent default)
+function force() {
+  const raw = $("force_n").value.trim(), f = Number(raw);
+  return raw !== "" && isFinite(f) && f >= 1 && f <= 100000 ? f : NaN;
+}
+const PLOTS = { hip: ["plot-hip-torque"], knee: ["plot-knee-torque", "plot-knee-d2", "plot-knee-screw"] };
+// what is shown no longer matches the inputs: say so, grey the plots
+function markStale(joint, msg) {
+  $(`${joint}-summary`).textContent = "✗ " + msg + " (the plots show the last valid design, greyed)";
+  for (const id of PLOTS[joint]) $(id).classList.add("stale");
+  S[joint] = null;
+}
 
 // ---------------------------------------------------------------- characteristics
 async function hipChar(d) {
@@ -105,15 +116,21 @@ async function refresh(which) {
   await Promise.all(joints.map(async (joint) => {
     clearErrors(joint);
     const d = readDesign(joint);
-    if (!d) return;
+    if (!d) { markStale(joint, "enter every value of the design"); return; }
+    if (!Number.isFinite(force())) {
+      $("err-force_n").textContent = "a force of 1…100000 N";
+      markStale(joint, "enter the screw force (1…100000 N)"); return;
+    }
+    $("err-force_n").textContent = "";
     try {
       const f = joint === "hip" ? hipChar : kneeChar;
       const [cur, un] = await Promise.all([f(d), S.unopt[joint] && S.unopt[joint].force === force()
         && S.unopt[joint].dev === (S.device && S.device.id) ? S.unopt[joint].data : f(UNOPT[joint])]);
       S.unopt[joint] = { data: un, force: force(), dev: S.device && S.device.id };
       S[joint] = cur;
+      for (const id of PLOTS[joint]) $(id).classList.remove("stale");
       joint === "hip" ? drawHip(cur, un) : drawKnee(cur, un);
-    } catch (e) { fieldErrors(joint, e); }
+    } catch (e) { fieldErrors(joint, e); markStale(joint, e.message || String(e)); }
   }));
   S.refreshes += 1;
   window.__mech.ready = true;

@@ -348,3 +348,25 @@ def test_bad_trajectories_get_422_naming_the_field(client, traj, field):
     assert r.status_code == 422, r.text
     fields = [d["field"] for d in r.json()["detail"]]
     assert any(f.startswith(field) for f in fields), fields
+
+
+def test_where_the_leg_cannot_reach_speeds_and_torques_fail_as_unchecked_not_as_numbers():
+    """A circle partly out of reach: speed, acceleration and torque cannot be computed
+    there.  They fail (nothing unverified passes), and they say why, with no number."""
+    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    big = plan_circles(Workspace(leg)).largest
+    rep = validate(leg, CircleTrajectory(big.center_m, big.radius_m + 0.03, 20.0).sample())
+    assert not rep.check("workspace").ok
+    unreachable = ~np.isfinite(rep.hip_rad)
+    assert unreachable.any() and not unreachable.all()
+    for name in ("joint_speed", "joint_acceleration", "joint_torque"):
+        c = rep.check(name)
+        assert not c.ok and "cannot be checked" in c.summary, (name, c.summary)
+        vs = [v for v in rep.violations if v.check == name]
+        assert vs and all("inf" not in v.message for v in vs)
+        unchecked = [v for v in vs if v.value is None]
+        assert unchecked and all("cannot be checked" in v.message for v in unchecked)
+        assert all(unreachable[v.index] for v in unchecked)
+    # the peak is that of the reachable samples: a number, not infinity
+    sp = rep.check("joint_speed")
+    assert sp.worst is not None and math.isfinite(sp.worst)
