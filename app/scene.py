@@ -95,6 +95,19 @@ LEGEND_MD = """
 - **blue line**: workspace outline; **orange line**: trajectory; **red ball**: current target
 """
 
+LEGEND_MOTORS_MD = """
+- **grey links**: hip links (base), thigh and crus links, foot plate; this device drives
+  its hip and knee with motors at the joints (no lead screws)
+- **translucent**: the patient's trunk, thigh, shank and foot
+- **blue line**: workspace outline; **orange line**: trajectory; **red ball**: current target
+"""
+
+
+def legend_md(device: Device | None) -> str:
+    """The legend for ``device``: lead screws only where it has them."""
+    return LEGEND_MD if device is None or device.actuator_kind == "escm" else LEGEND_MOTORS_MD
+
+
 _SQ = math.sqrt(0.5)
 _AXIS_Y = (_SQ, -_SQ, 0.0, 0.0)   # cylinder z -> world y (rotation about x by -90 deg)
 
@@ -513,6 +526,7 @@ class OrthosisScene(ViserScene):
         self._rigs: dict[str, LegRig] = {}
         self._static: list = []
         self._gui_both = None
+        self._gui_legend = None
         self.poses_sent = 0
 
     # -- lifecycle (ViserScene) ------------------------------------------------------------
@@ -527,6 +541,7 @@ class OrthosisScene(ViserScene):
         self._rigs.clear()
         self._static.clear()
         self._gui_both = None
+        self._gui_legend = None
 
     # -- public drawing API --------------------------------------------------------------
     def set_leg(self, leg: Leg, device: Device | str | None = None) -> None:
@@ -536,6 +551,22 @@ class OrthosisScene(ViserScene):
             self._device = _as_device(device, leg)
             if self._server is not None:
                 self._rebuild()
+
+    def preview(self, leg: Leg, device: Device | str | None = None) -> bool:
+        """Show ``leg`` on ``device`` at rest with no trajectory (what the console's form
+        holds while nothing plays); False if that is what is shown already."""
+        with self._lock:
+            dev = _as_device(device, leg)
+            if (self._leg == leg and self._device == dev and self._trajectory is None
+                    and self._pose is None):
+                return False
+            self._leg, self._device = leg, dev
+            self._trajectory = None
+            self._pose = self._pose_left = None
+            self._target = None
+            if self._server is not None:
+                self._rebuild()
+            return True
 
     def set_trajectory(self, points_m) -> None:
         """Draw the trajectory ``(N, 2)`` sagittal metres (``None`` clears it)."""
@@ -636,7 +667,7 @@ class OrthosisScene(ViserScene):
             both = gui.add_checkbox("Both legs", initial_value=self._bilateral,
                                     hint="Mirror the orthosis on the left leg, half a period later")
         with gui.add_folder("Legend", expand_by_default=True):
-            gui.add_markdown(LEGEND_MD)
+            self._gui_legend = gui.add_markdown(legend_md(self._device))
         self._gui_both = both
 
         @side.on_click
@@ -655,6 +686,8 @@ class OrthosisScene(ViserScene):
         leg = self._leg or make_leg(**DEMO_LEG)
         device = self._device or _as_device(None, leg)
         scene = server.scene
+        if self._gui_legend is not None:
+            self._gui_legend.content = legend_md(device)
         with server.atomic():
             for rig in self._rigs.values():
                 rig.remove()

@@ -127,6 +127,7 @@ async function refresh() {
     window.__rc.redraws++;
     status(`Workspace ${fmt(ws.area_mm2 / 100, 0)} cm² · largest circle r = ${fmt(circles.largest.radius_mm, 1)} mm · longest line ${fmt(lines.longest ? lines.longest.length_mm : NaN, 1)} mm`, "ok");
     if (S.draw.points.length >= 2) smoothDrawn();
+    schedulePreview(body);
   } catch (e) {
     if (S.pendingKey !== key) return;
     showErrors(serverErrors(e));
@@ -138,6 +139,13 @@ async function refresh() {
 function longestLineIndex() {
   const L = S.lines, best = L && L.longest;
   return best ? L.lines.findIndex((l) => l.angle_deg === best.angle_deg) : -1;
+}
+
+// the 3D view shows the leg the form holds while nothing plays (not the last exercise)
+let previewTimer = null;
+function schedulePreview(body) {
+  clearTimeout(previewTimer);
+  previewTimer = setTimeout(() => { api("/api/viewer/preview", body).catch(() => { /* no 3D view */ }); }, 400);
 }
 
 function setupPlanTools() {

@@ -101,7 +101,13 @@ async function showPlans() {
     li.className = state; li.dataset.plan = p.id;
     const icon = p.stale ? "⚠" : p.valid ? "✓" : "✗";
     const word = p.stale ? "stale: profile changed — revalidate" : p.valid ? "valid" : "not valid";
-    li.innerHTML = `<span class="icon" aria-hidden="true">${icon}</span><span><b>${esc(p.name)}</b> — ${word}<br>
+    // why a plan is not valid: its failed checks, and the first violation's words
+    const v = p.validation || {};
+    const failed = (v.checks || []).filter((c) => !c.ok && c.severity !== "warning").map((c) => c.name.replace(/_/g, " "));
+    const first = (v.violations || []).find((x) => x.check !== "singularity");
+    const why = !p.valid && !p.stale && failed.length
+      ? `<br><span class="detail bad-text">fails ${esc(failed.join(", "))}${first ? ": " + esc(first.message) : ""}</span>` : "";
+    li.innerHTML = `<span class="icon" aria-hidden="true">${icon}</span><span><b>${esc(p.name)}</b> — ${word}${why}<br>
       <span class="detail">${esc(p.trajectory.kind)}, saved ${when(p.created_at)}</span><br></span>`;
     const span = li.children[1];
     const mk = (label, fn, disabled) => { const b = document.createElement("button"); b.type = "button"; b.textContent = label; b.disabled = !!disabled; b.onclick = fn; span.append(b, " "); };
@@ -111,6 +117,11 @@ async function showPlans() {
       try { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}/play`, {}); ctx.status(`Playing “${p.name}”.`, "ok"); setTimeout(showSessions, 500); }
       catch (e) { ctx.status("✗ " + e.message, "bad"); }
     }, p.stale || !p.valid);
+    mk("🗑 Delete", async () => {
+      if (!confirm(`Delete the plan “${p.name}”? Its sessions stay in the history.`)) return;
+      try { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}`, undefined, "DELETE"); await showPlans(); }
+      catch (e) { ctx.status("✗ " + e.message, "bad"); }
+    });
     ul.appendChild(li);
   }
   box.appendChild(ul);

@@ -610,3 +610,29 @@ def test_a_playback_is_recorded_under_a_plan_only_when_it_is_that_plan(api):
         assert r.status_code == 409 and r.json()["detail"]["stale"] is True
     finally:
         api.post("/api/playback/stop")
+
+
+def test_a_plan_is_read_and_deleted_by_id_and_its_sessions_stay(api):
+    p = new_patient(api, "PD-1")
+    q = new_patient(api, "PD-2")
+    c = api.post("/api/plans/circles", json={"leg": ORTHOSIS_LEG}).json()["largest"]
+    traj = {"kind": "circle", "center_mm": c["center_mm"], "radius_mm": c["radius_mm"] - 10, "period_s": 20}
+    made = api.post(f"/api/patients/{p['id']}/plans", json={"name": "keep", "trajectory": traj}).json()
+    gone = api.post(f"/api/patients/{p['id']}/plans",
+                    json={"name": "drop", "trajectory": {**traj, "period_s": 0.5}}).json()
+    assert made["valid"] is True and gone["valid"] is False
+    one = api.get(f"/api/patients/{p['id']}/plans/{gone['id']}")
+    assert one.status_code == 200 and one.json() == [x for x in api.get(
+        f"/api/patients/{p['id']}/plans").json() if x["id"] == gone["id"]][0]
+    # why it is not valid travels with it: the failed checks
+    assert "joint_speed" in {ch["name"] for ch in one.json()["validation"]["checks"] if not ch["ok"]}
+    api.app.state.store.record_session(gone["id"], started_at=T0, ended_at=T0 + timedelta(seconds=5),
+                                       cycles_completed=1, stopped_early=False)
+    assert api.get(f"/api/patients/{q['id']}/plans/{gone['id']}").status_code == 404  # not q's
+    assert api.delete(f"/api/patients/{q['id']}/plans/{gone['id']}").status_code == 404
+    assert api.delete(f"/api/patients/{p['id']}/plans/{gone['id']}").status_code == 204
+    assert api.get(f"/api/patients/{p['id']}/plans/{gone['id']}").status_code == 404
+    assert api.delete(f"/api/patients/{p['id']}/plans/{gone['id']}").status_code == 404
+    assert [x["id"] for x in api.get(f"/api/patients/{p['id']}/plans").json()] == [made["id"]]
+    history = api.get("/api/sessions", params={"patient": p["id"]}).json()
+    assert len(history) == 1 and history[0]["plan_id"] is None and history[0]["plan_name"] == "drop"

@@ -442,3 +442,34 @@ def test_browser_renders_the_orthosis(viewer_server, leg, artifacts, browser):
 
 
 MIDDLE = (300, 150, 950, 650)  # the middle of a 1280 x 800 view
+
+
+@pytestmark_http
+def test_the_view_shows_the_forms_leg_while_nothing_plays(viewer_server, leg):
+    """POST /api/viewer/preview: the leg at rest, no trajectory, the legend of its device;
+    a playing exercise keeps the view."""
+    from app.routes.viewer import start_playback
+
+    app, base = viewer_server
+    scene = app.state.scene
+    other = make_leg(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70, knee_min_deg=-110,
+                     knee_max_deg=-10, device="llr-ro-2018")
+    body = {"leg": {"thigh_mm": 420, "shank_mm": 330, "hip_min_deg": 10, "hip_max_deg": 70,
+                    "knee_min_deg": -110, "knee_max_deg": -10}, "device": "llr-ro-2018"}
+    start_playback(app.state, circle_samples(leg, period_s=4.0), loop=True, leg=leg)
+    try:
+        r = httpx.post(base + "/api/viewer/preview", json=body, timeout=30).json()
+        assert r["shown"] is False and "playing" in r["reason"]
+        assert scene.rig().leg.thigh_m == pytest.approx(leg.thigh_m)
+    finally:
+        app.state.player.stop()
+    r = httpx.post(base + "/api/viewer/preview", json=body, timeout=30).json()
+    assert r == {"shown": True, "reason": "shown"}
+    assert scene.rig().leg.thigh_m == pytest.approx(other.thigh_m) and scene.rig().device.id == "llr-ro-2018"
+    assert scene.current_pose() is None and scene._trajectory is None
+    if scene._gui_legend is not None:
+        assert "gold rod" not in scene._gui_legend.content and "motors" in scene._gui_legend.content
+    again = httpx.post(base + "/api/viewer/preview", json=body, timeout=30).json()
+    assert again == {"shown": True, "reason": "already shown"}
+    bad = httpx.post(base + "/api/viewer/preview", json={**body, "device": "no-such"}, timeout=30)
+    assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "device"

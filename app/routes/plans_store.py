@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Request, Response
 
 from robot.plans.trajectory import from_request
 from robot.validation import validate
@@ -42,6 +42,21 @@ def create_plan(patient_id: PatientId, req: PlanIn, store: StoreDep):
             operation_id="list_plans", responses=_NOT_FOUND)
 def list_plans(patient_id: PatientId, store: StoreDep):
     return FastJSON([plan_payload(p) for p in store.list_plans(patient_id)])
+
+
+@router.get("/api/patients/{patient_id}/plans/{plan_id}", response_model=PlanOut,
+            operation_id="read_plan", responses=_NOT_FOUND)
+def read_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep):
+    """One plan with its validation result (``stale`` computed now)."""
+    return FastJSON(plan_payload(store.get_plan(plan_id, patient_id=patient_id)))
+
+
+@router.delete("/api/patients/{patient_id}/plans/{plan_id}", status_code=204, response_class=Response,
+               operation_id="delete_plan", responses=_NOT_FOUND)
+def delete_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep):
+    """Delete a plan; the sessions played from it stay in the history."""
+    store.delete_plan(plan_id, patient_id=patient_id)
+    return Response(status_code=204)
 
 
 @router.post("/api/patients/{patient_id}/plans/{plan_id}/revalidate", response_model=PlanOut,

@@ -36,10 +36,12 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 
 from robot.errors import InputError
 
+from ..deps import to_leg
 from ..errors import PLAYBACK_REFUSED, STATE_CONFLICT
 from ..playback import MAX_SPEED, JointSamples, PlaybackStateError, Player
 from ..responses import FastJSON
 from ..scene import OrthosisScene
+from ..schemas import DEVICE_FIELD, In, LegIn, Out
 
 __all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
            "add_viewer_proxy", "add_playback_controls", "PlaybackStateOut", "SeekIn", "SpeedIn"]
@@ -293,6 +295,32 @@ async def relay_socket(ws: WebSocket, scene: Any) -> None:
 
 
 # -- playback controls ---------------------------------------------------------------------
+
+class PreviewIn(In):
+    leg: LegIn
+    device: str | None = DEVICE_FIELD
+
+
+class PreviewOut(Out):
+    shown: bool = Field(description="whether the 3D view now shows this leg")
+    reason: str
+
+
+@router.post("/api/viewer/preview", response_model=PreviewOut, tags=["viewer"])
+def preview_viewer(body: PreviewIn, request: Request):
+    """Show this leg at rest in the 3D view, with no trajectory: what the console's form
+    holds while nothing plays.  A playing or paused exercise keeps the view (``shown``
+    false, with the reason)."""
+    leg = to_leg(body.leg, body.device)
+    scene = getattr(request.app.state, "scene", None)
+    if scene is None:
+        return FastJSON({"shown": False, "reason": "the 3D viewer is disabled on this server"})
+    st = request.app.state.player.state()["state"]
+    if st in ("playing", "paused"):
+        return FastJSON({"shown": False, "reason": f"an exercise is {st}: the view keeps showing it"})
+    changed = scene.preview(leg, leg.device)
+    return FastJSON({"shown": True, "reason": "shown" if changed else "already shown"})
+
 
 def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scene_attr: str,
                           tag: str, what: str) -> None:
