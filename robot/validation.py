@@ -174,6 +174,8 @@ def make_limits(device: Device, raw: Mapping[str, Any] | None = None, *, prefix:
                                  f"{fname} must be positive")
         elif not lo <= v <= hi:
             raise InputError(fname, v, f"{lo:g}..{hi:g} {unit}")
+        if key in assumed and key in device_value and v < device_value[key]:
+            assumed[key] = False  # the patient's own limit applies, not the device's assumed one
         if key == "margin_deg":
             margin = math.radians(v)
         elif key == "singularity_warn_deg":
@@ -437,7 +439,7 @@ def validate(leg: Leg, samples: Samples, limits: Limits | None = None, *,
         math.inf if not math.isfinite(worst_ws) else _deg(worst_ws), 0.0, "deg",
         v_ws[0].start_s if v_ws else None, None,
         ("every sample is reachable within the patient's joint limits (worst "
-         f"{_deg(-worst_ws):.2f} deg inside)") if not ws_bad.any() else v_ws[0].message))
+         f"{max(_deg(-worst_ws), 0.0):.2f} deg inside)") if not ws_bad.any() else v_ws[0].message))
 
     # -- joint speed and acceleration -----------------------------------------------------
     rates = {"hip": hd, "knee": kd, "ankle": np.zeros(n)}

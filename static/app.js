@@ -11,6 +11,16 @@ const DEMO = { // seed 001 simulation: thigh 420, calf 330, hip 10..70, knee -11
 };
 const LEG_FIELDS = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg",
   "knee_max_deg", "ankle_min_deg", "ankle_max_deg", "body_mass_kg"];
+// limits a therapist may tighten (the validator never lets one loosen past the device's)
+const LIMIT_FIELDS = [
+  ["margin_deg", "Margin inside the ROM", "deg", null],
+  ["hip_max_speed_dps", "Hip speed", "deg/s", ["hip", "max_speed_dps"]],
+  ["knee_max_speed_dps", "Knee speed", "deg/s", ["knee", "max_speed_dps"]],
+  ["hip_max_accel_dps2", "Hip acceleration", "deg/s²", ["hip", "max_accel_dps2"]],
+  ["knee_max_accel_dps2", "Knee acceleration", "deg/s²", ["knee", "max_accel_dps2"]],
+  ["hip_max_torque_nm", "Hip torque", "N·m", ["hip", "max_torque_nm"]],
+  ["knee_max_torque_nm", "Knee torque", "N·m", ["knee", "max_torque_nm"]],
+];
 const CHECK_LABELS = {
   workspace: "Workspace and joint limits", joint_speed: "Joint speed",
   joint_acceleration: "Joint acceleration", actuator_stroke: "Lead-screw stroke",
@@ -55,6 +65,55 @@ function showDevice() {
   $("range-ankle").textContent = `device ankle ${r.ankle_min_deg[0]}…${r.ankle_min_deg[1]} deg`;
   for (const f of LEG_FIELDS) { const el = $(f); el.min = r[f][0]; el.max = r[f][1]; }
   $("device-note").textContent = dev.name;
+  for (const [f, , unit, src] of LIMIT_FIELDS) {
+    const el = $(`lim-${f}`); if (!el) continue;
+    const d = src ? dev.joints[src[0]][src[1]] : null;
+    el.placeholder = d ? `device ${fmt(d.value, 0)}${d.assumed ? " (assumed)" : ""}` : "0";
+    el.max = d ? d.value : 30;
+    el.title = d ? `the device allows ${d.value} ${unit}${d.assumed ? "; assumed, not published" : ""}` : "degrees kept inside each end of the patient's range";
+  }
+}
+
+function buildLimitFields() {
+  const box = $("limit-fields");
+  for (const [f, label, unit] of LIMIT_FIELDS) {
+    const div = document.createElement("div"); div.className = "field";
+    div.innerHTML = `<label for="lim-${f}">${label} <span class="unit">${unit}</span></label>
+      <input id="lim-${f}" type="number" min="0" step="any"><span class="err" id="err-lim-${f}" role="alert"></span>`;
+    box.appendChild(div);
+  }
+}
+// the limits as typed: {limits, errors}; blank fields are the device's
+function readLimits() {
+  const limits = {}, errors = {};
+  for (const [f] of LIMIT_FIELDS) {
+    const raw = $(`lim-${f}`).value.trim();
+    if (raw === "") continue;
+    const v = Number(raw);
+    if (!Number.isFinite(v) || v < 0 || (f !== "margin_deg" && v === 0)) errors[f] = f === "margin_deg" ? "0 or more degrees" : "a positive number";
+    else limits[f] = v;
+  }
+  for (const [f] of LIMIT_FIELDS) {
+    $(`err-lim-${f}`).textContent = errors[f] || "";
+    $(`lim-${f}`).setAttribute("aria-invalid", errors[f] ? "true" : "false");
+  }
+  const n = Object.keys(limits).length;
+  $("limits-note").textContent = n ? `${n} limit(s) tightened for this patient; the checklist uses them.` : "";
+  return { limits: n ? limits : null, errors };
+}
+function limitsOk() {
+  const r = readLimits();
+  return Object.keys(r.errors).length ? null : r;
+}
+// a refusal naming limits.<field>: show it at the field
+function placeLimitErrors(e) {
+  const d = e && e.data && e.data.detail;
+  let placed = false;
+  if (Array.isArray(d)) for (const x of d) {
+    const m = String(x.field || "").match(/^limits\.(\w+)$/);
+    if (m && $(`err-lim-${m[1]}`)) { $(`err-lim-${m[1]}`).textContent = x.msg.replace(/^limits\.\w+:? ?/, ""); $("limits-box").open = true; placed = true; }
+  }
+  return placed;
 }
 
 function readLeg() {
@@ -550,10 +609,14 @@ async function validateNow() {
   const tv = timeValue();
   if (!(tv > 0 && tv <= 3600)) { $("err-time").textContent = "must be between 0 and 3600 s"; return null; }
   $("err-time").textContent = "";
+  const lim = limitsOk();
+  if (!lim) { $("limits-box").open = true; status("Fix the patient limits marked ✗ first.", "bad"); return null; }
   status("Validating…");
   try {
-    const v = await api("/api/validate", { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100 });
-    S.validation = v; S.validatedTrajectory = t; S.poseT = 0;
+    const body = { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100 };
+    if (lim.limits) body.limits = lim.limits;
+    const v = await api("/api/validate", body);
+    S.validation = v; S.validatedTrajectory = t; S.validatedLimits = lim.limits; S.poseT = 0;
     renderChecklist(v);
     drawAll();
     renderPlots(v);
@@ -561,7 +624,11 @@ async function validateNow() {
     $("save-plan").disabled = !S.patientId;
     status(v.valid ? "Validated: safe." : "Validated: not safe — see the checklist.", v.valid ? "ok" : "bad");
     return v;
-  } catch (e) { status(e.message, "bad"); $("err-time").textContent = e.message.includes("trajectory") ? e.message : ""; return null; }
+  } catch (e) {
+    status(e.message, "bad");
+    if (!placeLimitErrors(e)) $("err-time").textContent = e.message.includes("trajectory") ? e.message : "";
+    return null;
+  }
 }
 
 async function fastestSafe() {
@@ -572,7 +639,11 @@ async function fastestSafe() {
   status("Searching the fastest safe timing…");
   $("fastest").disabled = true;
   try {
-    const r = await api("/api/plans/fastest", { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100, include_samples: false });
+    const lim = limitsOk();
+    if (!lim) { $("limits-box").open = true; status("Fix the patient limits marked ✗ first.", "bad"); return; }
+    const body = { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100, include_samples: false };
+    if (lim.limits) body.limits = lim.limits;
+    const r = await api("/api/plans/fastest", body);
     if (r.feasible) { $("time-value").value = r.value_s.toFixed(2); status(r.reason, "ok"); await validateNow(); }
     else status(r.reason, "bad");
   } catch (e) { status(e.message, "bad"); } finally { $("fastest").disabled = false; }
@@ -654,7 +725,11 @@ async function play() {
   if (!S.validation) await validateNow();
   $("play-msg").textContent = "";
   try {
-    const st = await api("/api/playback", { leg: S.leg, device: S.device.id, trajectory: t, speed: Number($("speed").value), loop: false });
+    const lim = limitsOk();
+    if (!lim) { $("play-msg").textContent = "✗ Fix the patient limits marked ✗ first."; return; }
+    const body = { leg: S.leg, device: S.device.id, trajectory: t, speed: Number($("speed").value), loop: false };
+    if (lim.limits) body.limits = lim.limits;
+    const st = await api("/api/playback", body);
     $("seek").max = st.duration_s; $("seek").disabled = false;
     $("pause").disabled = false; $("stop").disabled = false;
     startPolling();
@@ -691,6 +766,8 @@ function setMode(mode) {
   invalidate(); drawAll();
 }
 async function init() {
+  buildLimitFields();
+  for (const [f] of LIMIT_FIELDS) $(`lim-${f}`).addEventListener("input", () => { invalidate(); readLimits(); });
   const devs = await api("/api/devices");
   for (const d of devs) { S.devices[d.id] = d; $("device").add(new Option(`${d.id} — ${d.name.split("(")[0].trim()}`, d.id)); }
   loadLeg(DEMO);

@@ -80,7 +80,9 @@ async function savePlan() {
   const name = prompt("Name of this plan:", `${S.validatedTrajectory.kind} ${new Date().toLocaleDateString()}`);
   if (!name) return;
   try {
-    const plan = await ctx.api(`/api/patients/${S.patientId}/plans`, { name, trajectory: S.validatedTrajectory });
+    const body = { name, trajectory: S.validatedTrajectory };
+    if (S.validatedLimits) body.limits = S.validatedLimits;
+    const plan = await ctx.api(`/api/patients/${S.patientId}/plans`, body);
     S.planId = plan.id;
     ctx.status(`Plan “${plan.name}” saved (${plan.valid ? "valid" : "NOT valid"}).`, plan.valid ? "ok" : "bad");
     await showPlans();
@@ -137,6 +139,12 @@ function loadPlan(p) {
   else if (t.kind === "freeform") { S.draw.kind = "free"; S.draw.points = t.waypoints_mm; S.draw.closed = !!t.closed; S.draw.finished = true; $("time-value").value = t.duration_s; }
   const radio = document.querySelector(`input[name="draw-kind"][value="${S.draw.kind}"]`); if (radio) radio.checked = true;
   $("cycles").value = t.cycles || 1;
+  // the plan's own limits (blank: the device's)
+  document.querySelectorAll("#limit-fields input").forEach((el) => {
+    const f = el.id.replace(/^lim-/, "");
+    el.value = p.limits && p.limits[f] !== undefined && p.limits[f] !== null ? p.limits[f] : "";
+  });
+  if (p.limits && Object.keys(p.limits).length) $("limits-box").open = true;
   ctx.refresh();
   ctx.status(`Plan “${p.name}” loaded: validate to see its checks.`, "ok");
 }

@@ -280,3 +280,34 @@ def test_an_invalid_field_drops_the_verdict_and_nothing_plays(page):
     assert "Fix the fields" in page.inner_text("#status")
     set_field(page, "thigh_mm", 420)
     page.wait_for_function("!(document.getElementById('ws').getAttribute('class') || '').includes('stale')")
+
+
+def test_a_tightened_patient_limit_is_used_by_the_checklist_and_named_when_too_loose(page):
+    """Patient limits: a tighter hip speed fails a trajectory the device allows; a value
+    looser than the device's is refused at its field."""
+    page.click("#mode-circle")
+    page.click("#use-largest")
+    page.fill("#time-value", "8")
+    page.click("#validate")
+    page.wait_for_selector("#checklist li")
+    assert page.evaluate("window.__rc.state.validation.valid") is True
+    peak = page.evaluate("window.__rc.state.validation.checks.find(c => c.name === 'joint_speed').worst")
+    page.click("#limits-box summary")
+    page.fill("#lim-hip_max_speed_dps", str(round(peak * 0.5, 1)))
+    page.fill("#lim-knee_max_speed_dps", str(round(peak * 0.5, 1)))
+    page.click("#validate")
+    page.wait_for_function("window.__rc.state.validation && window.__rc.state.validation.valid === false")
+    assert "limit(s) tightened" in page.inner_text("#limits-note")
+    sent = page.evaluate("window.__rc.state.validatedLimits")
+    assert sent["hip_max_speed_dps"] == round(peak * 0.5, 1)
+    lim = page.evaluate("window.__rc.state.validation.limits")
+    assert lim["hip_max_speed_dps"] == pytest.approx(round(peak * 0.5, 1))
+    page.fill("#lim-hip_max_speed_dps", "5000")  # far past the device's
+    page.fill("#lim-knee_max_speed_dps", "")
+    page.click("#validate")
+    page.wait_for_function("document.getElementById('err-lim-hip_max_speed_dps').textContent !== ''")
+    assert "60" in page.inner_text("#err-lim-hip_max_speed_dps")  # names the device's value
+    page.fill("#lim-hip_max_speed_dps", "-3")
+    page.click("#validate")
+    assert "positive number" in page.inner_text("#err-lim-hip_max_speed_dps")
+    page.fill("#lim-hip_max_speed_dps", "")

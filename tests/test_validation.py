@@ -370,3 +370,17 @@ def test_where_the_leg_cannot_reach_speeds_and_torques_fail_as_unchecked_not_as_
     # the peak is that of the reachable samples: a number, not infinity
     sp = rep.check("joint_speed")
     assert sp.worst is not None and math.isfinite(sp.worst)
+
+
+def test_a_tightened_limit_is_the_patients_not_an_assumed_device_value():
+    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    traj = slow_circle(plan_circles(Workspace(leg)).largest, 8.0)
+    dev = validate(leg, traj.sample())
+    assert dev.check("joint_speed").assumed  # llr-ro-2018's speeds are not published
+    mine = validate(leg, traj.sample(), make_limits(leg.device, {"hip_max_speed_dps": 10.0,
+                                                                 "knee_max_speed_dps": 10.0}))
+    c = mine.check("joint_speed")
+    assert not c.ok and not c.assumed and "assumed" not in c.summary
+    assert c.limit == pytest.approx(10.0)
+    same = validate(leg, traj.sample(), make_limits(leg.device, {"hip_max_speed_dps": 60.0}))
+    assert same.check("joint_speed").assumed  # equal to the device's: still its assumed value
