@@ -244,9 +244,11 @@ def pages_server(live_server):
 def open_page(browser, pages_server):
     opened = []
 
-    def go(path: str):
+    def go(path: str, *, without_3d: bool = False):
         ctx = browser.new_context(viewport={"width": 1500, "height": 1000})
         pg = ctx.new_page()
+        if without_3d:  # software WebGL in the same renderer slows the page's own drawing
+            pg.route("**/ankle-viewer/**", lambda route: route.fulfill(status=503, body="off"))
         errors: list[str] = []
         pg.on("pageerror", lambda e: errors.append(str(e)))
         # refusals (409, 422) are part of the tests; the browser logs each as a failed load
@@ -340,7 +342,7 @@ def test_the_mechanism_studio_plots_optimises_and_saves_a_device(open_page, page
 @pytest.mark.browser
 @pytest.mark.xdist_group("browser")
 def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
-    pg, _ = open_page("/static/ankle.html")
+    pg, _ = open_page("/static/ankle.html", without_3d=True)
     pg.wait_for_function("window.__ankle && window.__ankle.state.validations >= 1", timeout=30_000)
     assert pg.inner_text("#verdict").startswith("✓ Valid")
     assert float(pg.inner_text("#kbar")) == pytest.approx(0.7295, abs=5e-4)  # vs Table 2's 0.7283
@@ -456,7 +458,7 @@ def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, art
     pg, _ = open_page("/static/ankle.html")
     pg.wait_for_function("window.__ankle && window.__ankle.state.validations >= 1", timeout=30_000)
     n = pg.evaluate("window.__ankle.state.validations")
-    pg.fill("#el-period", "30")  # long enough to still be playing while we look
+    pg.fill("#el-period", "200")  # long enough to still be playing while we look (and pause)
     pg.wait_for_function(f"window.__ankle.state.validations > {n}", timeout=15_000)
     assert pg.inner_text("#verdict").startswith("✓ Valid")
     pg.wait_for_function("document.getElementById('ankle-viewer').src.endsWith('/ankle-viewer/')",
@@ -475,7 +477,7 @@ def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, art
     while state()["state"] != "playing" and time.monotonic() < deadline:
         time.sleep(0.1)
     st = state()
-    assert st["state"] == "playing" and st["viewer"] is True and st["duration_s"] > 30
+    assert st["state"] == "playing" and st["viewer"] is True and st["duration_s"] > 200
     if leg_before[0] != "playing":  # the leg's player is another player: untouched
         assert leg_state() == leg_before
 
