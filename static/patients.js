@@ -74,9 +74,29 @@ async function updatePatient() {
   } catch (e) { $("patient-msg").textContent = "✗ " + e.message; }
 }
 
+// how the form's leg differs from the patient's saved profile (a plan is validated
+// against the saved profile, not the form)
+function profileDiff(saved) {
+  const { leg, device } = readForm(), out = [];
+  if ((saved.device || "") !== device) out.push(`device ${device} ≠ ${saved.device}`);
+  for (const [k, v] of Object.entries(leg)) {
+    const w = saved.leg[k];
+    if (w === undefined || w === null) continue;
+    if (typeof v === "number" ? Math.abs(v - Number(w)) > 1e-9 : v !== w) out.push(`${k} ${v} ≠ ${w}`);
+  }
+  return out;
+}
+
 async function savePlan() {
   const S = ctx.S;
   if (!S.patientId || !S.validatedTrajectory) return;
+  const saved = await ctx.api(`/api/patients/${S.patientId}`);
+  const diff = profileDiff(saved);
+  if (diff.length && !confirm(`The form is not ${saved.code}'s saved profile (${diff.slice(0, 4).join(", ")}${diff.length > 4 ? ", …" : ""}).\n` +
+      "A plan is validated against the saved profile. Save the plan anyway? (Cancel, then “Save profile”, to use the form's leg.)")) {
+    $("patient-msg").textContent = "Plan not saved: save the profile first, or save the plan for the stored profile.";
+    return;
+  }
   const name = prompt("Name of this plan:", `${S.validatedTrajectory.kind} ${new Date().toLocaleDateString()}`);
   if (!name) return;
   try {

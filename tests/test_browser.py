@@ -240,6 +240,17 @@ def test_a_patient_is_created_a_plan_saved_played_and_recorded(page, artifacts):
     page.wait_for_selector("#plans-list li.warn")
     assert page.locator("#plans-list li.warn button:has-text('Play')").is_disabled()
     page.screenshot(path=str(artifacts / "page-records.png"), full_page=True)
+    # a plan is validated against the saved profile: saving from a form that differs asks
+    page.fill("#thigh_mm", "440")
+    page.wait_for_function("window.__rc.state.leg && window.__rc.state.leg.thigh_mm === 440")
+    page.click("#validate")
+    page.wait_for_selector("#checklist li")
+    asked: list[str] = []
+    page.once("dialog", lambda d: (asked.append(d.message), d.dismiss()))
+    page.click("#save-plan")
+    page.wait_for_function("document.getElementById('patient-msg').textContent.includes('Plan not saved')")
+    assert asked and "saved profile" in asked[0] and "thigh_mm 440" in asked[0] and "430" in asked[0]
+    assert page.locator("#plans-list li").count() == 1
 
 
 def test_the_longest_line_is_chosen_on_load_and_validates(page):
