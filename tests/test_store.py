@@ -636,3 +636,28 @@ def test_a_plan_is_read_and_deleted_by_id_and_its_sessions_stay(api):
     assert [x["id"] for x in api.get(f"/api/patients/{p['id']}/plans").json()] == [made["id"]]
     history = api.get("/api/sessions", params={"patient": p["id"]}).json()
     assert len(history) == 1 and history[0]["plan_id"] is None and history[0]["plan_name"] == "drop"
+
+
+def test_a_stored_plan_plays_with_its_options_in_the_body(api):
+    """POST .../plans/{id}/play {speed, loop}: the body is read (it used to be ignored);
+    the old query parameters still work and must agree with the body."""
+    p = new_patient(api, "PP-1")
+    c = api.post("/api/plans/circles", json={"leg": ORTHOSIS_LEG}).json()["largest"]
+    traj = {"kind": "circle", "center_mm": c["center_mm"], "radius_mm": c["radius_mm"] - 10, "period_s": 20}
+    pid = api.post(f"/api/patients/{p['id']}/plans", json={"name": "c", "trajectory": traj}).json()["id"]
+    url = f"/api/patients/{p['id']}/plans/{pid}/play"
+    try:
+        r = api.post(url, json={"speed": 1.5, "loop": True})
+        assert r.status_code == 200, r.text
+        assert r.json()["speed"] == 1.5 and r.json()["loop"] is True
+        r = api.post(url, json={})
+        assert r.status_code == 200 and r.json()["speed"] == 1.0 and r.json()["loop"] is False
+        assert api.post(url + "?speed=2").json()["speed"] == 2.0
+        r = api.post(url + "?speed=2", json={"speed": 3})
+        assert r.status_code == 422 and r.json()["detail"][0]["field"] == "speed"
+        r = api.post(url, json={"speed": 11})
+        assert r.status_code == 422 and r.json()["detail"][0]["field"] == "speed"
+        r = api.post(url, json={"speed": 1, "extra": 1})
+        assert r.status_code == 422
+    finally:
+        api.post("/api/playback/stop")

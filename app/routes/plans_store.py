@@ -4,14 +4,18 @@ when the profile changes, revalidated on demand; playing a plan records a sessio
 from __future__ import annotations
 
 from datetime import UTC, datetime
+from typing import Annotated
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Query, Request, Response
+from pydantic import Field
 
+from robot.errors import InputError
 from robot.plans.trajectory import from_request
 from robot.validation import validate
 
 from ..errors import PLAYBACK_REFUSED
 from ..responses import FastJSON
+from ..schemas import In
 from ..store_schemas import PlanIn, PlanOut
 from .patients import _NOT_FOUND, PatientId, StoreDep, plan_payload, profile_leg, save_plan
 from .validation import limits_of, refusal, report_payload, trajectory_of
@@ -75,11 +79,38 @@ def revalidate_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep):
         patient_id=patient_id)))
 
 
+_IN_BODY = "deprecated: send it in the body"
+
+
+class PlanPlayIn(In):
+    speed: float = Field(1.0, gt=0, le=10, allow_inf_nan=False,
+                         description="playback speed factor, validated as played")
+    loop: bool = Field(False, description="repeat until stopped")
+
+
+def _play_options(body: PlanPlayIn | None, speed: float | None, loop: bool | None) -> tuple[float, bool]:
+    """Speed and loop from the body, else the (deprecated) query; both must agree."""
+    if body is None:
+        return (1.0 if speed is None else speed), bool(loop)
+    fields = body.model_fields_set
+    for name, q in (("speed", speed), ("loop", loop)):
+        if q is not None and name in fields and getattr(body, name) != q:
+            raise InputError(name, q, f"the body's {name} ({getattr(body, name)}), or left out of the query",
+                             f"the query's {name} and the body's disagree")
+    return (body.speed if "speed" in fields or speed is None else speed,
+            body.loop if "loop" in fields or loop is None else loop)
+
+
 @router.post("/api/patients/{patient_id}/plans/{plan_id}/play", operation_id="play_plan",
              responses=_NOT_FOUND | PLAYBACK_REFUSED)
 def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, request: Request,
-              speed: float = 1.0, loop: bool = False):
-    """Play a stored plan: refused (409) while it is stale or invalid; records a session."""
+              body: PlanPlayIn | None = None,
+              speed: Annotated[float | None, Query(gt=0, le=10, description=_IN_BODY)] = None,
+              loop: Annotated[bool | None, Query(description=_IN_BODY)] = None):
+    """Play a stored plan: refused (409) while it is stale or invalid, or when it fails at
+    the speed factor; records a session.  Body ``{speed?, loop?}`` (the query parameters of
+    the same names still work, and must agree with the body when both are given)."""
+    speed, loop = _play_options(body, speed, loop)
     plan = store.get_plan(plan_id, patient_id=patient_id)
     if plan.stale:
         return FastJSON({"detail": {"message": "the patient's profile changed since this plan was "
@@ -88,10 +119,6 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     if not plan.valid:
         return FastJSON({"detail": {"message": "this plan did not pass validation", "stale": False}},
                         status_code=409)
-    if not 0 < speed <= 10:
-        from robot import InputError
-
-        raise InputError("speed", speed, "0 < speed <= 10")
     leg = profile_leg(store.patient_profile(patient_id))
     traj = from_request(plan.trajectory)
     from ..schemas import LimitsIn
