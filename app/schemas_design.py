@@ -24,10 +24,30 @@ class KneeBoundsIn(In):
     beta2_deg: Pair | None = None
 
 
+#: Most particle evaluations one design request may ask for (particles x iterations): about
+#: 3 s of CPU here; the paper's 20 x 1000 is 20 000.
+MAX_EVALUATIONS = 250_000
+
+
 class DesignRequestBase(In):
     seed: int = Field(0, ge=0, le=2**32 - 1)
     particles: int = Field(20, ge=2, le=200)
-    iterations: int = Field(1000, ge=1, le=5000)
+    iterations: int = Field(1000, ge=1, le=5000,
+                            description=f"particles x iterations <= {MAX_EVALUATIONS}")
+
+
+
+def check_work(req: DesignRequestBase) -> None:
+    """422 naming ``iterations`` when particles x iterations is over :data:`MAX_EVALUATIONS`."""
+    from robot.errors import InputError
+
+    n = req.particles * req.iterations
+    if n > MAX_EVALUATIONS:
+        raise InputError("iterations", req.iterations,
+                         f"<= {MAX_EVALUATIONS // req.particles} with {req.particles} particles "
+                         f"(particles x iterations <= {MAX_EVALUATIONS})",
+                         f"{req.particles} x {req.iterations} = {n} evaluations is more than one "
+                         f"request may run ({MAX_EVALUATIONS})")
 
 
 class HipDesignRequest(DesignRequestBase):

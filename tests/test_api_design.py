@@ -28,12 +28,23 @@ def test_knee_design_by_pso_meets_the_papers_d2_range(client):
     ("/api/design/hip", {"bounds": {"zeta": [1, 2]}}, "bounds.zeta"),
     ("/api/design/hip", {"particles": 0}, "particles"),
     ("/api/design/knee", {"iterations": 100000}, "iterations"),
+    ("/api/design/knee", {"particles": 200, "iterations": 5000}, "iterations"),  # 1e6: over 250 000
+    ("/api/design/hip", {"particles": 51, "iterations": 5000}, "iterations"),
     ("/api/design/knee", {"bounds": {"a2_mm": [80, 500]}}, "bounds.a2_mm"),
 ])
 def test_bad_design_requests_get_422(client, path, body, field):
     r = client.post(path, json=body)
     assert r.status_code == 422, r.text
     assert r.json()["detail"][0]["field"] == field
+
+
+def test_the_largest_allowed_design_run_is_answered(client):
+    r = client.post("/api/design/hip", json={"particles": 50, "iterations": 5000})  # 250 000
+    assert r.status_code == 200 and r.json()["feasible"]
+    r = client.post("/api/design/hip", json={"particles": 200, "iterations": 1250})
+    assert r.status_code == 200
+    d = client.post("/api/design/hip", json={"particles": 200, "iterations": 1251}).json()["detail"][0]
+    assert d["field"] == "iterations" and "<= 1250 with 200 particles" in d["allowed"]
 
 
 def test_ankle_mean_index_at_table_2_is_within_the_stated_gap_of_0_7283(client):

@@ -20,6 +20,7 @@ from ..schemas_design import (
     DesignOut,
     HipDesignRequest,
     KneeDesignRequest,
+    check_work,
 )
 
 router = APIRouter(prefix="/api", tags=["design"])
@@ -29,6 +30,7 @@ router = APIRouter(prefix="/api", tags=["design"])
 def create_hip_design(req: HipDesignRequest):
     """PSO of the hip ESCM (seed 000 eq. 9-18): maximise the minimum lever d1 over hip
     0..70 deg. 20 particles x 1000 iterations take well under a second."""
+    check_work(req)
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_hip(seed=req.seed, particles=req.particles, iterations=req.iterations,
                      bounds=bounds)
@@ -39,6 +41,7 @@ def create_hip_design(req: HipDesignRequest):
 def create_knee_design(req: KneeDesignRequest):
     """PSO of the knee ESCM (seed 000 eq. 30-36): minimise the d2 range over knee
     -130..-10 deg within the d2 and d_LS2 limits of eq. 27-28."""
+    check_work(req)
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_knee(seed=req.seed, particles=req.particles, iterations=req.iterations,
                       bounds=bounds)
