@@ -197,19 +197,31 @@ function drawKnee(cur, un) {
 }
 
 // ---------------------------------------------------------------- PSO
+const MAX_EVALUATIONS = 250000; // the server's bound on particles x iterations (about 3 s)
+// the PSO settings as typed, or null with the reason shown (never clamped behind the user's back)
 function psoBody() {
-  const n = (id, lo, hi, dflt) => { const v = Math.round(Number($(id).value)); return isFinite(v) ? Math.min(hi, Math.max(lo, v)) : dflt; };
-  return { seed: n("pso-seed", 0, 2 ** 32 - 1, 0), particles: n("pso-particles", 2, 200, 20),
-           iterations: n("pso-iterations", 1, 5000, 1000) };
+  const bad = [];
+  const n = (id, lo, hi, what) => {
+    const raw = $(id).value.trim(), v = Number(raw);
+    if (raw === "" || !Number.isInteger(v) || v < lo || v > hi) { bad.push(`${what}: a whole number ${lo}…${hi}`); return null; }
+    return v;
+  };
+  const body = { seed: n("pso-seed", 0, 2 ** 32 - 1, "seed"), particles: n("pso-particles", 2, 200, "particles"),
+                 iterations: n("pso-iterations", 1, 5000, "iterations") };
+  if (!bad.length && body.particles * body.iterations > MAX_EVALUATIONS)
+    bad.push(`at most ${Math.floor(MAX_EVALUATIONS / body.particles)} iterations with ${body.particles} particles ` +
+             `(particles × iterations ≤ ${MAX_EVALUATIONS})`);
+  $("err-opt").textContent = bad.join("; ");
+  return bad.length ? null : body;
 }
 async function optimise(joint) {
   if (S.running) return;
   const body = psoBody();
+  if (!body) return;
   const evals = body.particles * (body.iterations + 1);
   const estimate = S.overhead + evals * S.rate[joint];
   const ctl = new AbortController();
   S.abort = ctl; S.running = joint;
-  $("err-opt").textContent = "";
   for (const b of ["opt-hip", "opt-knee"]) $(b).disabled = true;
   $("opt-cancel").hidden = false;
   const box = $("opt-progress"); box.hidden = false; box.setAttribute("aria-busy", "true");

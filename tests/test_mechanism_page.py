@@ -284,15 +284,20 @@ def test_the_mechanism_studio_plots_optimises_and_saves_a_device(open_page, page
     pg.fill("#hip-b1_mm", "200")
     pg.wait_for_function("document.getElementById('hip-torque-min').textContent.startsWith('57.7')")
 
-    # a long PSO run shows its progress, then the convergence curve and the margins
+    # more work than one request may run: said at the field, nothing is sent
     pg.fill("#pso-particles", "200")
     pg.fill("#pso-iterations", "5000")
+    pg.click("#opt-hip")
+    assert "at most 1250 iterations with 200 particles" in pg.inner_text("#err-opt")
+    assert pg.is_hidden("#opt-progress") or pg.get_attribute("#opt-progress", "aria-busy") is None
+    # a long PSO run (the most allowed) shows its progress, then the convergence and margins
+    pg.fill("#pso-iterations", "1250")
     state = pg.evaluate("""() => { document.getElementById('opt-hip').click();
         const b = document.getElementById('opt-progress');
         return [b.hidden, b.getAttribute('aria-busy'), document.getElementById('opt-hip').disabled,
                 document.getElementById('opt-progress-text').textContent]; }""")
     assert state[0] is False and state[1] == "true" and state[2] is True
-    assert "200 particles × 5000 iterations" in state[3]
+    assert "200 particles × 1250 iterations" in state[3]
     pg.wait_for_function("document.getElementById('opt-bar').value > 0.02", timeout=10_000)
     pg.wait_for_selector("#opt-verdict", timeout=90_000)
     assert pg.get_attribute("#opt-progress", "aria-busy") is None
