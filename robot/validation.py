@@ -458,20 +458,21 @@ def validate(leg: Leg, samples: Samples, limits: Limits | None = None, *,
             L = limits_by_joint[j]
             # NaN: no finite value (the leg cannot reach the point): it cannot be verified,
             # so it fails, and the message says why rather than quoting a number
-            unknown = np.isnan(a)
             mask = ~(a <= L * (1 + _REL))
             mask_all |= mask
-            unchecked = max(unchecked, int(unknown.sum()))
-            known = a[~unknown]
-            peak = float(known.max()) if known.size else math.nan
-            if unknown.any():
+            peak = float(a.max())  # NaN if any sample is unknown: then the known samples' peak
+            unknown = None
+            if math.isnan(peak):
+                unknown = np.isnan(a)
+                unchecked = max(unchecked, int(unknown.sum()))
+                peak = float(np.fmax.reduce(a))  # NaN-ignoring, no copy; NaN if all unknown
                 a = np.where(unknown, np.inf, a)  # the stretch's worst sample: an unknown one
             ratio = peak / L if L > 0 and math.isfinite(peak) else -1.0
             if ratio > best[0] or best[1] is None:
                 best = (ratio, j, peak, L)
 
             def describe(i, j=j, a=a, L=L, unknown=unknown):
-                if unknown[i]:
+                if unknown is not None and unknown[i]:
                     return (None, to_unit(L),
                             f"{j} {name.removeprefix('joint_')} cannot be checked at {_fmt_t(t[i])}: "
                             "the leg cannot reach the point there (see the workspace check)")
