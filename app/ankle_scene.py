@@ -44,13 +44,11 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from app.scene import wxyz_from_matrix
-from app.viser_scene import ViserScene
+from app.viser_scene import Rig, SceneNode, ViserScene
 from robot.ankle_trainer import mechanism_points
 from robot.design.ankle import (
     PSI_RANGE_RAD,
@@ -169,13 +167,7 @@ def camera_preset(design: AnkleDesign, r: float, a1_m: float = DEFAULT_A1_M) -> 
     return AnkleRig(design, r, a1_m).camera_preset()
 
 
-@dataclass
-class _Node:
-    handle: Any
-    kind: str
-
-
-class AnkleRig:
+class AnkleRig(Rig):
     """One design at one lift r: the geometry (pure) and its viser nodes (when drawn).
 
     Args:
@@ -191,7 +183,7 @@ class AnkleRig:
         self.r = float(r)
         self.a1_m = float(a1_m)
         self.root = root
-        self.nodes: dict[str, _Node] = {}
+        self.nodes: dict[str, SceneNode] = {}
         self.bad = False
         m = mechanism_points(design, self.r, 0.0, 0.0)
         self.B = np.asarray(m["B"], dtype=float)          # (4, 3), units of a1
@@ -416,18 +408,6 @@ class AnkleRig:
                 f"{pf}/joint_a{i}", radius=JOINT_R * s, color=JOINT, position=tuple(c * s for c in a)))
         self.bad = False
 
-    def apply_pose(self, pose: dict[str, dict]) -> None:
-        for name, tf in pose.items():
-            node = self.nodes.get(name)
-            if node is None:
-                continue
-            h = node.handle
-            if "position" in tf:
-                h.position = tf["position"]
-            if "wxyz" in tf:
-                h.wxyz = tf["wxyz"]
-            if "height" in tf and node.kind == "cyl":
-                h.height = float(tf["height"])
 
     def set_bad(self, bad: bool) -> None:
         """Colour the platform and the foot plate red (``bad``) or back."""
@@ -455,18 +435,7 @@ class AnkleRig:
         self._add("trace", "lines", scene.add_line_segments(
             f"{self.root}/trace", segments, colors=TRACE, thickness=3.0, thickness_units="screen"))
 
-    def remove(self) -> None:
-        """Remove the rig: removing its root frame removes every node below it."""
-        root = self.nodes.get("root")
-        self.nodes.clear()
-        if root is not None:
-            try:
-                root.handle.remove()
-            except Exception:
-                log.debug("ankle rig %s already removed", self.root)
 
-    def _add(self, key: str, kind: str, handle) -> None:
-        self.nodes[key] = _Node(handle, kind)
 
 
 def _rhombus_prism(half_u: float, half_v: float, thick: float) -> tuple[np.ndarray, np.ndarray]:

@@ -41,8 +41,6 @@ import dataclasses
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -52,7 +50,7 @@ from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
-from .viser_scene import ViserScene
+from .viser_scene import Rig, SceneNode, ViserScene
 
 __all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix"]
 
@@ -171,13 +169,7 @@ def _ankle_height(device: Device) -> float:
     return ANKLE_HEIGHT_M
 
 
-@dataclass
-class _Node:
-    handle: Any
-    kind: str
-
-
-class LegRig:
+class LegRig(Rig):
     """One leg with its orthosis: geometry (pure) and the viser nodes (when drawn).
 
     Args:
@@ -195,7 +187,7 @@ class LegRig:
         self.out = -1.0 if leg.side == "right" else 1.0   # outwards, away from the body
         self.hip_escm, self.knee_escm = _escm(device)
         self.ankle_height_m = _ankle_height(device)
-        self.nodes: dict[str, _Node] = {}
+        self.nodes: dict[str, SceneNode] = {}
         if self.hip_escm is not None:
             h0, h1 = leg.hip_range_rad
             hs = np.linspace(min(h0, 0.0), max(h1, math.radians(130.0)), 261)
@@ -402,18 +394,6 @@ class LegRig:
         """The floor: below the lowest reachable ankle by the ankle height and a margin."""
         return -(self.leg.shank_m + self.ankle_height_m + 0.06)
 
-    def apply_pose(self, pose: dict[str, dict]) -> None:
-        for name, tf in pose.items():
-            node = self.nodes.get(name)
-            if node is None:
-                continue
-            h = node.handle
-            if "position" in tf:
-                h.position = tf["position"]
-            if "wxyz" in tf:
-                h.wxyz = tf["wxyz"]
-            if "height" in tf and node.kind == "cyl":
-                h.height = float(tf["height"])
 
     def set_trajectory(self, scene, points_m: np.ndarray | None) -> None:
         old = self.nodes.pop("trajectory", None)
@@ -426,20 +406,8 @@ class LegRig:
             f"{self.root}/trajectory", segs, colors=TRAJECTORY, thickness=4.0,
             thickness_units="screen"))
 
-    def remove(self) -> None:
-        """Remove the rig: removing its root frame removes every node below it."""
-        roots = [self.nodes.get("root")]
-        self.nodes.clear()
-        for root in roots:
-            if root is not None:
-                try:
-                    root.handle.remove()
-                except Exception:
-                    log.debug("rig %s already removed", self.root)
 
     # -- primitives ------------------------------------------------------------------
-    def _add(self, key: str, kind: str, handle) -> None:
-        self.nodes[key] = _Node(handle, kind)
 
     def _name(self, key: str) -> str:
         return f"{self.root}/{key}"

@@ -14,10 +14,56 @@ import contextvars
 import io
 import logging
 import threading
+from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["ViserScene"]
+__all__ = ["Rig", "SceneNode", "ViserScene"]
 
 log = logging.getLogger("rehab_console.scene")
+
+
+@dataclass
+class SceneNode:
+    """A viser handle and what it is (``cyl`` nodes also take a ``height``)."""
+
+    handle: Any
+    kind: str
+
+
+class Rig:
+    """The nodes one drawn machine owns under its root frame ``root`` (a scene-tree path):
+    subclasses add them with :meth:`_add` and move them with :meth:`apply_pose`."""
+
+    root: str
+    nodes: dict[str, SceneNode]
+
+    def apply_pose(self, pose: dict[str, dict]) -> None:
+        """Move nodes by name: ``{"position": ..., "wxyz": ..., "height": ...}`` each (all
+        optional); unknown names are ignored."""
+        for name, tf in pose.items():
+            node = self.nodes.get(name)
+            if node is None:
+                continue
+            h = node.handle
+            if "position" in tf:
+                h.position = tf["position"]
+            if "wxyz" in tf:
+                h.wxyz = tf["wxyz"]
+            if "height" in tf and node.kind == "cyl":
+                h.height = float(tf["height"])
+
+    def remove(self) -> None:
+        """Remove the rig: removing its root frame removes every node below it."""
+        root = self.nodes.get("root")
+        self.nodes.clear()
+        if root is not None:
+            try:
+                root.handle.remove()
+            except Exception:
+                log.debug("rig %s already removed", self.root)
+
+    def _add(self, key: str, kind: str, handle) -> None:
+        self.nodes[key] = SceneNode(handle, kind)
 
 
 class ViserScene:

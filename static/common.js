@@ -61,9 +61,15 @@ const viewerListeners = [];
 
 // Show viser's page at `src` (e.g. "/viewer/") in `iframe`, or say why not.  In remote mode
 // the token is asked for first (the websocket would be refused without the cookie).
+// GET /api/health once per page (the viewers and the warnings banner both read it)
+let healthOnce = null;
+function readHealth() {
+  if (!healthOnce) healthOnce = fetch("/api/health").then((r) => r.json()).catch(() => null);
+  return healthOnce;
+}
+
 export async function openViewer(iframe, src, what) {
-  let health = null;
-  try { health = await (await fetch("/api/health")).json(); } catch { /* offline */ }
+  const health = await readHealth();
   if (health && health.token_required && !granted) await grantViewer();
   let ok = false;
   try { ok = (await fetch(src, { method: "GET" })).ok; } catch { ok = false; }
@@ -87,8 +93,7 @@ export async function openViewer(iframe, src, what) {
 
 // What the server works around (a user device file it skipped, ...): a banner above the page.
 export async function showServerWarnings() {
-  let h = null;
-  try { h = await (await fetch("/api/health")).json(); } catch { return; }
+  const h = await readHealth();
   if (!h || !h.warnings || !h.warnings.length) return;
   const div = Object.assign(document.createElement("div"), { id: "server-warnings", className: "banner warn", role: "alert" });
   div.textContent = "The server reports: " + h.warnings.join(" · ");

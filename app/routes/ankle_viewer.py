@@ -25,10 +25,10 @@ from robot import ankle_trainer as at
 
 from ..ankle_scene import AnkleScene
 from ..errors import PLAYBACK_REFUSED
-from ..playback import MAX_SPEED, AnkleSamples, Player
+from ..playback import MAX_SPEED, AnkleSamples
 from ..responses import FastJSON
 from .ankle_trainer import AnkleValidateRequest, validate_request
-from .viewer import PlaybackStateOut, add_playback_controls, add_viewer_proxy, install_lifecycle
+from .viewer import PlaybackStateOut, add_playback_controls, add_viewer_proxy, install_scene_player
 
 __all__ = ["router", "install_ankle_viewer", "AnklePlaybackRequest"]
 
@@ -44,20 +44,7 @@ class AnklePlaybackRequest(AnkleValidateRequest):
 def install_ankle_viewer(app: FastAPI, settings: Any = None) -> None:
     """Put ``app.state.ankle_scene`` (None with ``settings.enable_viewer`` false) and
     ``app.state.ankle_player`` on the app and include the routes.  Call once per app."""
-    if getattr(app.state, "ankle_player", None) is not None:
-        raise RuntimeError("install_ankle_viewer was already called for this app")
-    enabled = bool(getattr(settings, "enable_viewer", True)) if settings is not None else True
-    rate = float(getattr(settings, "viewer_rate_hz", 60.0) or 60.0)
-    scene = AnkleScene() if enabled else None
-    player = Player(rate_hz=rate)
-    if scene is not None:
-        player.on_frame = scene.show_frame
-    app.state.ankle_scene = scene
-    app.state.ankle_player = player
-    if not hasattr(app.state, "viewer_page_cache"):
-        app.state.viewer_page_cache = {}
-    app.include_router(router)
-    install_lifecycle(app, player, scene)
+    install_scene_player(app, settings, AnkleScene, "ankle_scene", "ankle_player", router)
 
 
 def _scene(request) -> AnkleScene | None:

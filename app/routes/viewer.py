@@ -44,7 +44,8 @@ from ..scene import OrthosisScene
 from ..schemas import DEVICE_FIELD, In, LegIn, Out
 
 __all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
-           "add_viewer_proxy", "add_playback_controls", "PlaybackStateOut", "SeekIn", "SpeedIn"]
+           "add_viewer_proxy", "add_playback_controls", "install_scene_player", "PlaybackStateOut",
+           "SeekIn", "SpeedIn"]
 
 log = logging.getLogger("rehab_console.viewer")
 
@@ -88,19 +89,27 @@ def install_viewer(app: FastAPI, settings: Any = None) -> None:
     (``/viewer`` answers 503), the player still runs.  ``settings.viewer_rate_hz``
     (optional) sets the playback rate (default 60).  Call once per app.
     """
-    if getattr(app.state, "player", None) is not None:
-        raise RuntimeError("install_viewer was already called for this app")
+    install_scene_player(app, settings, OrthosisScene, "scene", "player", router)
+
+
+def install_scene_player(app: FastAPI, settings: Any, make_scene: Any, scene_attr: str,
+                         player_attr: str, routes: APIRouter) -> None:
+    """One 3D view and its player on ``app.state.<scene_attr>`` / ``<player_attr>`` (the
+    scene None with ``settings.enable_viewer`` false; the player always), its routes, and
+    their start/stop with the app.  Once per app and attribute."""
+    if getattr(app.state, player_attr, None) is not None:
+        raise RuntimeError(f"a player is already installed as app.state.{player_attr}")
     enabled = bool(getattr(settings, "enable_viewer", True)) if settings is not None else True
     rate = float(getattr(settings, "viewer_rate_hz", 60.0) or 60.0)
-    scene = OrthosisScene() if enabled else None
+    scene = make_scene() if enabled else None
     player = Player(rate_hz=rate)
     if scene is not None:
         player.on_frame = scene.show_frame
-    app.state.scene = scene
-    app.state.player = player
-    app.state.viewer_page_cache = {}
-    app.include_router(router)
-
+    setattr(app.state, scene_attr, scene)
+    setattr(app.state, player_attr, player)
+    if getattr(app.state, "viewer_page_cache", None) is None:
+        app.state.viewer_page_cache = {}
+    app.include_router(routes)
     install_lifecycle(app, player, scene)
 
 
@@ -375,7 +384,8 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
         not pass (the speed stays as it was)."""
         player = player_of(request)
         check = getattr(request.app.state, f"{player_attr}_speed_check", None)
-        if check is not None and player.state()["state"] != "idle" and body.speed != player.state()["speed"]:
+        now = player.state()
+        if check is not None and now["state"] != "idle" and body.speed != now["speed"]:
             refused = check(body.speed)
             if refused is not None:
                 return refused
