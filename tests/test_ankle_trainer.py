@@ -4,7 +4,6 @@ inverse kinematics and a k threshold (robot/ankle_trainer.py, POST /api/ankle/va
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -25,28 +24,16 @@ CHECK_NAMES = ["rom", "ik", "k_min", "speed", "acceleration"]
 # --------------------------------------------------------------------------------------
 # an app with the trainer's routes (whether or not create_app includes them yet)
 # --------------------------------------------------------------------------------------
-def _has(app, path: str) -> bool:
-    return any(getattr(r, "path", None) == path for r in app.routes)
-
-
 @pytest.fixture(scope="module")
 def tclient(tmp_path_factory):
     from fastapi.testclient import TestClient
 
     from app.main import create_app
-    from app.routes import ankle_trainer as route
     from app.settings import Settings
 
-    before = os.environ.get("REHAB_CONSOLE_DEVICES_DIR")
     app = create_app(Settings(data_dir=tmp_path_factory.mktemp("ankle-data"), enable_viewer=False))
-    if not _has(app, "/api/ankle/validate"):
-        app.include_router(route.router)
     with TestClient(app) as c:
         yield c
-    if before is None:
-        os.environ.pop("REHAB_CONSOLE_DEVICES_DIR", None)
-    else:
-        os.environ["REHAB_CONSOLE_DEVICES_DIR"] = before
 
 
 def _field(resp) -> str:

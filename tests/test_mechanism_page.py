@@ -24,17 +24,10 @@ def devices_app(tmp_path_factory):
     from app.settings import Settings
     from robot.devices import reload_devices
 
-    before = os.environ.get(ENV)
     data = tmp_path_factory.mktemp("studio-data")
-    # devices_dir explicitly None: REHAB_CONSOLE_DEVICES_DIR, set process-wide by any other
-    # app of this worker, would otherwise be read into Settings
     settings = Settings(data_dir=data, enable_viewer=False, devices_dir=None)
     app = create_app(settings)
     yield app, data
-    if before is None:
-        os.environ.pop(ENV, None)
-    else:
-        os.environ[ENV] = before
     reload_devices()
 
 
