@@ -117,6 +117,7 @@ async function updateMap(box) {
   const key = JSON.stringify([lambdas, r, box]);
   if (key === S.mapKey && S.map) return;
   const isTask = r === null && box.theta[0] === -40 && box.theta[1] === 40 && box.psi[0] === -20 && box.psi[1] === 20;
+  const seq = S.mapSeq = (S.mapSeq || 0) + 1; // an older, slower map must not land on a newer one
   let m;
   if (isTask) {
     m = await api("/api/ankle/map", { lambdas, n_psi: 41, n_theta: 81 });
@@ -131,6 +132,7 @@ async function updateMap(box) {
     m = await api("/api/ankle/trainer-map", body);
     m.source = "/api/ankle/trainer-map";
   }
+  if (seq !== S.mapSeq) return;
   S.map = m; S.mapKey = key; S.box = box; S.maps += 1;
   let lo = Infinity, hi = -Infinity;
   for (const row of m.k) for (const v of row) if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
