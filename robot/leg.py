@@ -58,6 +58,7 @@ Side = Literal["left", "right"]
 POSTURES: dict[str, tuple[float, float]] = DEFAULT_POSTURES_DEG
 BODY_MASS_RANGE_KG = (20.0, 250.0)
 DEFAULT_BODY_MASS_KG = 75.0
+_CAP_TOL_RAD = 1e-9  # far below any angle a leg is entered with (0.1 deg = 1.7e-3 rad)
 
 
 @dataclass(frozen=True)
@@ -95,11 +96,13 @@ class Leg:
     @property
     def hip_max_effective_rad(self) -> float:
         """Hip maximum after the posture cap."""
-        return min(self.hip_max_rad, self.hip_cap_rad)
+        return self.hip_cap_rad if self.hip_capped else self.hip_max_rad
 
     @property
     def hip_capped(self) -> bool:
-        return self.hip_cap_rad < self.hip_max_rad
+        """The posture cap is below the entered maximum (by more than rounding: degrees
+        entered as 120 - 40 and 80 differ by 1e-14 rad once converted)."""
+        return self.hip_cap_rad < self.hip_max_rad - _CAP_TOL_RAD
 
     @property
     def hip_range_rad(self) -> tuple[float, float]:

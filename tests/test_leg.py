@@ -109,3 +109,18 @@ def test_fk_accepts_arrays_of_any_shape_and_length():
     assert forward_kinematics(leg, np.zeros((3, 4)), np.zeros((3, 4))).shape == (3, 4, 2)
     assert forward_kinematics(leg, np.zeros(0), np.zeros(0)).shape == (0, 2)
     assert inverse_kinematics(leg, np.zeros((0, 2)))[0].shape == (0,)
+
+
+def test_a_posture_cap_equal_to_the_entered_hip_maximum_does_not_cap_it():
+    """Backrest 120 minus safety 40 is 80 deg: in radians 1e-14 below the entered 80 deg,
+    which used to be reported as a cap (with a warning note) though nothing changed."""
+    leg = make_leg(thigh_mm=400, shank_mm=380, hip_min_deg=0, hip_max_deg=80,
+                   knee_min_deg=-120, knee_max_deg=-10, device="llr-ro-2018",
+                   posture="sitting", backrest_deg=120, safety_angle_deg=40)
+    assert not leg.hip_capped
+    assert leg.posture_note() is None
+    assert leg.hip_max_effective_rad == leg.hip_max_rad
+    lower = make_leg(thigh_mm=400, shank_mm=380, hip_min_deg=0, hip_max_deg=80,
+                     knee_min_deg=-120, knee_max_deg=-10, device="llr-ro-2018",
+                     posture="sitting", backrest_deg=119.9, safety_angle_deg=40)
+    assert lower.hip_capped and "79.9" in lower.posture_note()
