@@ -20,6 +20,7 @@ a success resets the count.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 import secrets
@@ -49,8 +50,13 @@ LOCK_BASE_S = 30.0
 LOCK_MAX_S = 15 * 60.0
 
 _HASHER = PasswordHash((Argon2Hasher(),))
-#: verified against when the user does not exist, so that an unknown name costs as long
-_DUMMY_HASH = _HASHER.hash(secrets.token_urlsafe(16))
+
+
+@functools.cache
+def _dummy_hash() -> str:
+    """Verified against when the user does not exist, so that an unknown name costs as
+    long as a known one (made on first use: an argon2 hash costs 0.3-2 s of start-up)."""
+    return _HASHER.hash(secrets.token_urlsafe(16))
 
 
 @dataclass(frozen=True)
@@ -189,7 +195,7 @@ class Accounts:
         with self.store._writing() as s:   # a refusal is raised after the commit (the count)
             u = s.scalar(select(User).where(User.username == username))
             if u is None:
-                _HASHER.verify(password, _DUMMY_HASH)
+                _HASHER.verify(password, _dummy_hash())
                 refusal = LoginRefused(401, "wrong username or password")
             elif u.locked_until is not None and u.locked_until > now:
                 wait = (u.locked_until - now).total_seconds()
