@@ -37,10 +37,11 @@ def fresh_domain() -> int:
 
 def lab_device_file(folder: Path, device_id: str = "llr-ro-2018") -> Path:
     """The preset ``device_id`` written into a console's devices folder (a site's own
-    device file replaces the preset) with this machine's loose ``feedback_timeout_s``
-    (``FEEDBACK_S``) in its ``ros2`` block: a request's link spec may only tighten it."""
+    device file replaces the preset) with this machine's loose timings
+    (:data:`LAB_TIMINGS`: ``FEEDBACK_S``, ``WATCHDOG_S`` and what follows from them) in
+    its ``ros2`` block: a request's link spec may only tighten those."""
     raw = json.loads((ROOT / "robot" / "data" / "devices" / f"{device_id}.json").read_text())
-    raw["ros2"] = {**raw["ros2"], "feedback_timeout_s": FEEDBACK_S}
+    raw["ros2"] = {**raw["ros2"], **LAB_TIMINGS}
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{device_id}.json"
     path.write_text(json.dumps(raw, indent=2))
@@ -49,16 +50,18 @@ def lab_device_file(folder: Path, device_id: str = "llr-ro-2018") -> Path:
 
 def rest_link_overrides(domain: int) -> dict:
     """:func:`link_overrides` as a REST request may give them (with a device file from
-    :func:`lab_device_file`): without ``feedback_timeout_s``, which only the device file
-    may loosen."""
-    return {k: v for k, v in link_overrides(domain).items() if k != "feedback_timeout_s"}
+    :func:`lab_device_file`): without the tighten-only timings (``LAB_TIMINGS``), which
+    only the device file may loosen."""
+    return {k: v for k, v in link_overrides(domain).items() if k not in LAB_TIMINGS}
+
+
+#: The timings of this loaded machine, looser than the presets' (a device file's values).
+LAB_TIMINGS = {"watchdog_timeout_s": WATCHDOG_S, "feedback_timeout_s": FEEDBACK_S,
+               "stream_period_s": 0.5, "stream_horizon_s": 0.5 + WATCHDOG_S + 0.5}
 
 
 def link_overrides(domain: int) -> dict:
-    return {"domain_id": domain, "dds": dict(LOOPBACK), "watchdog_timeout_s": WATCHDOG_S,
-            "feedback_timeout_s": FEEDBACK_S, "stream_period_s": 0.5,
-            "stream_horizon_s": 0.5 + WATCHDOG_S + 0.5,
-            "connect_timeout_s": 60.0}
+    return {"domain_id": domain, "dds": dict(LOOPBACK), **LAB_TIMINGS, "connect_timeout_s": 60.0}
 
 
 class SimRobotProcess:

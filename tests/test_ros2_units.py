@@ -188,3 +188,32 @@ def test_a_link_spec_tightens_the_feedback_timeout_and_is_refused_loosening_it()
         link_settings({"kind": "ros2", "feedback_timeout_s": dev * 3}, demo.leg)
     assert e.value.field == "link.feedback_timeout_s" and e.value.value == dev * 3
     assert f"{dev:g} s" in e.value.allowed
+
+
+@pytest.mark.parametrize("key", ["feedback_timeout_s", "watchdog_timeout_s", "command_lead_s",
+                                 "stream_horizon_s"])
+def test_a_link_spec_never_loosens_a_timeout_or_horizon_past_the_device_files_value(key):
+    """Each tighten-only setting: the device's value and below are taken (with what the
+    consistency rules need beside it), above is a 422 naming the field and the range up to
+    the device's value, before any other check of the spec."""
+    from robot.links.factory import TIGHTEN_ONLY, link_settings
+
+    assert key in TIGHTEN_ONLY
+    demo = seed001_demo(1)
+    dev = device_ros2_settings(demo.leg.device)
+    have = getattr(dev, key)
+    assert getattr(link_settings({"kind": "ros2", key: have}, demo.leg), key) == have
+    tighter = {"feedback_timeout_s": have / 2, "command_lead_s": have / 2,
+               # the watchdog with the heartbeat and stream it needs; the horizon as low as
+               # the device's period and watchdog allow
+               "watchdog_timeout_s": 0.3, "stream_horizon_s": dev.stream_period_s
+               + dev.watchdog_timeout_s + 0.5}[key]
+    extra = {"watchdog_timeout_s": {"stream_period_s": 0.15}}.get(key, {})
+    assert getattr(link_settings({"kind": "ros2", key: tighter, **extra}, demo.leg), key) \
+        == pytest.approx(tighter)
+    for loose in (have * 1.01, have + 1.0):
+        with pytest.raises(InputError) as e:
+            link_settings({"kind": "ros2", key: loose}, demo.leg)
+        assert e.value.field == f"link.{key}" and e.value.value == loose
+        assert e.value.allowed.endswith(f"..{have:g} s"), e.value.allowed
+        assert f"device's {have:g} s" in str(e.value)

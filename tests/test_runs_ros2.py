@@ -15,7 +15,7 @@ import robot.links  # noqa: E402,F401
 from robot.demos import seed001_demo  # noqa: E402
 from robot.runs import prepare  # noqa: E402
 from tests.ros2_support import (  # noqa: E402
-    FEEDBACK_S,
+    LAB_TIMINGS,
     fresh_domain,
     lab_device_file,
     link_overrides,
@@ -60,14 +60,19 @@ def _demo_request() -> dict:
     return {"leg": p["leg"], "device": p["device"], "trajectory": p["trajectory"]}
 
 
-def test_a_link_spec_may_tighten_the_feedback_timeout_but_never_loosen_it(api):
+@pytest.mark.parametrize("key", ["feedback_timeout_s", "watchdog_timeout_s"])
+def test_a_rest_link_spec_may_tighten_a_timeout_but_never_loosen_it(api, key):
+    """The device file (this console's) sets the value; a request above it is a 422
+    naming the field and the range up to that value, and nothing starts."""
     domain = fresh_domain()
-    loose = {"kind": "ros2", **link_overrides(domain), "feedback_timeout_s": FEEDBACK_S + 0.5}
+    have = LAB_TIMINGS[key]
+    loose = {"kind": "ros2", **link_overrides(domain), key: have + 0.5}
     r = api.post("/api/runs", json={**_demo_request(), "link": loose})
     assert r.status_code == 422, r.text
     d = r.json()["detail"][0]
-    assert d["field"] == "link.feedback_timeout_s" and d["value"] == FEEDBACK_S + 0.5
-    assert f"0.01..{FEEDBACK_S:g} s" in str(r.json())  # the allowed range, up to the device's
+    assert d["field"] == f"link.{key}" and d["value"] == have + 0.5
+    lo = {"feedback_timeout_s": 0.01, "watchdog_timeout_s": 0.05}[key]
+    assert f"{lo:g}..{have:g} s" in str(r.json())  # the allowed range, up to the device's
     assert api.get("/api/runs/current").json()["state"] in ("idle", "stopped", "completed",
                                                             "faulted")
 

@@ -18,7 +18,13 @@ from ..leg import Leg
 from .base import DeviceLink
 from .limits import JointLimits
 
-__all__ = ["LINK_KINDS", "make_link", "check_link_spec", "link_settings"]
+__all__ = ["LINK_KINDS", "make_link", "check_link_spec", "link_settings", "TIGHTEN_ONLY"]
+
+#: The ROS 2 settings a run's link spec may only lower (tighten): the console's
+#: feedback freshness, the robot's watchdog timeout (how long it moves on without the
+#: console), how long after the call a stop acts, and how far ahead each message reaches
+#: (what a robot without a watchdog of its own plays out when the console vanishes).
+TIGHTEN_ONLY = ("feedback_timeout_s", "watchdog_timeout_s", "command_lead_s", "stream_horizon_s")
 
 LINK_KINDS: dict[str, dict[str, Any]] = {
     "sim": {"description": "the simulated orthosis, in the console's process", "settings": {}},
@@ -63,16 +69,18 @@ def link_settings(spec: Mapping[str, Any] | None, leg: Leg):
     from .ros2.settings import _TIMES, device_ros2_settings
 
     over = {k: v for k, v in spec.items() if k != "kind"}
-    settings = device_ros2_settings(leg.device, over)
-    # a request may tighten the console's feedback freshness, never loosen it past the
-    # device file's value (the runtime guard's stale timeout follows it)
+    # a request may tighten the timeouts and horizons that bound what the robot does
+    # unwatched (the runtime guard's stale timeout follows feedback_timeout_s), never
+    # loosen them past the device file's values: a site sets looser ones in its file
     dev = device_ros2_settings(leg.device)
-    if "feedback_timeout_s" in over and settings.feedback_timeout_s > dev.feedback_timeout_s:
-        lo = _TIMES["feedback_timeout_s"][0]
-        raise InputError("link.feedback_timeout_s", over["feedback_timeout_s"],
-                         f"{lo:g}..{dev.feedback_timeout_s:g} s",
-                         "link.feedback_timeout_s may only tighten the device's "
-                         f"{dev.feedback_timeout_s:g} s (a request never loosens a limit)")
+    for key in TIGHTEN_ONLY:
+        v, have = over.get(key), getattr(dev, key)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v > have + 1e-12:
+            lo = _TIMES[key][0]
+            raise InputError(f"link.{key}", v, f"{lo:g}..{have:g} s",
+                             f"link.{key} may only tighten the device's {have:g} s "
+                             "(a request never loosens a limit)")
+    settings = device_ros2_settings(leg.device, over)
     return settings
 
 
