@@ -22,12 +22,18 @@ from ..audit import AdminUser, CurrentUser, NotSignedIn, PermissionDenied, audit
 from ..responses import FastJSON
 from ..schemas import In
 from ..store import ConflictError, NotFoundError
-from ..store_schemas import MAX_ID
+from ..store_schemas import MAX_ID, ConflictOut, NotFoundOut
 from .patients import PatientId, StoreDep
 
 __all__ = ["router", "install_accounts", "accounts_of"]
 
 router = APIRouter(tags=["accounts"])
+
+_NOT_AN_ACCOUNT = {409: {"model": ConflictOut, "description": "the signed-in user is not an "
+                                                              "account (single user, shared token)"}}
+_NO_TOKEN = {404: {"model": NotFoundOut, "description": "no such token (of this user)"}}
+_NO_USER = {404: {"model": NotFoundOut, "description": "no such user"}}
+_TAKEN = {409: {"model": ConflictOut, "description": "another user has this username"}}
 
 Id = Annotated[int, Path(ge=1, le=MAX_ID)]
 Username = Annotated[str, Field(min_length=1, max_length=64, pattern=USERNAME_PATTERN)]
@@ -137,7 +143,7 @@ def _own(who) -> int:
     return who.user_id
 
 
-@router.post("/api/me/tokens", status_code=201, operation_id="create_token")
+@router.post("/api/me/tokens", status_code=201, operation_id="create_token", responses=_NOT_AN_ACCOUNT)
 def create_token(req: TokenIn, who: CurrentUser, request: Request, store: StoreDep):
     """A new API token for the signed-in user (``token`` is shown once; send it as
     ``Authorization: Bearer <token>``)."""
@@ -155,7 +161,7 @@ def list_tokens(who: CurrentUser, request: Request):
     return FastJSON(accounts_of(request).list_tokens(who.user_id))
 
 
-@router.delete("/api/me/tokens/{token_id}", operation_id="revoke_token")
+@router.delete("/api/me/tokens/{token_id}", operation_id="revoke_token", responses=_NO_TOKEN)
 def revoke_token(token_id: Id, who: CurrentUser, request: Request, store: StoreDep):
     """Revoke one of the user's tokens (it is refused from then on)."""
     if who.user_id is None:
@@ -172,7 +178,7 @@ def list_users(admin: AdminUser, request: Request):
     return FastJSON(accounts_of(request).list_users())
 
 
-@router.post("/api/users", status_code=201, operation_id="create_user")
+@router.post("/api/users", status_code=201, operation_id="create_user", responses=_TAKEN)
 def create_user(req: UserIn, admin: AdminUser, request: Request, store: StoreDep):
     try:
         user = accounts_of(request).add_user(req.username, req.password, req.role)
@@ -185,7 +191,7 @@ def create_user(req: UserIn, admin: AdminUser, request: Request, store: StoreDep
     return FastJSON(user, status_code=201)
 
 
-@router.patch("/api/users/{user_id}", operation_id="update_user")
+@router.patch("/api/users/{user_id}", operation_id="update_user", responses=_NO_USER)
 def update_user(user_id: Id, req: UserUpdateIn, admin: AdminUser, request: Request,
                 store: StoreDep):
     """Change a user's role, disable them (their sessions and tokens end), or set a new
@@ -198,13 +204,14 @@ def update_user(user_id: Id, req: UserUpdateIn, admin: AdminUser, request: Reque
     return FastJSON(user)
 
 
-@router.get("/api/users/{user_id}/tokens", operation_id="list_user_tokens")
+@router.get("/api/users/{user_id}/tokens", operation_id="list_user_tokens", responses=_NO_USER)
 def list_user_tokens(user_id: Id, admin: AdminUser, request: Request):
     accounts_of(request).get_user(user_id)
     return FastJSON(accounts_of(request).list_tokens(user_id))
 
 
-@router.delete("/api/users/{user_id}/tokens/{token_id}", operation_id="revoke_user_token")
+@router.delete("/api/users/{user_id}/tokens/{token_id}", operation_id="revoke_user_token",
+                responses={404: {"model": NotFoundOut, "description": "no such user or token"}})
 def revoke_user_token(user_id: Id, token_id: Id, admin: AdminUser, request: Request,
                       store: StoreDep):
     rec = accounts_of(request).revoke_token(token_id, user_id=user_id)

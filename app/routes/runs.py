@@ -35,7 +35,7 @@ from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
-from ..store_schemas import MAX_ID
+from ..store_schemas import MAX_ID, ConflictOut
 from .validation import limits_of, refusal, trajectory_of, validate_trajectory
 
 __all__ = ["router", "install_runs", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
@@ -204,18 +204,23 @@ def list_demos():
     return FastJSON([demo_payload(i) for i in DEMO_IDS])
 
 
-@router.get("/api/devices/{device_id}/links", operation_id="device_links")
+@router.get("/api/devices/{device_id}/links", operation_id="device_links",
+            responses={404: {"model": ConflictOut, "description": "no such device (``detail``: "
+                                                                 "the field, the value, the devices "
+                                                                 "there are)"}})
 def device_links(device_id: str):
     """The device links a run on this device can use: the simulated orthosis in this
     console (always), and a ROS 2 robot when the device file has a ``ros2`` block (its
     settings: domain, controller, topics, timeouts).  ``POST /api/runs`` takes one as
     ``link`` (``{"kind": "ros2"}`` with optional overrides)."""
-    from robot.devices import UnknownDeviceError, get_device
+    from robot.devices import UnknownDeviceError, get_device, list_devices
 
     try:
         dev = get_device(device_id)
     except UnknownDeviceError:
         return FastJSON({"detail": [{"field": "device_id", "value": device_id,
+                                     "allowed": "one of " + ", ".join(d.id for d in list_devices()),
+                                     "msg": f"unknown device {device_id!r}",
                                      "message": f"unknown device {device_id!r}"}]},
                         status_code=404)
     out = [{"kind": "sim", "label": "Simulated orthosis (in this console)", "settings": None}]
