@@ -212,6 +212,49 @@ def test_emergency_stop_across_the_processes_holds_at_once_and_reset_releases_it
     assert max(np.max(np.abs(np.array(s.position_rad) - last)) for s in late) < math.radians(0.05)
 
 
+def test_the_next_link_of_this_console_releases_its_emergency_stop_and_the_plan_runs(demo, jt):
+    """A run per link, as the console makes them: a run ends with an emergency stop and its
+    link disconnects without reset; the next link to the robot releases the e-stop this
+    process sent (health says so) and its plan moves the robot (it was refused before)."""
+    domain = fresh_domain()
+    with sim_robot(domain, demo.leg, initial_q=jt.start_rad) as robot:
+        link, _ = connected(demo, domain)
+        try:
+            rid = link.execute(jt)
+            wait_until(lambda: (link.status().motion_t_s or 0) >= 1.0, 60, "1 s into the run")
+            link.estop()
+            assert link.wait(rid, timeout=5).emergency
+            n_hold = len(robot.lines)
+            robot.wait_line(r"emergency stop: holding", 10 * WATCHDOG_S)
+            assert not link.estop_released and link.health()["estop_released"] is False
+        finally:
+            link.disconnect()
+        back = move_to_start(link._last_q, jt.start_rad, link.limits)
+        second, _ = connected(demo, domain)
+        rec = TraceRecorder(demo.leg, run_id=2)  # the plan (run 1 is the move back)
+        second.add_sink(rec)
+        try:
+            robot.wait_line(r"emergency stop released", 10 * WATCHDOG_S, start=n_hold)
+            assert second.health()["estop_released"] is True
+            out = second.wait(second.execute(back), timeout=back.duration_s + 30)
+            assert out.ended == "completed", out
+            rid = second.execute(jt)
+            assert rid == 2
+            wait_until(lambda: (second.status().motion_t_s or 0) >= 2.0, 60, "2 s into the 2nd run")
+            second.stop()
+            out = second.wait(rid, timeout=30)
+        finally:
+            second.disconnect()
+        assert out.ended == "stopped" and not out.emergency, out
+        assert not any("refused: emergency stop engaged" in x for x in robot.lines[n_hold:])
+    tr = rec.trace()
+    # the robot moved with the plan: it covered more than 2 s of the circle, tracking it
+    assert len(tr.t_s) >= 150
+    moved = np.ptp(tr.measured_q_rad[:, 0])
+    assert moved > math.radians(1.0), moved
+    assert np.abs(tr.planned_q_rad - tr.measured_q_rad).max() < GuardConfig().path_tolerance_rad[0]
+
+
 def _rest_time(samples, t_from, v_tol=COUNT_SPEED, q_tol=0.05 * math.pi / 180):
     """The stamp from which the robot stays at rest: every later sample slower than
     ``v_tol`` and within ``q_tol`` of the last position."""

@@ -36,7 +36,12 @@ console, is a ``link`` fault).
 Connection: ``connect`` waits for the robot (a subscriber on the trajectory topic, a
 publisher of JointState with the device's joint names), refuses when another console's
 heartbeat is live or the robot names another owner, then claims it and waits for the
-robot to name this console (when the robot has an owner topic).
+robot to name this console (when the robot has an owner topic).  An emergency stop
+this console's process sent to the robot (``true`` on the e-stop topic) and did not
+release (:meth:`Ros2Link.reset`) is released by the next link that connects to it from
+this process, once the robot is claimed: a new run is a new, deliberate start, as with
+the in-process simulation (``health["estop_released"]`` says it happened).  An
+emergency stop another process sent is never released from here.
 """
 
 from __future__ import annotations
@@ -100,6 +105,12 @@ _WATCHDOG_S = 0.005
 _OFFSET_WINDOW_S = 2.0
 
 
+#: (domain, e-stop topic) of the robots this process's links sent ``true`` to, not
+#: released since (a new link per run: the next connect releases it, see the docstring).
+_ESTOPS_SENT: set[tuple[int, str]] = set()
+_ESTOPS_LOCK = threading.Lock()
+
+
 def new_console_id() -> str:
     """``rehab-console@<host>:<pid>:<random>``: unique per link."""
     return f"rehab-console@{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
@@ -151,6 +162,8 @@ class Ros2Link(DeviceLink):
         self._threads: list[threading.Thread] = []
         self._shutdown = threading.Event()
         self._ep: Endpoints | None = None
+        #: this link released an e-stop an earlier link of this process had sent
+        self.estop_released = False
         self._reset_counters()
 
     def _reset_counters(self) -> None:
@@ -253,9 +266,34 @@ class Ros2Link(DeviceLink):
                 self._refuse_if_taken()
                 return self._owner == self.console_id
             until(granted, f"the robot did not name this console on {s.owner_topic}")
+        self._release_own_estop(deadline)
         with self._lock:
             self._state = "ready"
             self._hold_q = self._last_q.copy()
+
+    def _estop_key(self) -> tuple[int, str] | None:
+        s = self.settings
+        return None if s.estop_topic is None else (s.domain_id, s.estop_topic)
+
+    def _release_own_estop(self, deadline: float) -> None:
+        """Send ``false`` on the e-stop topic when this process sent ``true`` there and
+        did not release it (reliably: to every matched subscriber, acknowledged, before
+        the first trajectory)."""
+        key = self._estop_key()
+        with _ESTOPS_LOCK:
+            if key is None or key not in _ESTOPS_SENT:
+                return
+        w = self._w_estop
+        until = min(deadline, time.monotonic() + 2.0)
+        while not w.get_matched_subscriptions() and time.monotonic() < until:
+            time.sleep(0.01)
+        if not w.get_matched_subscriptions():
+            return  # nobody listens to the e-stop topic (a stock robot): nothing to release
+        self._write(w, Bool(False))
+        w.wait_for_acks(duration(seconds=max(0.1, min(2.0, deadline - time.monotonic()))))
+        with _ESTOPS_LOCK:
+            _ESTOPS_SENT.discard(key)
+        self.estop_released = True
 
     def _refuse_if_taken(self) -> None:
         now = time.monotonic()
@@ -333,6 +371,7 @@ class Ros2Link(DeviceLink):
                 "feedback_age_s": age,
                 "latency_p50_s": None if lat is None else float(np.percentile(lat, 50)),
                 "latency_p99_s": None if lat is None else float(np.percentile(lat, 99)),
+                "estop_released": self.estop_released,
                 **self.counters,
             }
 
@@ -450,6 +489,8 @@ class Ros2Link(DeviceLink):
             if self._state == "fault":
                 if self._w_estop is not None:
                     self._write(self._w_estop, Bool(False))
+                    with _ESTOPS_LOCK:
+                        _ESTOPS_SENT.discard(self._estop_key())
                 self._fault = None
                 self._state = "ready"
                 for g in self._guards:
@@ -738,6 +779,8 @@ class Ros2Link(DeviceLink):
             self._send_hold(self._hold_q)
             if self._w_estop is not None:
                 self._write(self._w_estop, Bool(True))
+                with _ESTOPS_LOCK:
+                    _ESTOPS_SENT.add(self._estop_key())
         f = fault or Fault("estop", None, None, None, "", self._last_t, "emergency stop")
         if self._run is not None:
             self._finish(ended, emergency=True, fault=f)
