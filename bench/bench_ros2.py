@@ -19,6 +19,10 @@ connects a :class:`robot.links.ros2.link.Ros2Link`.  Measured side by side in on
    that is the floor of this figure by design.  Between stops the link drives the
    robot back to the plan's start with :func:`robot.links.move.move_to_start`.
 
+Each part runs twice, side by side in one run: with cyclonedds's own (pure Python)
+serializer in both processes, then with :mod:`robot.links.ros2.cdr` (the default).
+``--rounds N`` repeats the pair.
+
 Figures, not assertions.
 """
 
@@ -37,6 +41,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from cyclonedds.core import ReadCondition, SampleState, WaitSet
+from cyclonedds.util import duration
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -46,7 +52,7 @@ from robot.demos import seed001_demo  # noqa: E402
 from robot.links.move import move_to_start  # noqa: E402
 from robot.links.ros2.dds import QOS_FEEDBACK_READ, Endpoints, open_participant  # noqa: E402
 from robot.links.ros2.link import Ros2Link  # noqa: E402
-from robot.links.ros2.msgs import JointState, stamp_ns  # noqa: E402
+from robot.links.ros2.msgs import JointState, stamp_ns, use_fast_codec  # noqa: E402
 from robot.links.ros2.settings import device_ros2_settings  # noqa: E402
 from robot.runs import prepare  # noqa: E402
 
@@ -68,11 +74,15 @@ class Observer:
         self.th.start()
 
     def _loop(self):
+        # woken by the data (a WaitSet), not polling: the link in this process gets the GIL
+        ws = WaitSet(self.ep.dp)
+        ws.attach(ReadCondition(self.r, SampleState.NotRead))
         while not self._stop.is_set():
+            ws.wait(duration(milliseconds=20))
+            now = time.time()
             for m in self.r.take(N=500):
                 if isinstance(m, JointState):
-                    self.rows.append((stamp_ns(m.header.stamp) * 1e-9, time.time(), list(m.velocity)))
-            self._stop.wait(0.001)
+                    self.rows.append((stamp_ns(m.header.stamp) * 1e-9, now, list(m.velocity)))
 
     def close(self):
         self._stop.set()
@@ -88,23 +98,22 @@ def _latency_row(name, rows, t0, t1):
             f"{max(lat):.2f}"]
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--stops", type=int, default=5)
-    ap.add_argument("--hold-s", type=float, default=5.0)
-    args = ap.parse_args(argv)
-    domain = 100 + os.getpid() % 120
-    demo = seed001_demo(1)
-    jt = prepare(demo.leg, demo.trajectory)
+def _session(codec: str, args, demo, jt, feedback_rows, stop_rows) -> None:
+    """One sim-robot process and one link, both serializing with ``codec`` ("cyclonedds":
+    its own Python serializer; "fast": robot.links.ros2.cdr): feedback while holding and
+    while running, then ``args.stops`` stops."""
+    use_fast_codec(codec == "fast")
+    domain = 100 + (os.getpid() + len(feedback_rows)) % 120
     over = {"domain_id": domain, "dds": LOOPBACK, "watchdog_timeout_s": 1.5,
             "feedback_timeout_s": 1.0, "stream_period_s": 0.5, "stream_horizon_s": 2.5,
             "connect_timeout_s": 60.0}
     s = device_ros2_settings(demo.leg.device, over)
     q0 = ",".join(repr(math.degrees(x)) for x in jt.start_rad)
+    env = {**os.environ, "REHAB_CONSOLE_ROS2_CDR": codec}
     proc = subprocess.Popen([sys.executable, "-m", "app", "sim-robot", "--device", demo.leg.device.id,
                              "--domain", str(domain), "--dds", json.dumps(LOOPBACK), "--watchdog-s", "1.5",
                              "--leg", json.dumps(demo.leg.to_mm_deg()), "--initial-deg", q0],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     try:
         for line in proc.stdout:
             if line.strip().startswith("owner"):
@@ -122,12 +131,11 @@ def main(argv: list[str] | None = None) -> int:
         link.wait(rid, timeout=jt.duration_s + 30)
         t3 = time.time()
         link_run = list(link.latencies_s)[len(link_hold):]
-        rows = [_latency_row("holding", obs.rows, t0, t1), _latency_row("running (streaming)",
-                                                                        obs.rows, t2 + 0.5, t3)]
-        rows.append(["link's own estimate (running)", "", f"{1e3 * percentile(link_run, 50):.2f}",
-                     f"{1e3 * percentile(link_run, 99):.2f}", f"{1e3 * max(link_run):.2f}"])
-        table(f"Feedback over DDS on loopback (sim-robot at 100 Hz, domain {domain})",
-              ["phase", "samples/s", "p50 ms", "p99 ms", "max ms"], rows)
+        feedback_rows += [[codec, *_latency_row("holding", obs.rows, t0, t1)],
+                          [codec, *_latency_row("running (streaming)", obs.rows, t2 + 0.5, t3)],
+                          [codec, "link's own estimate (running)", "",
+                           f"{1e3 * percentile(link_run, 50):.2f}",
+                           f"{1e3 * percentile(link_run, 99):.2f}", f"{1e3 * max(link_run):.2f}"]]
 
         # Stop -> decelerating, across the processes
         rng = random.Random(1)
@@ -157,10 +165,9 @@ def main(argv: list[str] | None = None) -> int:
             back = move_to_start(link._last_q, jt.start_rad, link.limits)
             link.wait(link.execute(back), timeout=back.duration_s + 30)
         if delays:
-            table("Stop across the processes: stop() to the robot decelerating (JointState)",
-                  ["stops", "p50 ms", "p99 ms", "max ms", "command lead ms"],
-                  [[str(len(delays)), f"{percentile(delays, 50):.1f}", f"{percentile(delays, 99):.1f}",
-                    f"{max(delays):.1f}", f"{1e3 * s.command_lead_s:.0f}"]])
+            stop_rows.append([codec, str(len(delays)), f"{percentile(delays, 50):.1f}",
+                              f"{percentile(delays, 99):.1f}", f"{max(delays):.1f}",
+                              f"{1e3 * s.command_lead_s:.0f}"])
         link.disconnect()
         obs.close()
     finally:
@@ -169,6 +176,31 @@ def main(argv: list[str] | None = None) -> int:
             proc.wait(30)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--stops", type=int, default=5)
+    ap.add_argument("--hold-s", type=float, default=5.0)
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="each round: cyclonedds's serializer, then the fast codec")
+    args = ap.parse_args(argv)
+    demo = seed001_demo(1)
+    jt = prepare(demo.leg, demo.trajectory)
+    feedback_rows: list[list[str]] = []
+    stop_rows: list[list[str]] = []
+    try:
+        for _ in range(args.rounds):
+            for codec in ("cyclonedds", "fast"):
+                _session(codec, args, demo, jt, feedback_rows, stop_rows)
+    finally:
+        use_fast_codec(True)
+    table("Feedback over DDS on loopback (sim-robot at 100 Hz; codec: how both processes "
+          "serialize JointState/JointTrajectory)",
+          ["codec", "phase", "samples/s", "p50 ms", "p99 ms", "max ms"], feedback_rows)
+    if stop_rows:
+        table("Stop across the processes: stop() to the robot decelerating (JointState)",
+              ["codec", "stops", "p50 ms", "p99 ms", "max ms", "command lead ms"], stop_rows)
     return 0
 
 

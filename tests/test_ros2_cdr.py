@@ -171,3 +171,51 @@ def test_the_links_writers_put_those_bytes_on_the_wire(dds_settings):
             assert bytes(got[0]) == want
     finally:
         ep.close()
+
+
+# -- the fast codec (robot.links.ros2.cdr) against cyclonedds's own ------------------------
+
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_f64 = st.floats(allow_nan=False, width=64)
+_name = st.text(min_size=0, max_size=12)
+_doubles = st.lists(_f64, max_size=4)
+_time = st.builds(Time, st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1))
+_header = st.builds(Header, _time, _name)
+_point = st.builds(JointTrajectoryPoint, _doubles, _doubles, _doubles, _doubles,
+                   st.builds(Duration, st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1)))
+
+
+def _generic_bytes(msg) -> bytes:
+    from cyclonedds.idl import IdlStruct
+
+    return IdlStruct.serialize(msg, use_version_2=False)
+
+
+@given(_header, st.lists(_name, max_size=4), st.lists(_point, max_size=6))
+def test_the_fast_codec_writes_cyclonedds_bytes_for_any_joint_trajectory(header, names, points):
+    """Every field length and alignment phase (empty sequences, odd string lengths, UTF-8):
+    the same bytes as cyclonedds's own XCDR1 serializer, and both decoders agree."""
+    msg = JointTrajectory(header, names, points)
+    want = _generic_bytes(msg)
+    got = msg.serialize(use_version_2=False)
+    assert got == want
+    assert JointTrajectory.deserialize(got) == msg == JointTrajectory.__idl__.deserialize(want)
+
+
+@given(_header, st.lists(_name, max_size=4), _doubles, _doubles, _doubles)
+def test_the_fast_codec_writes_cyclonedds_bytes_for_any_joint_state(header, names, p, v, e):
+    msg = JointState(header, names, p, v, e)
+    want = _generic_bytes(msg)
+    assert msg.serialize(use_version_2=False) == want
+    assert JointState.deserialize(want) == msg == JointState.__idl__.deserialize(want)
+
+
+def test_the_fast_codec_refuses_a_truncated_message():
+    msg = JointTrajectory(Header(Time(1, 2), "console"), ["a", "b", "c"],
+                          [JointTrajectoryPoint([1.0, 2.0, 3.0], [0.0] * 3, [0.0] * 3, [], Duration(0, 5))])
+    data = msg.serialize(use_version_2=False)
+    for cut in (8, 20, len(data) - 12):
+        with pytest.raises((ValueError, struct.error)):
+            JointTrajectory.deserialize(data[:cut])

@@ -21,15 +21,19 @@ wire is the layout above (tests/test_ros2_cdr.py checks it byte for byte).
 """
 
 # no "from __future__ import annotations": cyclonedds resolves the field types at run time
+import os
 from dataclasses import dataclass, field
 
 from cyclonedds.idl import IdlStruct
+from cyclonedds.idl._support import Endianness
 from cyclonedds.idl.types import float64, int32, sequence, uint32
 from cyclonedds.qos import Policy
 
+from .cdr import HEADER_LE, decode_joint_state, decode_trajectory, encode_joint_state, encode_trajectory
+
 __all__ = ["Time", "Duration", "Header", "Bool", "String", "JointState", "JointTrajectoryPoint",
            "JointTrajectory", "XCDR1", "topic_name", "stamp_ns", "time_of_ns", "duration_of_s",
-           "duration_s"]
+           "duration_s", "use_fast_codec"]
 
 #: Data representation policy: XCDR1 only (what ROS 2 writes and reads).
 XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
@@ -63,6 +67,24 @@ class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
     data: str = ""
 
 
+def _fast(encode, decode):
+    """serialize/deserialize through :mod:`.cdr` for XCDR1 little endian (what every
+    reader and writer of the link uses), cyclonedds's own codec for anything else."""
+
+    def serialize(self, buffer=None, endianness=None, use_version_2=None):
+        if buffer is None and endianness in (None, Endianness.Little) and use_version_2 is False:
+            return encode(self)
+        return IdlStruct.serialize(self, buffer=buffer, endianness=endianness,
+                                   use_version_2=use_version_2)
+
+    def deserialize(cls, data, has_header=True, use_version_2=None):
+        if has_header and use_version_2 is None and bytes(data[:4]) == HEADER_LE:
+            return decode(data, cls)
+        return cls.__idl__.deserialize(data, has_header=has_header, use_version_2=use_version_2)
+
+    return serialize, classmethod(deserialize)
+
+
 @dataclass
 class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
     header: Header = field(default_factory=Header)
@@ -86,6 +108,23 @@ class JointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTraj
     header: Header = field(default_factory=Header)
     joint_names: sequence[str] = field(default_factory=list)
     points: sequence[JointTrajectoryPoint] = field(default_factory=list)
+
+
+def use_fast_codec(on: bool = True) -> None:
+    """JointState and JointTrajectory through :mod:`.cdr` (the default: the same bytes,
+    several times faster) or, ``on=False``, through cyclonedds's own serializer.  The
+    environment variable ``REHAB_CONSOLE_ROS2_CDR=cyclonedds`` chooses the latter at import
+    (``python -m bench ros2`` measures both side by side)."""
+    for cls, enc, dec in ((JointState, encode_joint_state, decode_joint_state),
+                          (JointTrajectory, encode_trajectory, decode_trajectory)):
+        if on:
+            cls.serialize, cls.deserialize = _fast(enc, dec)
+        else:
+            cls.serialize = IdlStruct.serialize
+            cls.deserialize = classmethod(IdlStruct.deserialize.__func__)
+
+
+use_fast_codec(os.environ.get("REHAB_CONSOLE_ROS2_CDR", "fast") != "cyclonedds")
 
 
 def topic_name(ros_name: str) -> str:
