@@ -1,0 +1,160 @@
+"""The console in a real browser (Debian's chromium through Playwright) against a real
+server process: what a therapist waits for (issue 14's numbers).
+
+    python -m bench browser     (or: python bench/bench_browser.py [--loads N --edits N --validations N])
+
+Measured from outside the page's own code (an init script and ``page.evaluate``; the
+page's own stamp ``window.__rc.lastRedrawMs`` is shown beside it), each figure ending at
+the next animation frame after the change is in the DOM (the frame that paints it):
+
+1. **First meaningful paint**: from navigation start to the first frame after the
+   workspace plot's boundary (``#arc-S1``) is in the document, and chromium's first
+   contentful paint, for a first (cold) load and reloads (warm cache), each in a new
+   browser context.  Target <= 500 ms.
+2. **Leg edit -> redrawn workspace**: the shank length changed by an ``input`` event,
+   until the page has redrawn the workspace for it (``window.__rc.redraws`` moves on) and
+   a frame passed.  Targets p50 <= 50 ms, p90 <= 100 ms.
+3. **Validate -> checklist shown**: a click on Validate until the checklist holds the
+   new verdict's items and a frame passed (the server validates over continuous time
+   in between).  Target p50 <= 150 ms.
+
+Figures, not assertions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+try:
+    from ._util import live_server, percentile, table
+except ImportError:  # run as a script
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from bench._util import live_server, percentile, table  # type: ignore[no-redef]
+
+ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--no-first-run"]
+VIEWPORT = {"width": 1440, "height": 900}
+
+#: records when #arc-S1 first exists (performance.now(), from navigation start) and the
+#: frame after it
+_PAINT_PROBE = """
+(() => {
+  window.__bench = {};
+  const seen = () => {
+    if (window.__bench.arcMs !== undefined || !document.getElementById('arc-S1')) return false;
+    window.__bench.arcMs = performance.now();
+    requestAnimationFrame(() => { window.__bench.paintMs = performance.now(); });
+    return true;
+  };
+  new MutationObserver((_, obs) => { if (seen()) obs.disconnect(); })
+    .observe(document, {childList: true, subtree: true});
+})();
+"""
+
+_EDIT = """
+async (value) => {
+  const el = document.getElementById('shank_mm');
+  const before = window.__rc.redraws;
+  window.__rc.lastRedrawMs = null;
+  const t0 = performance.now();
+  el.value = String(value);
+  el.dispatchEvent(new Event('input', {bubbles: true}));
+  while (window.__rc.redraws === before) {
+    await new Promise(r => setTimeout(r, 0));
+    if (performance.now() - t0 > 30000) return null;
+  }
+  await new Promise(r => requestAnimationFrame(r));
+  return [performance.now() - t0, window.__rc.lastRedrawMs];
+}
+"""
+
+_VALIDATE = """
+async () => {
+  const ul = document.getElementById('checklist');
+  ul.innerHTML = '';
+  const t0 = performance.now();
+  document.getElementById('validate').click();
+  while (!ul.querySelector('li')) {
+    await new Promise(r => setTimeout(r, 0));
+    if (performance.now() - t0 > 60000) return null;
+  }
+  await new Promise(r => requestAnimationFrame(r));
+  return performance.now() - t0;
+}
+"""
+
+
+def _stats(xs: list[float]) -> list[str]:
+    return [str(len(xs)), f"{percentile(xs, 50):.1f}", f"{percentile(xs, 90):.1f}", f"{max(xs):.1f}"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    from playwright.sync_api import sync_playwright
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--loads", type=int, default=8)
+    ap.add_argument("--edits", type=int, default=40)
+    ap.add_argument("--validations", type=int, default=15)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp, live_server(Path(tmp)) as base, sync_playwright() as p:
+        b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+        try:
+            # 1. loads, each in a fresh context (the first one cold: nothing cached)
+            paint, fcp = [], []
+            for _ in range(args.loads):
+                ctx = b.new_context(viewport=VIEWPORT)
+                page = ctx.new_page()
+                page.add_init_script(_PAINT_PROBE)
+                page.goto(base + "/")
+                page.wait_for_function("window.__bench && window.__bench.paintMs !== undefined",
+                                       timeout=60000)
+                paint.append(page.evaluate("window.__bench.paintMs"))
+                fcp.append(page.evaluate(
+                    "(performance.getEntriesByName('first-contentful-paint')[0] || {}).startTime"
+                    " || NaN"))
+                ctx.close()
+            # 2. and 3. on one page
+            ctx = b.new_context(viewport=VIEWPORT)
+            page = ctx.new_page()
+            page.goto(base + "/")
+            page.wait_for_selector("#arc-S1", timeout=60000)
+            page.wait_for_function("window.__rc && window.__rc.redraws > 0", timeout=60000)
+            edits, own = [], []
+            for i in range(args.edits + 5):
+                r = page.evaluate(_EDIT, 320 + (i % 20))
+                if r is None:
+                    raise RuntimeError("the workspace was not redrawn within 30 s of an edit")
+                if i >= 5:  # after warm-up
+                    edits.append(r[0])
+                    if r[1] is not None:
+                        own.append(r[1])
+            page.wait_for_timeout(300)
+            vals = []
+            for i in range(args.validations + 2):
+                r = page.evaluate(_VALIDATE)
+                if r is None:
+                    raise RuntimeError("no checklist within 60 s of Validate")
+                if i >= 2:
+                    vals.append(r)
+            ctx.close()
+        finally:
+            b.close()
+    table("Console in chromium (1440x900, real server): what a therapist waits for, ms",
+          ["what", "n", "p50", "p90", "max", "target"],
+          [["first meaningful paint: cold load (workspace drawn)", "1", f"{paint[0]:.1f}", "",
+            f"{paint[0]:.1f}", "<= 500"],
+           ["first meaningful paint: reloads (workspace drawn)", *_stats(paint[1:]), "<= 500"],
+           ["first contentful paint (chromium), all loads", *_stats(fcp), ""],
+           ["leg edit -> redrawn workspace (next frame)", *_stats(edits), "p50 <= 50, p90 <= 100"],
+           ["  the page's own stamp (window.__rc.lastRedrawMs)", *_stats(own), ""],
+           ["Validate -> checklist shown (next frame)", *_stats(vals), "p50 <= 150"]])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
