@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                 page = ctx.new_page()
                 page.add_init_script(_PAINT_PROBE)
                 page.goto(base + "/")
-                page.wait_for_function("window.__bench && window.__bench.paintMs !== undefined",
+                page.wait_for_function("() => window.__bench && window.__bench.paintMs !== undefined",
                                        timeout=60000)
                 paint.append(page.evaluate("window.__bench.paintMs"))
                 fcp.append(page.evaluate(
@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
             page = ctx.new_page()
             page.goto(base + "/")
             page.wait_for_selector("#arc-S1", timeout=60000)
-            page.wait_for_function("window.__rc && window.__rc.redraws > 0", timeout=60000)
+            page.wait_for_function("() => window.__rc && window.__rc.redraws > 0", timeout=60000)
             edits, own = [], []
             for i in range(args.edits + 5):
                 r = page.evaluate(_EDIT, 320 + (i % 20))
