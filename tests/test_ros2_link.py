@@ -11,6 +11,7 @@ import math
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -388,3 +389,54 @@ def test_a_second_console_is_refused_and_the_robot_ignores_its_trajectories(demo
             assert b2.status().health["owner"] == "console-b"
         finally:
             b2.disconnect()
+
+
+class _StalledReceiver(Ros2Link):
+    """A link whose receiver thread never takes a JointState sample (as one that gets no
+    turn on a busy machine): only the watchdog's own take sees them."""
+
+    def _rx_take_samples(self) -> None:
+        return None
+
+
+def test_samples_that_came_in_time_are_not_a_stale_robot_when_the_receiver_has_no_turn(demo, jt):
+    """The watchdog takes what the reader holds before it holds the robot: a run whose
+    receiver never runs goes on past several feedback timeouts, and the guard still sees
+    the samples; the robot going silent is still a stale fault."""
+    domain = fresh_domain()
+    with sim_robot(domain, demo.leg, initial_q=jt.start_rad) as robot:
+        link = _StalledReceiver(demo.leg, settings=settings(demo, domain))
+        # connect waits for a first sample, which this receiver never takes: the watchdog
+        # is not running yet, so take for it until connected
+        stop = threading.Event()
+
+        def feed():
+            while not stop.is_set():
+                try:
+                    link._take_samples()
+                except Exception:  # noqa: BLE001 - not open yet / closed
+                    pass
+                time.sleep(0.01)
+
+        th = threading.Thread(target=feed, daemon=True)
+        th.start()
+        link.connect()
+        stop.set()
+        th.join(5)
+        link.attach_guard(RuntimeGuard(link.limits, GuardConfig(stale_timeout_s=FEEDBACK_S)))
+        rec = TraceRecorder(demo.leg)
+        link.add_sink(rec)
+        try:
+            rid = link.execute(jt)
+            t_run = 3 * FEEDBACK_S + 1.0
+            wait_until(lambda: (link.status().motion_t_s or 0) >= t_run or link.status().state == "fault",
+                       60 + t_run, f"{t_run:g} s into the run")
+            st = link.status()
+            assert st.state == "running", st.fault
+            assert len(rec) > 50 * t_run  # the guard saw the samples (100 Hz, some dropped late)
+            # the robot going silent is still a stale fault
+            robot.proc.kill()
+            out = link.wait(rid, timeout=10 * FEEDBACK_S + 30)
+            assert out is not None and out.fault is not None and out.fault.check in ("stale", "link")
+        finally:
+            link.disconnect()

@@ -30,8 +30,8 @@ before the next is taken.
 Three threads: the receiver (samples, guards, run transitions), the sender
 (heartbeats, the stream, discovery) and the watchdog (every 5 ms: no fresh sample for
 ``feedback_timeout_s`` holds and latches a ``stale`` fault, whatever the other two are
-doing; a robot whose trajectory subscriber vanishes, or that grants itself to another
-console, is a ``link`` fault).
+doing, after taking itself what the reader holds; a robot whose trajectory subscriber
+vanishes, or that grants itself to another console, is a ``link`` fault).
 
 Connection: ``connect`` waits for the robot (a subscriber on the trajectory topic, a
 publisher of JointState with the device's joint names), refuses when another console's
@@ -150,6 +150,7 @@ class Ros2Link(DeviceLink):
         self.limits = limits or joint_limits(leg)
         self.console_id = console_id or new_console_id()
         self._lock = threading.RLock()
+        self._take_lock = threading.Lock()
         self._ended = threading.Condition(self._lock)
         self._state = "disconnected"
         self._fault: Fault | None = None
@@ -385,16 +386,30 @@ class Ros2Link(DeviceLink):
             self._guards.append(guard)
 
     def check_fresh(self) -> None:
-        """The watchdog's check (its thread calls it every 5 ms)."""
-        with self._lock:
-            if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
-                return
-            now = time.monotonic()
-            for g in [self._fresh_guard, *self._guards]:
-                b = g.check_fresh(now, self.last_feedback_clock_s, self._last_t)
-                if b is not None:
+        """The watchdog's check (its thread calls it every 5 ms).  Before it holds the
+        robot for stale feedback it takes what the reader holds itself: samples that
+        came in time but that the receiver thread had no turn to process (a loaded
+        machine, a busy interpreter) are not a silent robot."""
+        for attempt in (0, 1):
+            with self._lock:
+                if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
+                    return
+                now = time.monotonic()
+                for g in [self._fresh_guard, *self._guards]:
+                    b = g.check_fresh(now, self.last_feedback_clock_s, self._last_t)
+                    if b is not None:
+                        break
+                else:
+                    return
+                if attempt == 1:
                     self._estop(b.fault, ended="guard")
                     return
+            try:
+                self._take_samples()
+            except Exception:  # noqa: BLE001 - entities deleted while closing
+                if self._shutdown.is_set():
+                    return
+                raise
 
     # -- motion ---------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory) -> int:
@@ -618,13 +633,24 @@ class Ros2Link(DeviceLink):
                                 self._others.pop(m.frame_id, None)
                             else:
                                 self._others[m.frame_id] = now
-                samples = self._r_js.take(N=200)
+                self._rx_take_samples()
             except Exception:  # noqa: BLE001 - entities deleted while closing
                 if self._shutdown.is_set():
                     return
                 raise
+
+    def _rx_take_samples(self) -> None:
+        """The receiver's turn: what JointState samples the reader holds."""
+        self._take_samples()
+
+    def _take_samples(self) -> bool:
+        """Take and process the samples the reader holds (the receiver and the watchdog
+        both may, one at a time, so stamp order is kept); whether there were any."""
+        with self._take_lock:
+            samples = self._r_js.take(N=200)
             if samples:
                 self._on_samples(samples)
+            return bool(samples)
 
     def _on_owner(self, owner: str) -> None:
         with self._lock:
