@@ -94,7 +94,8 @@ def _finite(x: float) -> float | None:
 def summary_rest(s: TrackingSummary, trace: Trace | None = None, *,
                  tolerance_rad: tuple[float, float, float] | None = None) -> dict:
     """A tracking summary in REST units: per joint ``max_abs_deg``, ``rms_deg``,
-    ``max_at_s`` (and the guard's ``tolerance_deg`` with ``within_tolerance``), the
+    ``max_at_s`` (and the guard's ``tolerance_deg`` with ``within_tolerance``: None when
+    no sample of the plan was measured), the
     end-point errors in mm, the efforts' peaks (N m), how it ended."""
     tracking = {}
     for j, name in enumerate(JOINT_NAMES):
@@ -104,8 +105,9 @@ def summary_rest(s: TrackingSummary, trace: Trace | None = None, *,
         if tolerance_rad is not None:
             tol = math.degrees(tolerance_rad[j])
             row["tolerance_deg"] = tol
-            row["within_tolerance"] = bool(row["max_abs_deg"] is not None
-                                           and row["max_abs_deg"] <= tol)
+            # no sample of the plan (a run that ended before it began): nothing to judge
+            row["within_tolerance"] = None if row["max_abs_deg"] is None else bool(
+                row["max_abs_deg"] <= tol)
         tracking[name] = row
     effort = {}
     if trace is not None and len(trace):

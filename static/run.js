@@ -135,7 +135,7 @@ function renderSummary(sm, st) {
   box.hidden = false;
   const rows = ["hip", "knee"].map((j) => {
     const e = sm.tracking[j];
-    return `<tr><th>${t(`joint.${j}`)}</th><td>${f3(e.max_abs_deg)}</td><td>${f3(e.rms_deg)}</td><td>${f2(e.max_at_s)}</td><td>${f2(e.tolerance_deg)}</td><td>${e.within_tolerance ? "✓" : "✗"}</td></tr>`;
+    return `<tr><th>${t(`joint.${j}`)}</th><td>${f3(e.max_abs_deg)}</td><td>${f3(e.rms_deg)}</td><td>${f2(e.max_at_s)}</td><td>${f2(e.tolerance_deg)}</td><td>${e.within_tolerance === null || e.within_tolerance === undefined ? "–" : e.within_tolerance ? "✓" : "✗"}</td></tr>`;
   }).join("");
   const ep = sm.endpoint_error_mm;
   box.innerHTML = `<h3>${t("run.summary", { state: WORDS[st.state] || sm.ended })}${sm.repetitions ? t("run.summary.rounds", { done: sm.repetitions_done, n: sm.repetitions }) : ""}</h3>

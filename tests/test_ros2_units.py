@@ -217,3 +217,19 @@ def test_a_link_spec_never_loosens_a_timeout_or_horizon_past_the_device_files_va
         assert e.value.field == f"link.{key}" and e.value.value == loose
         assert e.value.allowed.endswith(f"..{have:g} s"), e.value.allowed
         assert f"device's {have:g} s" in str(e.value)
+
+
+def test_a_run_summary_without_a_measured_sample_judges_no_joint():
+    """A run the guard stopped before the plan began has no tracking error: its summary
+    says nothing about the tolerance (None, shown as a dash in the Run view), never
+    'outside' (the golden contract keeps true for a run with samples)."""
+    from app.runs import summary_rest
+    from robot.tracking import TraceRecorder, summarize
+
+    demo = seed001_demo(1)
+    tol = (math.radians(2.0),) * 3
+    empty = summary_rest(summarize(TraceRecorder(demo.leg).trace()), tolerance_rad=tol)
+    for j in ("hip", "knee", "ankle"):
+        assert empty["tracking"][j]["max_abs_deg"] is None
+        assert empty["tracking"][j]["within_tolerance"] is None
+        assert empty["tracking"][j]["tolerance_deg"] == pytest.approx(2.0)
