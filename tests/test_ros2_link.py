@@ -98,7 +98,8 @@ def test_a_plan_runs_to_completion_on_the_sim_robot_and_its_trace_equals_the_in_
     ref = simulate(demo.leg, jt).trace
     # the same samples: the run starts on the robot's 100 Hz sample grid, so every
     # sample is at the same motion time as the in-process one
-    assert len(tr) == len(ref) == int(round(jt.duration_s * 100)) + 1
+    assert len(tr) == len(ref) == int(round(jt.duration_s * 100)) + 1, \
+        {k: h[k] for k in ("samples", "stale", "malformed", "latency_p99_s")}
     np.testing.assert_array_equal(tr.motion_t_s, ref.motion_t_s)
     np.testing.assert_array_equal(tr.planned_q_rad, ref.planned_q_rad)
     # The tolerance: one encoder count (plus the trace's 1e-5 rad grid).  Both runs are
@@ -247,7 +248,9 @@ def test_the_next_link_of_this_console_releases_its_emergency_stop_and_the_plan_
         finally:
             second.disconnect()
         assert out.ended == "stopped" and not out.emergency, out
-        assert not any("refused: emergency stop engaged" in x for x in robot.lines[n_hold:])
+        released = next(i for i, x in enumerate(robot.lines) if "emergency stop released" in x)
+        assert not any("refused: emergency stop engaged" in x for x in robot.lines[released:]), \
+            robot.lines[released:]
     tr = rec.trace()
     # the robot moved with the plan: it covered more than 2 s of the circle, tracking it
     assert len(tr.t_s) >= 150

@@ -30,7 +30,8 @@ before the next is taken.
 Three threads: the receiver (samples, guards, run transitions), the sender
 (heartbeats, the stream, discovery) and the watchdog (every 5 ms: no fresh sample for
 ``feedback_timeout_s`` holds and latches a ``stale`` fault, whatever the other two are
-doing, after taking itself what the reader holds; a robot whose trajectory subscriber
+doing; it takes what the reader holds itself when the receiver lags by half of that;
+a robot whose trajectory subscriber
 vanishes, or that grants itself to another console, is a ``link`` fault).
 
 Connection: ``connect`` waits for the robot (a subscriber on the trajectory topic, a
@@ -386,30 +387,40 @@ class Ros2Link(DeviceLink):
             self._guards.append(guard)
 
     def check_fresh(self) -> None:
-        """The watchdog's check (its thread calls it every 5 ms).  Before it holds the
-        robot for stale feedback it takes what the reader holds itself: samples that
-        came in time but that the receiver thread had no turn to process (a loaded
-        machine, a busy interpreter) are not a silent robot."""
-        for attempt in (0, 1):
-            with self._lock:
-                if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
-                    return
-                now = time.monotonic()
-                for g in [self._fresh_guard, *self._guards]:
-                    b = g.check_fresh(now, self.last_feedback_clock_s, self._last_t)
-                    if b is not None:
-                        break
-                else:
-                    return
-                if attempt == 1:
-                    self._estop(b.fault, ended="guard")
-                    return
+        """The watchdog's check (its thread calls it every 5 ms).  When the receiver has
+        accepted no sample for half of ``feedback_timeout_s``, the watchdog takes what
+        the reader holds itself (samples that came while the receiver thread had no turn:
+        a loaded machine, a busy interpreter), then checks freshness as always: no
+        accepted sample for ``feedback_timeout_s`` holds the robot with a ``stale`` fault,
+        and so does a take that was due anyway and found only samples too old to keep."""
+        with self._lock:
+            if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
+                return
+            last = self.last_feedback_clock_s
+            age = None if last is None else time.monotonic() - last
+            half = 0.5 * self.settings.feedback_timeout_s
+            stale_before = self.counters["stale"]
+        if age is not None and age > half:
             try:
                 self._take_samples()
             except Exception:  # noqa: BLE001 - entities deleted while closing
                 if self._shutdown.is_set():
                     return
                 raise
+        with self._lock:
+            if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
+                return
+            now = time.monotonic()
+            if age is not None and self.counters["stale"] > stale_before:
+                b = self._fresh_guard.check_fresh(now, last, self._last_t)
+                if b is not None:  # due before the take, which kept nothing fresh enough
+                    self._estop(b.fault, ended="guard")
+                    return
+            for g in [self._fresh_guard, *self._guards]:
+                b = g.check_fresh(now, self.last_feedback_clock_s, self._last_t)
+                if b is not None:
+                    self._estop(b.fault, ended="guard")
+                    return
 
     # -- motion ---------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory) -> int:
