@@ -11,6 +11,7 @@ import math
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -97,7 +98,8 @@ def test_a_plan_runs_to_completion_on_the_sim_robot_and_its_trace_equals_the_in_
     ref = simulate(demo.leg, jt).trace
     # the same samples: the run starts on the robot's 100 Hz sample grid, so every
     # sample is at the same motion time as the in-process one
-    assert len(tr) == len(ref) == int(round(jt.duration_s * 100)) + 1
+    assert len(tr) == len(ref) == int(round(jt.duration_s * 100)) + 1, \
+        {k: h[k] for k in ("samples", "stale", "malformed", "latency_p99_s")}
     np.testing.assert_array_equal(tr.motion_t_s, ref.motion_t_s)
     np.testing.assert_array_equal(tr.planned_q_rad, ref.planned_q_rad)
     # The tolerance: one encoder count (plus the trace's 1e-5 rad grid).  Both runs are
@@ -210,6 +212,51 @@ def test_emergency_stop_across_the_processes_holds_at_once_and_reset_releases_it
     assert np.max(np.abs(held[-1].velocity_rad_s)) < COUNT_SPEED
     late = [s for s in held if s.t_s >= held[-1].t_s - 0.5]
     assert max(np.max(np.abs(np.array(s.position_rad) - last)) for s in late) < math.radians(0.05)
+
+
+def test_the_next_link_of_this_console_releases_its_emergency_stop_and_the_plan_runs(demo, jt):
+    """A run per link, as the console makes them: a run ends with an emergency stop and its
+    link disconnects without reset; the next link to the robot releases the e-stop this
+    process sent (health says so) and its plan moves the robot (it was refused before)."""
+    domain = fresh_domain()
+    with sim_robot(domain, demo.leg, initial_q=jt.start_rad) as robot:
+        link, _ = connected(demo, domain)
+        try:
+            rid = link.execute(jt)
+            wait_until(lambda: (link.status().motion_t_s or 0) >= 1.0, 60, "1 s into the run")
+            link.estop()
+            assert link.wait(rid, timeout=5).emergency
+            n_hold = len(robot.lines)
+            robot.wait_line(r"emergency stop: holding", 10 * WATCHDOG_S)
+            assert not link.estop_released and link.health()["estop_released"] is False
+        finally:
+            link.disconnect()
+        back = move_to_start(link._last_q, jt.start_rad, link.limits)
+        second, _ = connected(demo, domain)
+        rec = TraceRecorder(demo.leg, run_id=2)  # the plan (run 1 is the move back)
+        second.add_sink(rec)
+        try:
+            robot.wait_line(r"emergency stop released", 10 * WATCHDOG_S, start=n_hold)
+            assert second.health()["estop_released"] is True
+            out = second.wait(second.execute(back), timeout=back.duration_s + 30)
+            assert out.ended == "completed", out
+            rid = second.execute(jt)
+            assert rid == 2
+            wait_until(lambda: (second.status().motion_t_s or 0) >= 2.0, 60, "2 s into the 2nd run")
+            second.stop()
+            out = second.wait(rid, timeout=30)
+        finally:
+            second.disconnect()
+        assert out.ended == "stopped" and not out.emergency, out
+        released = next(i for i, x in enumerate(robot.lines) if "emergency stop released" in x)
+        assert not any("refused: emergency stop engaged" in x for x in robot.lines[released:]), \
+            robot.lines[released:]
+    tr = rec.trace()
+    # the robot moved with the plan: it covered more than 2 s of the circle, tracking it
+    assert len(tr.t_s) >= 150
+    moved = np.ptp(tr.measured_q_rad[:, 0])
+    assert moved > math.radians(1.0), moved
+    assert np.abs(tr.planned_q_rad - tr.measured_q_rad).max() < GuardConfig().path_tolerance_rad[0]
 
 
 def _rest_time(samples, t_from, v_tol=COUNT_SPEED, q_tol=0.05 * math.pi / 180):
@@ -345,3 +392,54 @@ def test_a_second_console_is_refused_and_the_robot_ignores_its_trajectories(demo
             assert b2.status().health["owner"] == "console-b"
         finally:
             b2.disconnect()
+
+
+class _StalledReceiver(Ros2Link):
+    """A link whose receiver thread never takes a JointState sample (as one that gets no
+    turn on a busy machine): only the watchdog's own take sees them."""
+
+    def _rx_take_samples(self) -> None:
+        return None
+
+
+def test_samples_that_came_in_time_are_not_a_stale_robot_when_the_receiver_has_no_turn(demo, jt):
+    """The watchdog takes what the reader holds before it holds the robot: a run whose
+    receiver never runs goes on past several feedback timeouts, and the guard still sees
+    the samples; the robot going silent is still a stale fault."""
+    domain = fresh_domain()
+    with sim_robot(domain, demo.leg, initial_q=jt.start_rad) as robot:
+        link = _StalledReceiver(demo.leg, settings=settings(demo, domain))
+        # connect waits for a first sample, which this receiver never takes: the watchdog
+        # is not running yet, so take for it until connected
+        stop = threading.Event()
+
+        def feed():
+            while not stop.is_set():
+                try:
+                    link._take_samples()
+                except Exception:  # noqa: BLE001 - not open yet / closed
+                    pass
+                time.sleep(0.01)
+
+        th = threading.Thread(target=feed, daemon=True)
+        th.start()
+        link.connect()
+        stop.set()
+        th.join(5)
+        link.attach_guard(RuntimeGuard(link.limits, GuardConfig(stale_timeout_s=FEEDBACK_S)))
+        rec = TraceRecorder(demo.leg)
+        link.add_sink(rec)
+        try:
+            rid = link.execute(jt)
+            t_run = 3 * FEEDBACK_S + 1.0
+            wait_until(lambda: (link.status().motion_t_s or 0) >= t_run or link.status().state == "fault",
+                       60 + t_run, f"{t_run:g} s into the run")
+            st = link.status()
+            assert st.state == "running", st.fault
+            assert len(rec) > 50 * t_run  # the guard saw the samples (100 Hz, some dropped late)
+            # the robot going silent is still a stale fault
+            robot.proc.kill()
+            out = link.wait(rid, timeout=10 * FEEDBACK_S + 30)
+            assert out is not None and out.fault is not None and out.fault.check in ("stale", "link")
+        finally:
+            link.disconnect()

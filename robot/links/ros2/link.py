@@ -30,13 +30,19 @@ before the next is taken.
 Three threads: the receiver (samples, guards, run transitions), the sender
 (heartbeats, the stream, discovery) and the watchdog (every 5 ms: no fresh sample for
 ``feedback_timeout_s`` holds and latches a ``stale`` fault, whatever the other two are
-doing; a robot whose trajectory subscriber vanishes, or that grants itself to another
-console, is a ``link`` fault).
+doing; it takes what the reader holds itself when the receiver lags by half of that;
+a robot whose trajectory subscriber
+vanishes, or that grants itself to another console, is a ``link`` fault).
 
 Connection: ``connect`` waits for the robot (a subscriber on the trajectory topic, a
 publisher of JointState with the device's joint names), refuses when another console's
 heartbeat is live or the robot names another owner, then claims it and waits for the
-robot to name this console (when the robot has an owner topic).
+robot to name this console (when the robot has an owner topic).  An emergency stop
+this console's process sent to the robot (``true`` on the e-stop topic) and did not
+release (:meth:`Ros2Link.reset`) is released by the next link that connects to it from
+this process, once the robot is claimed: a new run is a new, deliberate start, as with
+the in-process simulation (``health["estop_released"]`` says it happened).  An
+emergency stop another process sent is never released from here.
 """
 
 from __future__ import annotations
@@ -100,6 +106,12 @@ _WATCHDOG_S = 0.005
 _OFFSET_WINDOW_S = 2.0
 
 
+#: (domain, e-stop topic) of the robots this process's links sent ``true`` to, not
+#: released since (a new link per run: the next connect releases it, see the docstring).
+_ESTOPS_SENT: set[tuple[int, str]] = set()
+_ESTOPS_LOCK = threading.Lock()
+
+
 def new_console_id() -> str:
     """``rehab-console@<host>:<pid>:<random>``: unique per link."""
     return f"rehab-console@{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
@@ -139,6 +151,7 @@ class Ros2Link(DeviceLink):
         self.limits = limits or joint_limits(leg)
         self.console_id = console_id or new_console_id()
         self._lock = threading.RLock()
+        self._take_lock = threading.Lock()
         self._ended = threading.Condition(self._lock)
         self._state = "disconnected"
         self._fault: Fault | None = None
@@ -151,6 +164,8 @@ class Ros2Link(DeviceLink):
         self._threads: list[threading.Thread] = []
         self._shutdown = threading.Event()
         self._ep: Endpoints | None = None
+        #: this link released an e-stop an earlier link of this process had sent
+        self.estop_released = False
         self._reset_counters()
 
     def _reset_counters(self) -> None:
@@ -253,9 +268,34 @@ class Ros2Link(DeviceLink):
                 self._refuse_if_taken()
                 return self._owner == self.console_id
             until(granted, f"the robot did not name this console on {s.owner_topic}")
+        self._release_own_estop(deadline)
         with self._lock:
             self._state = "ready"
             self._hold_q = self._last_q.copy()
+
+    def _estop_key(self) -> tuple[int, str] | None:
+        s = self.settings
+        return None if s.estop_topic is None else (s.domain_id, s.estop_topic)
+
+    def _release_own_estop(self, deadline: float) -> None:
+        """Send ``false`` on the e-stop topic when this process sent ``true`` there and
+        did not release it (reliably: to every matched subscriber, acknowledged, before
+        the first trajectory)."""
+        key = self._estop_key()
+        with _ESTOPS_LOCK:
+            if key is None or key not in _ESTOPS_SENT:
+                return
+        w = self._w_estop
+        until = min(deadline, time.monotonic() + 2.0)
+        while not w.get_matched_subscriptions() and time.monotonic() < until:
+            time.sleep(0.01)
+        if not w.get_matched_subscriptions():
+            return  # nobody listens to the e-stop topic (a stock robot): nothing to release
+        self._write(w, Bool(False))
+        w.wait_for_acks(duration(seconds=max(0.1, min(2.0, deadline - time.monotonic()))))
+        with _ESTOPS_LOCK:
+            _ESTOPS_SENT.discard(key)
+        self.estop_released = True
 
     def _refuse_if_taken(self) -> None:
         now = time.monotonic()
@@ -333,6 +373,7 @@ class Ros2Link(DeviceLink):
                 "feedback_age_s": age,
                 "latency_p50_s": None if lat is None else float(np.percentile(lat, 50)),
                 "latency_p99_s": None if lat is None else float(np.percentile(lat, 99)),
+                "estop_released": self.estop_released,
                 **self.counters,
             }
 
@@ -346,11 +387,35 @@ class Ros2Link(DeviceLink):
             self._guards.append(guard)
 
     def check_fresh(self) -> None:
-        """The watchdog's check (its thread calls it every 5 ms)."""
+        """The watchdog's check (its thread calls it every 5 ms).  When the receiver has
+        accepted no sample for half of ``feedback_timeout_s``, the watchdog takes what
+        the reader holds itself (samples that came while the receiver thread had no turn:
+        a loaded machine, a busy interpreter), then checks freshness as always: no
+        accepted sample for ``feedback_timeout_s`` holds the robot with a ``stale`` fault,
+        and so does a take that was due anyway and found only samples too old to keep."""
+        with self._lock:
+            if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
+                return
+            last = self.last_feedback_clock_s
+            age = None if last is None else time.monotonic() - last
+            half = 0.5 * self.settings.feedback_timeout_s
+            stale_before = self.counters["stale"]
+        if age is not None and age > half:
+            try:
+                self._take_samples()
+            except Exception:  # noqa: BLE001 - entities deleted while closing
+                if self._shutdown.is_set():
+                    return
+                raise
         with self._lock:
             if self._state in ("disconnected", "connected", "fault") or self._shutdown.is_set():
                 return
             now = time.monotonic()
+            if age is not None and self.counters["stale"] > stale_before:
+                b = self._fresh_guard.check_fresh(now, last, self._last_t)
+                if b is not None:  # due before the take, which kept nothing fresh enough
+                    self._estop(b.fault, ended="guard")
+                    return
             for g in [self._fresh_guard, *self._guards]:
                 b = g.check_fresh(now, self.last_feedback_clock_s, self._last_t)
                 if b is not None:
@@ -450,6 +515,8 @@ class Ros2Link(DeviceLink):
             if self._state == "fault":
                 if self._w_estop is not None:
                     self._write(self._w_estop, Bool(False))
+                    with _ESTOPS_LOCK:
+                        _ESTOPS_SENT.discard(self._estop_key())
                 self._fault = None
                 self._state = "ready"
                 for g in self._guards:
@@ -577,13 +644,24 @@ class Ros2Link(DeviceLink):
                                 self._others.pop(m.frame_id, None)
                             else:
                                 self._others[m.frame_id] = now
-                samples = self._r_js.take(N=200)
+                self._rx_take_samples()
             except Exception:  # noqa: BLE001 - entities deleted while closing
                 if self._shutdown.is_set():
                     return
                 raise
+
+    def _rx_take_samples(self) -> None:
+        """The receiver's turn: what JointState samples the reader holds."""
+        self._take_samples()
+
+    def _take_samples(self) -> bool:
+        """Take and process the samples the reader holds (the receiver and the watchdog
+        both may, one at a time, so stamp order is kept); whether there were any."""
+        with self._take_lock:
+            samples = self._r_js.take(N=200)
             if samples:
                 self._on_samples(samples)
+            return bool(samples)
 
     def _on_owner(self, owner: str) -> None:
         with self._lock:
@@ -738,6 +816,8 @@ class Ros2Link(DeviceLink):
             self._send_hold(self._hold_q)
             if self._w_estop is not None:
                 self._write(self._w_estop, Bool(True))
+                with _ESTOPS_LOCK:
+                    _ESTOPS_SENT.add(self._estop_key())
         f = fault or Fault("estop", None, None, None, "", self._last_t, "emergency stop")
         if self._run is not None:
             self._finish(ended, emergency=True, fault=f)
