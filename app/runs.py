@@ -273,8 +273,8 @@ class _Run:
             scene.set_leg(self.leg)
             q = self.traj.positions_rad
             h, k = q[:, 0], q[:, 0] + q[:, 1]
-            scene.set_trajectory(np.stack([self.leg.thigh_m * np.cos(h) + self.leg.shank_m * np.cos(k),
-                                           self.leg.thigh_m * np.sin(h) + self.leg.shank_m * np.sin(k)], -1))
+            scene.set_trajectory(np.stack([self.leg.thigh_m * np.cos(h) + self.leg.crus_m * np.cos(k),
+                                           self.leg.thigh_m * np.sin(h) + self.leg.crus_m * np.sin(k)], -1))
             scene.start()  # as a playback does: the view is there when a page opens it
         except Exception:  # the 3D view never stops a run
             log.exception("run %s: 3D view not updated", self.id)
@@ -405,8 +405,8 @@ class _Run:
 
         def fk(a):
             h, k = a[:, 0], a[:, 0] + a[:, 1]
-            return np.stack([leg.thigh_m * np.cos(h) + leg.shank_m * np.cos(k),
-                             leg.thigh_m * np.sin(h) + leg.shank_m * np.sin(k)], axis=-1) * 1e3
+            return np.stack([leg.thigh_m * np.cos(h) + leg.crus_m * np.cos(k),
+                             leg.thigh_m * np.sin(h) + leg.crus_m * np.sin(k)], axis=-1) * 1e3
 
         qd, pqd = np.degrees(q), np.degrees(pq)
         r = lambda a: np.round(a, 4).tolist()  # noqa: E731

@@ -45,7 +45,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from robot.devices import Device, get_device
-from robot.leg import Leg, forward_kinematics, make_leg
+from robot.leg import Leg, ankle_height_range_mm, forward_kinematics, make_leg
 from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
@@ -163,10 +163,9 @@ def _escm(device: Device) -> tuple[HipESCM | None, KneeESCM | None]:
 
 
 def _ankle_height(device: Device) -> float:
-    raw = getattr(device, "raw", {}) or {}
-    spec = raw.get("ankle_height_mm")
-    if isinstance(spec, dict) and "min" in spec and "max" in spec:
-        return 0.5 * (float(spec["min"]) + float(spec["max"])) * 1e-3
+    rng = ankle_height_range_mm(device)   # (the device's raw is a read-only mapping)
+    if rng is not None:
+        return 0.5 * (rng[0] + rng[1]) * 1e-3
     return ANKLE_HEIGHT_M
 
 
@@ -187,7 +186,10 @@ class LegRig(Rig):
         self.y_leg = self.model.hip_y_m
         self.out = -1.0 if leg.side == "right" else 1.0   # outwards, away from the body
         self.hip_escm, self.knee_escm = _escm(device)
-        self.ankle_height_m = _ankle_height(device)
+        # the foot plate is the pedal: with the pedal as the end point it sits at the
+        # leg's pedal offset, so the target (forward kinematics of the crus) is on it
+        self.ankle_height_m = (leg.pedal_offset_m if leg.end_point == "pedal"
+                               else _ankle_height(device))
         self.nodes: dict[str, SceneNode] = {}
         if self.hip_escm is not None:
             h0, h1 = leg.hip_range_rad
@@ -416,7 +418,7 @@ class LegRig(Rig):
             old.handle.remove()
         if hip is None:
             return
-        l1, l2 = self.leg.thigh_m, self.leg.shank_m
+        l1, l2 = self.leg.thigh_m, self.leg.crus_m   # to the end point (ankle or pedal)
         pts = np.array([[0.0, 0.0], [l1 * math.cos(hip), l1 * math.sin(hip)],
                         [l1 * math.cos(hip) + l2 * math.cos(hip + knee),
                          l1 * math.sin(hip) + l2 * math.sin(hip + knee)]])

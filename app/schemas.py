@@ -69,6 +69,12 @@ class LegIn(In):
                                        description="trunk angle from +x; posture default")
     safety_angle_deg: float | None = Field(None, ge=0, le=90,
                                            description="minimum thigh-trunk angle; posture default")
+    end_point: Literal["ankle", "pedal"] | None = Field(
+        None, description="the tracked end point: 'ankle' (default) or 'pedal', pedal_offset_mm "
+        "beyond the ankle along the crus (seed 000 section 4.1)")
+    pedal_offset_mm: float | None = Field(
+        None, gt=0, le=2000, description="ankle axis to pedal along the crus, mm (end_point "
+        "'pedal' only); default the middle of the device's ankle height range, checked against it")
 
 
 class LegRequest(In):

@@ -6,6 +6,11 @@ the thigh, flexion negative; the end point is the ankle joint centre::
 
     p = l1 (cos h, sin h) + l2 (cos(h + k), sin(h + k))        (seed 001, eq. 1)
 
+or, with ``end_point="pedal"``, the pedal: seed 000 section 4.1 treats the crus and the
+segment between the ankle and the pedal as one link, so ``l2`` is the crus
+``shank + pedal_offset`` (:attr:`Leg.crus_m`; the offset is the device's ankle height,
+seed 000 Table 1: 60-90 mm).  The dynamics keep the anatomical segments.
+
 Everything here is SI: metres and radians.  :func:`make_leg` is the one place where a
 profile in the caller's units (mm, deg) is checked and converted.
 
@@ -32,6 +37,7 @@ range.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -49,10 +55,12 @@ __all__ = [
     "knee_position",
     "BODY_MASS_RANGE_KG",
     "DEFAULT_BODY_MASS_KG",
+    "ankle_height_range_mm",
 ]
 
 Posture = Literal["sitting", "lying"]
 Side = Literal["left", "right"]
+EndPoint = Literal["ankle", "pedal"]
 
 #: Posture defaults of a device file without its own: (backrest, safety angle), degrees.
 POSTURES: dict[str, tuple[float, float]] = DEFAULT_POSTURES_DEG
@@ -85,6 +93,18 @@ class Leg:
     #: caches keyed on a leg see a device file's new values after it is overwritten
     device: Device
     posture_assumed: bool = False  # the backrest or safety angle is the device's assumed default
+    #: the tracked end point: the ankle joint centre (default) or the pedal, which lies
+    #: ``pedal_offset_m`` beyond the ankle along the crus (seed 000 section 4.1 treats
+    #: the crus and the ankle-pedal segment as one link: crus = shank + offset)
+    end_point: EndPoint = "ankle"
+    pedal_offset_m: float = 0.0
+
+    @property
+    def crus_m(self) -> float:
+        """Knee axis to the tracked end point, m: the shank, plus the pedal offset when
+        the end point is the pedal.  The planar kinematics (workspace, IK, plans,
+        validator, 3D target) use this; the dynamics keep the anatomical segments."""
+        return self.shank_m + self.pedal_offset_m
 
     # -- derived limits ---------------------------------------------------------------
     @property
@@ -142,7 +162,15 @@ class Leg:
             "side": self.side,
             "backrest_deg": d(self.backrest_rad),
             "safety_angle_deg": d(self.safety_angle_rad),
+            **self.end_point_mm(),
         }
+
+    def end_point_mm(self) -> dict:
+        """``{"end_point": "pedal", "pedal_offset_mm": ...}`` for a pedal end point, ``{}``
+        for the ankle (so every answer about an ankle leg stays as it was)."""
+        if self.end_point == "ankle":
+            return {}
+        return {"end_point": self.end_point, "pedal_offset_mm": self.pedal_offset_m * 1e3}
 
     def with_lengths(self, thigh_m: float, shank_m: float) -> Leg:
         return replace(self, thigh_m=thigh_m, shank_m=shank_m)
@@ -180,6 +208,8 @@ def make_leg(
     side: str | None = None,
     backrest_deg: float | None = None,
     safety_angle_deg: float | None = None,
+    end_point: str | None = None,
+    pedal_offset_mm: float | None = None,
     device: str | Device | None = None,
 ) -> Leg:
     """Check a profile in mm/deg against its device and return the SI :class:`Leg`.
@@ -187,7 +217,9 @@ def make_leg(
     Raises:
         InputError: naming the field, the value and the allowed range, for a missing,
             non-finite or out-of-range value, a min not below its max, an unknown
-            device, posture or side, or a posture that leaves no hip range.
+            device, posture or side, or a posture that leaves no hip range; for the
+            end point: an unknown one, a pedal offset with the ankle end point, a pedal on
+            a device without an ankle height range, or an offset outside that range.
     """
     dev = device if isinstance(device, Device) else get_device(device)
     dname = f"device {dev.id!r}"
@@ -245,6 +277,7 @@ def make_leg(
             f"the {posture} posture caps hip flexion at {cap:g} deg "
             f"(backrest {backrest:g} - safety {safety:g}), at or below hip_min_deg = {hip_lo:g}",
         )
+    end, offset_mm = _end_point(dev, end_point, pedal_offset_mm)
     r = math.radians
     return Leg(
         thigh_m=thigh * 1e-3, shank_m=shank * 1e-3,
@@ -253,18 +286,50 @@ def make_leg(
         ankle_min_rad=r(ankle_lo), ankle_max_rad=r(ankle_hi),
         body_mass_kg=mass, posture=posture, side=side,  # type: ignore[arg-type]
         backrest_rad=r(backrest), safety_angle_rad=r(safety), device=dev,
-        posture_assumed=bool(assumed),
+        posture_assumed=bool(assumed), end_point=end, pedal_offset_m=offset_mm * 1e-3,
     )
+
+
+def ankle_height_range_mm(dev: Device) -> tuple[float, float] | None:
+    """The device's ankle height range (ankle axis to pedal, mm; seed 000 Table 1), or
+    ``None`` when its file gives none."""
+    spec = (getattr(dev, "raw", None) or {}).get("ankle_height_mm")
+    if isinstance(spec, Mapping) and "min" in spec and "max" in spec:
+        return float(spec["min"]), float(spec["max"])
+    return None
+
+
+def _end_point(dev: Device, end_point, pedal_offset_mm) -> tuple[str, float]:
+    """(end point, pedal offset mm), checked against the device's ankle height range.
+    The default offset is the middle of that range (the 3D view's default foot)."""
+    end = "ankle" if end_point is None else end_point
+    if end not in ("ankle", "pedal"):
+        raise InputError("end_point", end, "one of 'ankle', 'pedal'", f"unknown end point {end!r}")
+    if end == "ankle":
+        if pedal_offset_mm is not None:
+            raise InputError("pedal_offset_mm", pedal_offset_mm, "only with end_point 'pedal'",
+                             "pedal_offset_mm goes with end_point 'pedal' (the end point is the ankle)")
+        return end, 0.0
+    rng = ankle_height_range_mm(dev)
+    if rng is None:
+        raise InputError("end_point", end, f"'ankle' (device {dev.id!r} gives no ankle height range)",
+                         f"device {dev.id!r} has no ankle height range: the pedal cannot be the end point")
+    lo, hi = rng
+    if pedal_offset_mm is None:
+        return end, 0.5 * (lo + hi)
+    return end, _in_range("pedal_offset_mm", pedal_offset_mm, lo, hi, "mm",
+                          f"device {dev.id!r} ankle height range")
 
 
 # -- kinematics ----------------------------------------------------------------------
 
 def forward_kinematics(leg: Leg, hip_rad, knee_rad) -> np.ndarray:
-    """Ankle centre for joint angles. ``hip_rad``, ``knee_rad``: broadcastable arrays;
-    returns shape ``broadcast + (2,)`` in metres."""
+    """End point (the ankle centre, or the pedal: :attr:`Leg.crus_m`) for joint angles.
+    ``hip_rad``, ``knee_rad``: broadcastable arrays; returns shape ``broadcast + (2,)``
+    in metres."""
     h = np.asarray(hip_rad, dtype=float)
     hk = h + np.asarray(knee_rad, dtype=float)
-    l1, l2 = leg.thigh_m, leg.shank_m
+    l1, l2 = leg.thigh_m, leg.crus_m
     return np.stack([l1 * np.cos(h) + l2 * np.cos(hk), l1 * np.sin(h) + l2 * np.sin(hk)], axis=-1)
 
 
@@ -275,7 +340,8 @@ def knee_position(leg: Leg, hip_rad) -> np.ndarray:
 
 
 def inverse_kinematics(leg: Leg, points_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Joint angles of the knee-flexed branch (knee <= 0) for ankle points.
+    """Joint angles of the knee-flexed branch (knee <= 0) for end points (the ankle, or
+    the pedal: :attr:`Leg.crus_m`).
 
     Args:
         points_m: shape ``(N, 2)`` (or ``(2,)``), metres.
@@ -288,7 +354,7 @@ def inverse_kinematics(leg: Leg, points_m) -> tuple[np.ndarray, np.ndarray, np.n
     """
     p = np.asarray(points_m, dtype=float)
     x, y = p[..., 0], p[..., 1]
-    l1, l2 = leg.thigh_m, leg.shank_m
+    l1, l2 = leg.thigh_m, leg.crus_m
     r2 = x * x + y * y
     c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     # a hair of tolerance so points on the fully extended/flexed circle count

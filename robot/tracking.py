@@ -55,8 +55,8 @@ _MAX_ABS = 2.0**52  # integers stay exact in float64
 
 def _fk(leg: Leg, q: np.ndarray) -> np.ndarray:
     h, k = q[:, 0], q[:, 0] + q[:, 1]
-    return np.stack([leg.thigh_m * np.cos(h) + leg.shank_m * np.cos(k),
-                     leg.thigh_m * np.sin(h) + leg.shank_m * np.sin(k)], axis=-1)
+    return np.stack([leg.thigh_m * np.cos(h) + leg.crus_m * np.cos(k),
+                     leg.thigh_m * np.sin(h) + leg.crus_m * np.sin(k)], axis=-1)
 
 
 def _grid(a: np.ndarray, res: float) -> np.ndarray:

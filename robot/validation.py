@@ -344,7 +344,7 @@ def _per_sample(leg: Leg, dev: Device, s: Samples) -> tuple[dict[str, np.ndarray
     reach = np.empty(n, dtype=np.bool_)
     mid = 0.5 * (leg.hip_min_rad + leg.hip_max_rad)
     joint_pass(np.ascontiguousarray(s.p_m), np.ascontiguousarray(s.v_m_s),
-               np.ascontiguousarray(s.a_m_s2), leg.thigh_m, leg.shank_m, mid, dyn,
+               np.ascontiguousarray(s.a_m_s2), leg.thigh_m, leg.crus_m, mid, dyn,
                _escm_params(dev), out, reach)
     rows = dict(zip(OUT, out, strict=True))
     rows["tau"] = out[OUT.index("tau_hip"):OUT.index("tau_ankle") + 1].T
@@ -736,7 +736,7 @@ class _JointSource:
         js = self.motion.joint_state(t)
         h, k = js.q[:, 0], js.q[:, 1]
         hd, kd, hdd, kdd = js.qd[:, 0], js.qd[:, 1], js.qdd[:, 0], js.qdd[:, 1]
-        l1, l2 = self.leg.thigh_m, self.leg.shank_m
+        l1, l2 = self.leg.thigh_m, self.leg.crus_m
         w = hd + kd
         e1 = np.stack([np.cos(h), np.sin(h)], -1)
         e12 = np.stack([np.cos(h + k), np.sin(h + k)], -1)
@@ -792,7 +792,7 @@ def _kernel(leg: Leg, dev: Device, lim: Limits):
                             (dev.joint("knee").min_rad, dev.joint("knee").max_rad))
     limv = np.array([lim.max_speed_rad_s["hip"], lim.max_speed_rad_s["knee"],
                      lim.max_accel_rad_s2["hip"], lim.max_accel_rad_s2["knee"]])
-    l1, l2 = leg.thigh_m, leg.shank_m
+    l1, l2 = leg.thigh_m, leg.crus_m
     mid = 0.5 * (leg.hip_min_rad + leg.hip_max_rad)
 
     def run(t, p, v, a, j3):

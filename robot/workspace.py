@@ -102,7 +102,7 @@ class Workspace:
         return self.leg.knee_range_rad
 
     def _r_delta(self, k: float) -> tuple[float, float]:
-        l1, l2 = self.leg.thigh_m, self.leg.shank_m
+        l1, l2 = self.leg.thigh_m, self.leg.crus_m
         r = math.sqrt(max(l1 * l1 + l2 * l2 + 2 * l1 * l2 * math.cos(k), 0.0))
         return r, math.atan2(l2 * math.sin(k), l1 + l2 * math.cos(k))
 
@@ -112,7 +112,7 @@ class Workspace:
         """S1..S4 in seed 001's order."""
         h0, h1 = self.hip_range_rad
         k0, k1 = self.knee_range_rad
-        l1, l2 = self.leg.thigh_m, self.leg.shank_m
+        l1, l2 = self.leg.thigh_m, self.leg.crus_m
         r1, d1 = self._r_delta(k1)
         r2, d2 = self._r_delta(k0)
         c3 = (l1 * math.cos(h1), l1 * math.sin(h1))
@@ -172,7 +172,7 @@ class Workspace:
         """Exact area from the joint-space integral of |det J| = l1 l2 |sin k|."""
         h0, h1 = self.hip_range_rad
         k0, k1 = self.knee_range_rad
-        return self.leg.thigh_m * self.leg.shank_m * (h1 - h0) * (math.cos(k1) - math.cos(k0))
+        return self.leg.thigh_m * self.leg.crus_m * (h1 - h0) * (math.cos(k1) - math.cos(k0))
 
     # -- membership -------------------------------------------------------------------
     def contains(self, points_m) -> np.ndarray:
@@ -195,7 +195,7 @@ class Workspace:
         return out
 
     def _contains_chunk(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        l1, l2 = self.leg.thigh_m, self.leg.shank_m
+        l1, l2 = self.leg.thigh_m, self.leg.crus_m
         h0, h1 = self.hip_range_rad
         k0, k1 = self.knee_range_rad
         rin2 = (l1 * l1 + l2 * l2 + 2 * l1 * l2 * math.cos(k0)) * (1 - 1e-12)

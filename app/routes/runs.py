@@ -175,7 +175,7 @@ def _leg_rest(leg) -> dict:
     return {"thigh_mm": round(leg.thigh_m * 1e3, 9), "shank_mm": round(leg.shank_m * 1e3, 9),
             "hip_min_deg": d(leg.hip_min_rad), "hip_max_deg": d(leg.hip_max_rad),
             "knee_min_deg": d(leg.knee_min_rad), "knee_max_deg": d(leg.knee_max_rad),
-            "posture": leg.posture}
+            "posture": leg.posture, **leg.end_point_mm()}
 
 
 def demo_payload(demo_id: str) -> dict:
