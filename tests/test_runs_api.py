@@ -214,8 +214,9 @@ def test_the_demonstrations_are_seed_001s_subjects_with_leg_device_and_trajector
     from robot.demos import seed001_demo
 
     demos = api.get("/api/demos").json()
-    assert [d["id"] for d in demos] == ["seed001-subject-1", "seed001-subject-2", "seed001-subject-3"]
-    for n, d in enumerate(demos, 1):
+    assert [d["id"] for d in demos] == ["seed001-subject-1", "seed001-subject-2", "seed001-subject-3",
+                                        "seed000-cycling"]
+    for n, d in enumerate(demos[:3], 1):
         dm = seed001_demo(n)
         assert d["device"] == "llr-ro-2018" and d["leg"]["posture"] == "lying"
         assert d["leg"]["thigh_mm"] == dm.subject.thigh_mm and d["leg"]["shank_mm"] == dm.subject.calf_mm

@@ -10,7 +10,9 @@
 * ``GET /api/runs/current``; ``POST /api/runs/current/pause|resume|stop|estop``.
 * ``POST /api/simulate``: the same simulation unpaced: predicted tracking errors and
   efforts before anything moves.
-* ``GET /api/demos``: seed 001's experiment, subjects I-III.
+* ``GET /api/demos``: seed 001's experiment, subjects I-III, and seed 000's cycling
+  exercise (``seed000-cycling``); ``GET /api/demos/{id}/figures``: seed 000 Figs. 11-12
+  (joint angles and rates, lead-screw displacements and velocities over the 8 s).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import os
 from functools import cache
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Request
 from pydantic import Field
 
@@ -44,7 +47,7 @@ router = APIRouter(tags=["runs"])
 
 MAX_RUN_S = 3600.0       # the longest run (the trajectory at its speed)
 MAX_SIMULATE_S = 600.0   # the longest unpaced simulation of one request (~3 s of work)
-DEMO_IDS = ("seed001-subject-1", "seed001-subject-2", "seed001-subject-3")
+DEMO_IDS = ("seed001-subject-1", "seed001-subject-2", "seed001-subject-3", "seed000-cycling")
 _REFUSED = PLAYBACK_REFUSED | {404: {"description": "no such plan, patient or demo"}}
 
 
@@ -156,8 +159,11 @@ def _refused(reason: str, status: int = 409, **detail) -> FastJSON:
 
 @cache
 def _demo(demo_id: str):
+    from robot.cycling import DEMO_ID, seed000_demo
     from robot.demos import seed001_demo
 
+    if demo_id == DEMO_ID:
+        return seed000_demo()
     return seed001_demo(int(demo_id.rsplit("-", 1)[1]))
 
 
@@ -178,8 +184,26 @@ def _leg_rest(leg) -> dict:
             "posture": leg.posture, **leg.end_point_mm()}
 
 
+def _cycling_payload(dm) -> dict:
+    tr = dm.trajectory
+    return {"id": dm.id,
+            "title": f"Seed 000, cycling: a {tr.radius_m * 1e3:g} mm circle of the pedal, "
+                     f"{tr.period_s:g} s a round, {tr.cycles} rounds",
+            "source": "seed 000 (leg orthosis), section 4.1, eq. 49-50, Figs. 9-12",
+            "leg": _leg_rest(dm.leg), "device": dm.device_id,
+            "trajectory": tr.to_request(),
+            "circle": {"center_mm": [tr.center_m[0] * 1e3, tr.center_m[1] * 1e3],
+                       "radius_mm": tr.radius_m * 1e3, "radius_assumed": True,
+                       "max_radius_mm": dm.max_radius_m * 1e3,
+                       "omega_rad_s": abs(tr.omega_rad_s), "published_duration_s": 8.0},
+            "figures": f"/api/demos/{dm.id}/figures",
+            "assumed": dm.assumed}
+
+
 def demo_payload(demo_id: str) -> dict:
     dm = _demo(demo_id)
+    if not hasattr(dm, "subject"):
+        return _cycling_payload(dm)
     s, c = dm.subject, dm.circle
     return {"id": dm.id, "title": f"Seed 001, subject {'I' * s.number if s.number < 4 else s.number}: "
             f"a {c.radius_m * 1e3:g} mm circle, {dm.trajectory.period_s:g} s a round",
@@ -202,6 +226,56 @@ def list_demos():
     """Built-in demonstrations: seed 001's subjects I-III on ``llr-ro-2018`` (the leg,
     device and trajectory, ready for ``POST /api/simulate`` or ``POST /api/runs``)."""
     return FastJSON([demo_payload(i) for i in DEMO_IDS])
+
+
+@cache
+def _figures_payload() -> dict:
+    from robot.cycling import CENTER_M, DURATION_S, OMEGA_RAD_S, RADIUS_M, figures
+
+    f = figures()
+    deg, mm = (lambda a: np.degrees(a).tolist()), (lambda a: (a * 1e3).tolist())
+
+    def rng(a, scale):
+        return [float(a.min() * scale), float(a.max() * scale)]
+
+    d, m = 180.0 / math.pi, 1e3
+    return {
+        "id": "seed000-cycling",
+        "source": "seed 000 eq. 49-50 at 0.5 pi rad/s from t = 0 (as published, no ramps), "
+                  "inverse kinematics eq. 46, rates eq. 48, lead screws eq. 38-39 and 42-43 "
+                  "(robot.mechanism, eq. 42-43 sign-corrected)",
+        "radius_mm": RADIUS_M * 1e3, "radius_assumed": True,
+        "center_mm": [CENTER_M[0] * 1e3, CENTER_M[1] * 1e3], "omega_rad_s": OMEGA_RAD_S,
+        "duration_s": DURATION_S,
+        "t_s": f.t_s.tolist(), "pedal_mm": (f.pedal_m * 1e3).tolist(),
+        "hip_deg": deg(f.hip_rad), "knee_deg": deg(f.knee_rad),
+        "hip_dps": deg(f.hip_rate_rad_s), "knee_dps": deg(f.knee_rate_rad_s),
+        "hip_screw_mm": mm(f.hip_screw_m), "knee_screw_mm": mm(f.knee_screw_m),
+        "knee_d2_mm": mm(f.knee_d2_m),
+        "hip_screw_mm_s": mm(f.hip_screw_m_s), "knee_screw_mm_s": mm(f.knee_screw_m_s),
+        "ranges": {"hip_deg": rng(f.hip_rad, d), "knee_deg": rng(f.knee_rad, d),
+                   "hip_dps": rng(f.hip_rate_rad_s, d), "knee_dps": rng(f.knee_rate_rad_s, d),
+                   "hip_screw_mm": rng(f.hip_screw_m, m), "knee_screw_mm": rng(f.knee_screw_m, m),
+                   "knee_d2_mm": rng(f.knee_d2_m, m),
+                   "hip_screw_mm_s": rng(f.hip_screw_m_s, m),
+                   "knee_screw_mm_s": rng(f.knee_screw_m_s, m)},
+        "limits": {"hip_deg": [0.0, 70.0], "knee_deg": [-130.0, -10.0],
+                   "knee_screw_mm": [60.0, 230.0], "knee_d2_mm": [15.0, 80.0]},
+    }
+
+
+@router.get("/api/demos/{demo_id}/figures", operation_id="demo_figures",
+            responses={404: {"description": "no such demonstration, or one without figures"}})
+def demo_figures(demo_id: str):
+    """Seed 000 Figs. 11-12 for ``seed000-cycling``: hip and knee angles and rates, the
+    lead-screw displacements (hip d_LS1, knee d_LS2, the knee's d2) and velocities over
+    the published 8 s (eq. 49-50 at constant speed, 100 samples a second), with their
+    ranges and Table 2's limits.  404 for any other id."""
+    if demo_id != "seed000-cycling":
+        return FastJSON({"detail": [{"field": "demo_id", "value": demo_id[:64],
+                                     "message": "figures exist for seed000-cycling only"}]},
+                        status_code=404)
+    return FastJSON(_figures_payload())
 
 
 @router.get("/api/devices/{device_id}/links", operation_id="device_links")
