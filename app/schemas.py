@@ -129,6 +129,9 @@ class DeviceOut(Out):
     actuators: dict[str, Any]
     links: dict[str, LimitOut]
     posture: dict[str, Any] | None = None
+    ankle_height_mm: RangeOut | None = Field(
+        None, description="ankle axis to pedal (seed 000 Table 1), the range of a leg's "
+        "pedal_offset_mm; only for a device that gives it")
 
 
 # -- workspace ---------------------------------------------------------------------------

@@ -182,7 +182,8 @@ class Device:
         return self.joints[name]
 
     def to_dict(self) -> dict[str, Any]:
-        """The device as the REST API shows it (mm, deg)."""
+        """The device as the REST API shows it (mm, deg); ``ankle_height_mm`` (the
+        ankle-pedal range, seed 000 Table 1) only for a device whose file gives it."""
         joints = {}
         for name, j in self.joints.items():
             joints[name] = {
@@ -207,6 +208,8 @@ class Device:
                                "hip_cap_deg": _deg(ps.backrest_rad.value - ps.safety_angle_rad.value),
                                "assumed": ps.assumed}
                         for name, ps in self.postures.items()},
+            **({"ankle_height_mm": {"min": float(ah["min"]), "max": float(ah["max"])}}
+               if isinstance(ah := self.raw.get("ankle_height_mm"), Mapping) else {}),
         }
 
 

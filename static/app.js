@@ -15,6 +15,11 @@ const DEMO = { // seed 001 simulation: thigh 420, calf 330, hip 10..70, knee -11
 };
 const LEG_FIELDS = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg",
   "knee_max_deg", "ankle_min_deg", "ankle_max_deg", "body_mass_kg"];
+// the form's fields whose errors show under them (the leg's numbers and the pedal offset)
+const FORM_FIELDS = [...LEG_FIELDS, "pedal_offset_mm"];
+// the device's ankle height range (ankle axis to pedal, mm), or null: the pedal offset's range
+const pedalRange = (dev) => dev && dev.ankle_height_mm ? [dev.ankle_height_mm.min, dev.ankle_height_mm.max] : null;
+const pedalDefault = (dev) => { const r = pedalRange(dev); return r ? (r[0] + r[1]) / 2 : 0; };
 // limits a therapist may tighten (the validator never lets one loosen past the device's)
 const LIMIT_FIELDS = [
   ["margin_deg", t("limit.margin_deg"), "deg", null],
@@ -84,6 +89,11 @@ function showDevice() {
   $("range-knee").textContent = t("console.range.knee", { lo: r.knee_min_deg[0], hi: r.knee_min_deg[1] });
   $("range-ankle").textContent = t("console.range.ankle", { lo: r.ankle_min_deg[0], hi: r.ankle_min_deg[1] });
   for (const f of LEG_FIELDS) { const el = $(f); el.min = r[f][0]; el.max = r[f][1]; }
+  const pr = pedalRange(dev);
+  $("end_point").querySelector('option[value="pedal"]').disabled = !pr;
+  if (!pr && $("end_point").value === "pedal") $("end_point").value = "ankle";
+  $("range-pedal_offset_mm").textContent = pr ? t("console.range.pedal", { lo: pr[0], hi: pr[1], mid: fmt(pedalDefault(dev), 0) }) : t("console.range.no_pedal");
+  showPedal();
   const drive = dev.actuators && dev.actuators.kind === "escm" ? dev.actuators.hip || {} : null;
   const dv = (x) => (x && typeof x === "object") ? `${x.value}${x.assumed ? t("console.assumed") : ""}` : x;
   $("device-note").textContent = has(`device.${dev.id}`) ? t(`device.${dev.id}`) : dev.name;
@@ -200,11 +210,23 @@ function readLeg() {
       errors[`${j}_min_deg`] = t("msg.below", { label: labelOf(j + "_min_deg"), other: labelOf(j + "_max_deg"), value: b, unit: " deg", got: "" });
   }
   leg.side = $("side").value; leg.posture = $("posture").value;
+  if ($("end_point").value === "pedal") {
+    leg.end_point = "pedal";
+    const raw = $("pedal_offset_mm").value.trim(), pr = pedalRange(S.device);
+    if (raw !== "") {   // blank: the device's default (the middle of its ankle height range)
+      const v = parseNumber(raw);
+      if (!Number.isFinite(v)) errors.pedal_offset_mm = t("msg.not_number", { label: labelOf("pedal_offset_mm"), got: t("msg.got_typed", { value: raw }) });
+      else if (pr && (v < pr[0] || v > pr[1])) errors.pedal_offset_mm = rangeSentence("pedal_offset_mm", pr[0], pr[1], v);
+      leg.pedal_offset_mm = v;
+    }
+  }
   return { leg, errors };
 }
+// the pedal offset's field shows only with the pedal as the tracked point
+function showPedal() { $("pedal-field").hidden = $("end_point").value !== "pedal"; }
 
 function showErrors(errors) {
-  for (const f of LEG_FIELDS) {
+  for (const f of FORM_FIELDS) {
     const msg = errors[f] || "";
     $("err-" + f).textContent = msg;
     $(f).closest(".field").classList.toggle("invalid", !!msg);
@@ -216,7 +238,7 @@ function serverErrors(e) {
   const d = e.data && e.data.detail;
   if (Array.isArray(d)) for (const x of d) {
     const f = (x.field || "").replace(/^leg\./, "");
-    if (LEG_FIELDS.includes(f)) errs[f] = plainError(x);
+    if (FORM_FIELDS.includes(f)) errs[f] = plainError(x);
   }
   return errs;
 }
@@ -358,8 +380,8 @@ function currentTrajectory() {
     return ln ? { kind: "line", start_mm: ln.start_mm, end_mm: ln.end_mm, duration_s: T, cycles } : null;
   }
   const d = S.draw;
-  if (d.kind === "circle" && d.circle && d.circle.r > 0)
-    return { kind: "circle", center_mm: d.circle.c, radius_mm: d.circle.r, period_s: T, cycles };
+  if (d.kind === "circle" && d.circle && d.circle.r > 0) // a loaded circle keeps its start, direction and ramps
+    return { kind: "circle", center_mm: d.circle.c, radius_mm: d.circle.r, period_s: T, cycles, ...(d.circle.extra || {}) };
   if (d.kind === "line" && d.line && d.line.length === 2)
     return { kind: "line", start_mm: d.line[0], end_mm: d.line[1], duration_s: T, cycles };
   if (d.kind === "free" && d.points.length >= 2)
@@ -584,6 +606,12 @@ function drawLeg(g, pose) {
   const ax = kx + L.shank_mm * Math.cos((pose.hip + pose.knee) * r), ay = ky + L.shank_mm * Math.sin((pose.hip + pose.knee) * r);
   el("line", { x1: 0, y1: 0, x2: kx, y2: ky, class: "leg-seg" }, lg);
   el("line", { x1: kx, y1: ky, x2: ax, y2: ay, class: "leg-seg" }, lg);
+  if (L.end_point === "pedal") { // the ankle-pedal segment, along the crus beyond the ankle
+    const off = L.pedal_offset_mm ?? pedalDefault(S.device);
+    const px = ax + off * Math.cos((pose.hip + pose.knee) * r), py = ay + off * Math.sin((pose.hip + pose.knee) * r);
+    el("line", { x1: ax, y1: ay, x2: px, y2: py, class: "leg-seg pedal-seg" }, lg);
+    el("circle", { cx: px, cy: py, r: 4 * view.k, class: "joint pedal" }, lg);
+  }
   for (const [x, y] of [[0, 0], [kx, ky], [ax, ay]]) el("circle", { cx: x, cy: y, r: 4 * view.k, class: "joint" }, lg);
   if (pose.target) el("circle", { cx: pose.target[0], cy: pose.target[1], r: 3 * view.k, class: "target" }, lg);
 }
@@ -1233,7 +1261,10 @@ async function showRun() {
 }
 function loadTrajectory(t, limits) {
   setMode("draw");
-  if (t.kind === "circle") { S.draw.kind = "circle"; S.draw.circle = { c: t.center_mm, r: t.radius_mm, done: true }; $("time-value").value = t.period_s; }
+  if (t.kind === "circle") {
+    const extra = Object.fromEntries(["start_angle_deg", "direction", "ramp_s"].filter((k) => t[k] !== undefined && t[k] !== null).map((k) => [k, t[k]]));
+    S.draw.kind = "circle"; S.draw.circle = { c: t.center_mm, r: t.radius_mm, done: true, extra }; $("time-value").value = t.period_s;
+  }
   else if (t.kind === "line") { S.draw.kind = "line"; S.draw.line = [t.start_mm, t.end_mm]; $("time-value").value = t.duration_s; }
   else if (t.kind === "freeform") { S.draw.kind = "free"; S.draw.points = t.waypoints_mm; S.draw.closed = !!t.closed; S.draw.finished = true; $("time-value").value = t.duration_s; }
   $("draw-closed").checked = S.draw.closed;
@@ -1272,6 +1303,7 @@ async function init() {
   form.addEventListener("input", () => { S.inputT0 = performance.now(); refresh(); });
   $("device").addEventListener("change", () => { showDevice(); S.inputT0 = performance.now(); refresh(); });
   for (const id of ["side", "posture"]) $(id).addEventListener("change", () => { S.inputT0 = performance.now(); refresh(); });
+  $("end_point").addEventListener("change", showPedal);
   for (const b of document.querySelectorAll(".modes button")) b.addEventListener("click", () => setMode(b.dataset.mode));
   // the mode buttons are tabs: Left/Right (and Home/End) choose and focus the next one
   document.querySelector(".modes").addEventListener("keydown", (ev) => {
@@ -1351,7 +1383,11 @@ function loadLeg(leg) {
   showDevice();
   for (const f of LEG_FIELDS) $(f).value = leg[f] ?? "";
   $("side").value = leg.side || "right"; $("posture").value = leg.posture || "sitting";
+  $("end_point").value = leg.end_point === "pedal" && pedalRange(S.device) ? "pedal" : "ankle";
+  $("pedal_offset_mm").value = leg.pedal_offset_mm ?? "";
+  showPedal();
 }
 window.__rc.loadLeg = loadLeg; window.__rc.refresh = refresh;
+Object.assign(window.__rc, { loadTrajectory, validateNow, status });
 installRunBar();
 init().catch((e) => status(t("console.could_not_start", { why: e.message }), "bad")); showServerWarnings();

@@ -70,6 +70,10 @@ function readForm() {
   const leg = {};
   for (const f of fields) { const v = $(f).value.trim(); if (v !== "") leg[f] = Number(v); }
   leg.side = $("side").value; leg.posture = $("posture").value;
+  if ($("end_point") && $("end_point").value === "pedal") {
+    leg.end_point = "pedal";
+    const off = $("pedal_offset_mm").value.trim(); if (off !== "") leg.pedal_offset_mm = Number(off);
+  }
   return { leg, device: $("device").value };
 }
 

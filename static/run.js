@@ -106,7 +106,8 @@ function linkLabel(l) {
 }
 // a demonstration in words (the server titles it in English)
 function demoTitle(d) {
-  if (lang === "en" || !d.subject || !d.trajectory) return d.title;
+  if (lang === "en" || !d.trajectory) return d.title;
+  if (!d.subject) return t("run.demo_cycling", { r: fmt(d.trajectory.radius_mm, 0), period: fmt(d.trajectory.period_s, 0), cycles: d.trajectory.cycles });
   return t("run.demo_title", { n: d.subject.number, r: fmt(d.trajectory.radius_mm, 0), period: fmt(d.trajectory.period_s, 0) });
 }
 

@@ -20,7 +20,7 @@ def test_a_run_started_from_the_console_plots_live_survives_a_reload_and_stops_f
         open_page, live_server, artifacts):  # noqa: F811
     httpx.post(live_server + "/api/runs/current/estop", timeout=30)
     pg = open_page("/")
-    pg.wait_for_function("document.querySelectorAll('#run-demo option').length === 3", timeout=T)
+    pg.wait_for_function("document.querySelectorAll('#run-demo option').length === 4", timeout=T)
     pg.select_option("#run-demo", "seed001-subject-1")
     # the device's links: the simulated orthosis (chosen) and the ROS 2 robot of its file
     pg.wait_for_function("document.querySelectorAll('#run-link option').length === 2", timeout=T)
