@@ -60,6 +60,15 @@ def test_the_cycling_demo_loads_validates_and_shows_figs_11_and_12(open_page, li
         pg.screenshot(path=str(artifacts / f"cycling-figs-{w}x{h}.png"))
         pg.locator("#end_point").scroll_into_view_if_needed()
         pg.screenshot(path=str(artifacts / f"cycling-form-{w}x{h}.png"))
+    # another demonstration loads over it: the ankle again, its own circle, no figures
+    pg.set_viewport_size({"width": 1440, "height": 900})
+    pg.select_option("#run-demo", "seed001-subject-1")
+    pg.click("#run-demo-load")
+    pg.wait_for_function("window.__demo.plots.length === 0 && window.__rc.state.leg.thigh_mm === 440"
+                         " && window.__rc.state.validatedTrajectory.radius_mm === 110", timeout=T)
+    assert pg.evaluate("window.__rc.state.validation.valid") is True
+    assert pg.input_value("#end_point") == "ankle" and not pg.is_visible("#pedal-field")
+    assert not pg.is_visible("#figs-panel")
 
 
 def test_in_chinese_the_cycling_demo_and_its_figures_are_in_chinese(open_page, artifacts):  # noqa: F811
