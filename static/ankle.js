@@ -5,18 +5,21 @@
 "use strict";
 import { api, control, describeRun, iconButton, installRunBar, isActive, isMoving, live, openViewer,
   showServerWarnings } from "/static/common.js";
+import { fmt as fmtN, t } from "/static/i18n.js";
+import { plainError } from "/static/messages.js";
+
+const tr = t; // t is also the name of a time here and there
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
 const TABLE2 = [0.997, 1.498, 2.941, 5.003, 4.956, 1.582];
 const TABLE2_K = 0.7283;
 const LAMBDA_BOUNDS = [[0.5, 1.0], [0.5, 1.5], [2.0, 3.0], [5.0, 6.0], [4.0, 5.0], [1.5, 2.0]];
-const LAMBDA_NAMES = ["a2/a1: platform radius of the P-S-S limbs", "b1/a1: base radius of the RRR limbs",
-  "b2/a1: base radius of the P-S-S limbs", "l21/a1: distal link of the RRR limbs",
-  "l22/a1: rod of the P-S-S limbs", "l11/a1: actuated link of the RRR limbs"];
+// what each ratio sizes (ankle.lambda.1..6): said beside its field
+const lambdaName = (i) => t(`ankle.lambda.${i + 1}`);
 const TASK = { theta: [-40, 40], psi: [-20, 20] };
-const CHECK_LABELS = { rom: "Within the patient's ROM", ik: "Reachable (inverse kinematics)", k_min: "Transmission index k",
-  speed: "Plate speed", acceleration: "Plate acceleration" };
+const CHECKS = ["rom", "ik", "k_min", "speed", "acceleration"];
+const checkLabel = (name) => (CHECKS.includes(name) ? t(`ankle.check.${name}`) : name);
 
 const S = {
   map: null, mapKey: null, result: null, waypoints: [], frame: 0, playing: false, raf: null,
@@ -27,7 +30,7 @@ window.__ankle = { state: S, ready: false };
 
 // ---------------------------------------------------------------- REST
 function status(msg, kind) { const el = $("status"); el.textContent = msg || ""; el.className = "status " + (kind || ""); }
-const fmt = (x, d = 1) => (x === null || x === undefined || !isFinite(x)) ? "–" : Number(x).toFixed(d);
+const fmt = (x, d = 1) => fmtN(x, d); // for the language (i18n.js), "–" for none
 const num = (id) => { const v = $(id).value.trim(); return v === "" ? null : Number(v); };
 
 // ---------------------------------------------------------------- inputs
@@ -36,9 +39,10 @@ function buildLambdaFields() {
   TABLE2.forEach((v, i) => {
     const [lo, hi] = LAMBDA_BOUNDS[i];
     const div = document.createElement("div"); div.className = "field";
-    div.innerHTML = `<label for="lambda-${i}" title="${LAMBDA_NAMES[i]}">λ${i + 1}</label>` +
-      `<input id="lambda-${i}" type="number" step="0.001" min="${lo}" max="${hi}" value="${v}" title="${LAMBDA_NAMES[i]}">` +
-      `<span class="range">${lo}–${hi}</span><span class="err" id="err-lambda-${i}" role="alert"></span>`;
+    div.innerHTML = `<label for="lambda-${i}">λ${i + 1}</label>` +
+      `<input id="lambda-${i}" type="number" step="0.001" min="${lo}" max="${hi}" value="${v}" aria-describedby="lambda-what-${i}">` +
+      `<span class="range" id="lambda-what-${i}">${lambdaName(i)}</span>` +
+      `<span class="range">${fmt(lo, 1)}–${fmt(hi, 1)}</span><span class="err" id="err-lambda-${i}" role="alert"></span>`;
     box.appendChild(div);
   });
 }
@@ -86,9 +90,9 @@ function placeErrors(err) {
     else if (f === "k_min") target = ["err-k_min", "k_min"];
     else if (f === "max_speed_dps" || f === "max_accel_dps2") target = [`err-${f}`, f];
     else if (f.startsWith("trajectory") || f === "sample_hz") target = ["err-traj", null];
-    if (target && $(target[0])) { $(target[0]).textContent = x.msg; if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
-    else rest.push(x.msg);
-  } else rest.push(err.message || String(err));
+    if (target && $(target[0])) { $(target[0]).textContent = plainError(x); if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
+    else rest.push(plainError(x));
+  } else rest.push(err && err.data && err.data.detail ? plainError(err.data.detail) : (err.message || String(err)));
   if (rest.length) $("err-traj").textContent = rest.join("; ");
 }
 
@@ -106,13 +110,16 @@ async function updateMean() {
     if (seq !== S.meanSeq) return;
     S.mean = m;
     const gap = m.gap_to_table2;
-    const where = m.r_reading === "average" ? `averaged over ${m.r_values.length} cells of the lift range`
-      : m.r_reading === "fixed" ? `at the lift r = ${m.r.toFixed(3)}` : `at the middle of the lift range, r = ${m.r.toFixed(3)}`;
-    $("mean-index").innerHTML = `Mean transmission index k̄ = <b id="kbar">${m.mean_index.toFixed(4)}</b> over ψ ±20°, θ ±40° ${where} ` +
-      `(Table 2: ${TABLE2_K}; difference ${gap >= 0 ? "+" : ""}${gap.toFixed(4)}, ${m.gap_to_table2_percent.toFixed(2)} %). ` +
-      `Eq. 9: ${m.r_range[0].toFixed(3)} &lt; r &lt; ${m.r_range[1].toFixed(3)}.`;
-    $("range-r").textContent = `eq. 9: ${m.r_range[0].toFixed(3)}…${m.r_range[1].toFixed(3)}; middle ${m.r.toFixed(3)}`;
-    $("lift-r").placeholder = m.r.toFixed(3);
+    const where = m.r_reading === "average" ? t("ankle.mean.where.average", { n: m.r_values.length })
+      : t(m.r_reading === "fixed" ? "ankle.mean.where.fixed" : "ankle.mean.where.middle", { r: fmt(m.r, 3) });
+    const sign = gap >= 0 ? "+" : "";
+    // the sentence is the catalogue's; the value in it is bold (id kbar, read by tests)
+    const [before, after] = t("ankle.mean.text", { where, table2: fmt(TABLE2_K, 4), gap: sign + fmt(gap, 4),
+      pct: fmt(m.gap_to_table2_percent, 2), lo: fmt(m.r_range[0], 3), hi: fmt(m.r_range[1], 3) }).split("{kbar}");
+    const b = Object.assign(document.createElement("b"), { id: "kbar", textContent: fmt(m.mean_index, 4) });
+    $("mean-index").replaceChildren(before, b, after || "");
+    $("range-r").textContent = t("ankle.lift.range", { lo: fmt(m.r_range[0], 3), hi: fmt(m.r_range[1], 3), mid: fmt(m.r, 3) });
+    $("lift-r").placeholder = fmt(m.r, 3);
   } catch (e) { S.mean = null; $("mean-index").textContent = ""; placeErrors(e); }
 }
 
@@ -151,7 +158,8 @@ async function updateMap(box) {
   m.lo = isFinite(lo) ? Math.floor(lo * 20) / 20 : 0; m.hi = isFinite(hi) ? Math.ceil(hi * 20) / 20 : 1;
   if (m.hi - m.lo < 0.05) m.hi = m.lo + 0.05;
   m.kmin = lo; m.kmax = hi;
-  $("map-sub").textContent = `(r = ${fmt(m.r, 3)} a1; k ${fmt(lo, 3)}…${fmt(hi, 3)}; ${m.source})`;
+  $("map-sub").textContent = t(isTask ? "ankle.map.sub.task" : "ankle.map.sub.wide", { r: fmt(m.r, 3), lo: fmt(lo, 3), hi: fmt(hi, 3) });
+  $("map-sub").dataset.source = m.source; // the REST call that drew it (for engineers and tests)
 }
 
 // viridis, 9 stops
@@ -275,16 +283,16 @@ function drawAxes(ctx, g, W, H) {
   ctx.textAlign = "center"; ctx.textBaseline = "top";
   for (const t of ticks(b.theta[0], b.theta[1], 8)) {
     const x = g.x(t); ctx.beginPath(); ctx.moveTo(x, M.top + g.ph); ctx.lineTo(x, M.top + g.ph + 5); ctx.stroke();
-    ctx.fillText(String(t), x, M.top + g.ph + 7);
+    ctx.fillText(fmt(t, 0), x, M.top + g.ph + 7);
   }
-  ctx.fillText("θ, plantar/dorsiflexion about v (seed 003 eq. 1), deg", M.left + g.pw / 2, H - 16);
+  ctx.fillText(tr("ankle.axis.theta"), M.left + g.pw / 2, H - 16);
   ctx.textAlign = "right"; ctx.textBaseline = "middle";
   for (const p of ticks(b.psi[0], b.psi[1], 6)) {
     const y = g.y(p); ctx.beginPath(); ctx.moveTo(M.left - 5, y); ctx.lineTo(M.left, y); ctx.stroke();
-    ctx.fillText(String(p), M.left - 7, y);
+    ctx.fillText(fmt(p, 0), M.left - 7, y);
   }
   ctx.save(); ctx.translate(14, M.top + g.ph / 2); ctx.rotate(-Math.PI / 2); ctx.textAlign = "center";
-  ctx.fillText("ψ, inversion/eversion about x, deg", 0, 0); ctx.restore();
+  ctx.fillText(tr("ankle.axis.psi"), 0, 0); ctx.restore();
 }
 function drawColourBar(ctx, g, W, H, m, kmin) {
   const x = W - M.right + 22, w = 16, top = M.top, h = g.ph;
@@ -294,17 +302,17 @@ function drawColourBar(ctx, g, W, H, m, kmin) {
   ctx.strokeStyle = "#9aa6b4"; ctx.strokeRect(x, top, w, h);
   ctx.fillStyle = "#1d232b"; ctx.textAlign = "left"; ctx.textBaseline = "middle"; ctx.font = "11px system-ui";
   const yOf = (v) => top + (1 - (v - m.lo) / (m.hi - m.lo)) * h;
-  for (const v of ticks(m.lo, m.hi, 5)) { const y = yOf(v); ctx.beginPath(); ctx.moveTo(x + w, y); ctx.lineTo(x + w + 4, y); ctx.stroke(); ctx.fillText(v.toFixed(2), x + w + 6, y); }
+  for (const v of ticks(m.lo, m.hi, 5)) { const y = yOf(v); ctx.beginPath(); ctx.moveTo(x + w, y); ctx.lineTo(x + w + 4, y); ctx.stroke(); ctx.fillText(fmt(v, 2), x + w + 6, y); }
   if (kmin !== null && kmin >= m.lo && kmin <= m.hi) {
     const y = yOf(kmin); ctx.strokeStyle = "#c62828"; ctx.lineWidth = 2;
     ctx.beginPath(); ctx.moveTo(x - 4, y); ctx.lineTo(x + w + 4, y); ctx.stroke(); ctx.lineWidth = 1;
-    ctx.fillStyle = "#c62828"; ctx.textAlign = "right"; ctx.fillText("min", x - 5, y);
+    ctx.fillStyle = "#c62828"; ctx.textAlign = "right"; ctx.fillText(tr("ankle.bar.min"), x - 5, y);
   }
   ctx.save(); ctx.translate(x + w / 2, top - 2); ctx.fillStyle = "#1d232b"; ctx.textAlign = "center"; ctx.textBaseline = "bottom";
   ctx.fillText("k", 0, 12 - 12); ctx.restore();
   // grey = unreachable legend
   ctx.fillStyle = "rgb(206,211,218)"; ctx.fillRect(x, top + h + 8, w, 10); ctx.strokeRect(x, top + h + 8, w, 10);
-  ctx.fillStyle = "#1d232b"; ctx.textAlign = "left"; ctx.fillText("no pose", x + w + 4, top + h + 13);
+  ctx.fillStyle = "#1d232b"; ctx.textAlign = "left"; ctx.fillText(tr("ankle.bar.nopose"), x + w + 4, top + h + 13);
 }
 
 // ---------------------------------------------------------------- validation
@@ -315,7 +323,7 @@ async function validate() {
   const rom = readRom(), r = num("lift-r"), kmin = num("k_min");
   const need = tr.kind === "freeform" && tr.closed ? 3 : 2;
   if (tr.kind === "freeform" && tr.waypoints_deg.length < need) {
-    $("err-traj").textContent = `Click at least ${need === 3 ? "three waypoints on the map (a closed loop needs three)" : "two waypoints on the map"}.`;
+    $("err-traj").textContent = t(need === 3 ? "ankle.ff.need3" : "ankle.ff.need2");
     S.result = null; renderResult();
     try { await updateMap(mapBox(rom, tr)); } catch (e) { placeErrors(e); }
     drawMap(); window.__ankle.ready = true; return;
@@ -332,13 +340,13 @@ async function validate() {
     S.frame = Math.min(S.frame, res.samples.t_s.length - 1);
     $("seek").max = res.samples.t_s.length - 1;
     renderResult(); drawMap(); renderPlots(); drawViews(true);
-    status(res.valid ? "Exercise valid" : `${res.failing.length} of ${res.samples.t_s.length} samples fail`, res.valid ? "ok" : "bad");
+    status(res.valid ? t("ankle.status.valid") : t("ankle.status.fail", { n: res.failing.length, total: res.samples.t_s.length }), res.valid ? "ok" : "bad");
   } catch (e) {
     if (seq !== S.seq) return;
     // the verdict and the drawing were of the last valid inputs, not of these
     S.result = null; S.body = null; renderResult(); drawMap();
     stopMine();
-    placeErrors(e); status("Check the inputs: nothing is validated until they are fixed", "bad");
+    placeErrors(e); status(t("ankle.status.inputs"), "bad");
   } finally { window.__ankle.ready = true; }
 }
 let vTimer = null;
@@ -351,24 +359,59 @@ function renderResult() {
   const n = res.samples.t_s.length;
   v.className = "verdict " + (res.valid ? "ok" : "bad");
   v.id = "verdict";
-  v.textContent = res.valid ? `✓ Valid: all ${n} samples pass (lift r = ${res.r.toFixed(3)}, k ≥ ${res.k_min})`
-    : `✗ Not valid: ${res.failing.length} of ${n} samples fail`;
+  v.textContent = res.valid ? t("ankle.verdict.ok", { n, r: fmt(res.r, 3), kmin: fmt(res.k_min, 2) })
+    : t("ankle.verdict.bad", { n: res.failing.length, total: n });
   for (const c of res.checks) {
     const li = document.createElement("li"); li.className = c.ok ? "ok" : "bad"; li.id = `check-${c.name}`;
-    let detail = c.description;
-    if (c.name === "k_min" && c.worst !== null) detail += `; lowest k ${c.worst.toFixed(3)}`;
-    if (!c.ok) detail += ` — ${c.count} sample(s), first at index ${c.first_index} (t ${c.first_violation_s.toFixed(2)} s)`;
-    li.innerHTML = `<span class="icon">${c.ok ? "✓" : "✗"}</span><span><span class="name">${CHECK_LABELS[c.name] || c.name}</span><br><span class="detail">${detail}</span></span>`;
+    let detail = CHECKS.includes(c.name) ? t(`ankle.check.${c.name}.desc`, { limit: fmt(c.limit, c.name === "k_min" ? 2 : 0) }) : c.name;
+    if (c.name === "k_min" && c.worst !== null) detail += t("ankle.check.lowest_k", { k: fmt(c.worst, 3) });
+    if (!c.ok) detail += t("ankle.check.failed", { n: c.count, t: fmt(c.first_violation_s, 2) });
+    const icon = Object.assign(document.createElement("span"), { className: "icon", textContent: c.ok ? "✓" : "✗" });
+    const name = Object.assign(document.createElement("span"), { className: "name", textContent: checkLabel(c.name) });
+    const det = Object.assign(document.createElement("span"), { className: "detail", textContent: detail });
+    const body = document.createElement("span"); body.append(name, document.createElement("br"), det);
+    li.append(icon, body);
     ul.appendChild(li);
   }
   for (const x of res.violations.slice(0, 50)) {
     const li = document.createElement("li"); li.className = x.check; li.dataset.index = x.index;
-    li.textContent = x.message;
-    const b = document.createElement("button"); b.type = "button"; b.textContent = "show"; b.className = "small";
+    li.textContent = violationText(x, res) + " ";
+    const b = document.createElement("button"); b.type = "button"; b.textContent = t("ankle.show"); b.className = "small";
+    b.title = t("ankle.show.title");
     b.onclick = () => { stop(); setFrame(x.worst_index); };
     li.appendChild(b); vl.appendChild(li);
   }
-  if (res.violations.length > 50) { const li = document.createElement("li"); li.textContent = `… ${res.violations.length - 50} more`; vl.appendChild(li); }
+  if (res.violations.length > 50) { const li = document.createElement("li"); li.textContent = t("ankle.more", { n: res.violations.length - 50 }); vl.appendChild(li); }
+}
+// one failing stretch in words, from its numbers (the server's English sentence is not shown)
+function violationText(x, res) {
+  const s = res.samples, w = Math.min(Math.max(0, x.worst_index), s.t_s.length - 1);
+  const when = Math.abs(x.end_t_s - x.t_s) < 5e-3 ? t("ankle.when.at", { t: fmt(x.t_s, 2) })
+    : t("ankle.when.span", { t0: fmt(x.t_s, 2), t1: fmt(x.end_t_s, 2) });
+  const at = t("ankle.when.worst", { t: fmt(s.t_s[w], 2), theta: fmt(s.theta_deg[w], 1), psi: fmt(s.psi_deg[w], 1) });
+  const rom = res.rom || {};
+  const p = { when, at, value: fmt(x.value, x.check === "k_min" ? 3 : x.check === "rom" ? 2 : 1),
+    limit: fmt(x.limit, x.check === "k_min" ? 2 : 0), r: fmt(res.r, 3),
+    tmin: fmt(rom.theta_min_deg, 0), tmax: fmt(rom.theta_max_deg, 0), pmin: fmt(rom.psi_min_deg, 0), pmax: fmt(rom.psi_max_deg, 0) };
+  if (x.check === "ik") {
+    const lo = s.r_reachable_min ? s.r_reachable_min[w] : null, hi = s.r_reachable_max ? s.r_reachable_max[w] : null;
+    return lo !== null && hi !== null && isFinite(lo) && isFinite(hi)
+      ? t("ankle.viol.ik", { ...p, lo: fmt(lo, 3), hi: fmt(hi, 3) }) : t("ankle.viol.ik_none", p);
+  }
+  return CHECKS.includes(x.check) ? t(`ankle.viol.${x.check}`, p) : `${x.check}: ${when}`;
+}
+// why one sample fails, in words: its own flags and the stretches that hold it
+function reasonAt(i) {
+  const res = S.result, s = res.samples, out = [], seen = new Set();
+  const say = (c, params) => { if (!seen.has(c)) { seen.add(c); out.push(t(`ankle.reason.${c}`, params)); } };
+  if (!s.rom_ok[i]) say("rom");
+  if (!s.reachable[i]) say("ik");
+  else if (!s.k_ok[i]) say("k_min", { k: fmt(s.k[i], 3), kmin: fmt(res.k_min, 2) });
+  for (const v of res.violations) {
+    if (v.index <= i && i <= v.end_index && CHECKS.includes(v.check)) say(v.check, { k: fmt(s.k[i], 3), kmin: fmt(res.k_min, 2) });
+  }
+  if (!out.length) out.push(t("ankle.reason.between"));
+  return out.join(t("ankle.reason.sep"));
 }
 
 // ---------------------------------------------------------------- plots
@@ -381,30 +424,39 @@ function renderPlots() {
     const div = document.createElement("div"); div.className = "plot";
     const h = document.createElement("h3"); h.textContent = title; div.appendChild(h); box.appendChild(div);
     const u = new uPlot({ width: Math.max(320, div.clientWidth - 4), height: 220, scales: { x: { time: false }, ...(opts.scales || {}) },
-      series: [{ label: "t (s)" }, ...opts.series], axes: opts.axes, cursor: { drag: { x: true, y: false } } }, [t, ...data], div);
+      series: [{ label: tr("plot.t") }, ...opts.series], axes: opts.axes, cursor: { drag: { x: true, y: false } } }, [t, ...data], div);
     S.plots.push(u);
   };
-  mk("Transmission index k along the exercise (dashed: the threshold)", {
-    series: [{ label: "k", stroke: "#2f6fb5", width: 2 }, { label: "threshold", stroke: "#c62828", dash: [5, 4] }],
-    axes: [{ label: "t (s)" }, { label: "k" }],
+  const ax = (label, o) => ({ label, values: (u, vals) => vals.map((v) => fmt(v, decimals(vals))), ...o });
+  const tAxis = ax(tr("plot.t"));
+  mk(tr("ankle.plot.k"), {
+    series: [{ label: "k", stroke: "#2f6fb5", width: 2 }, { label: tr("ankle.plot.threshold"), stroke: "#c62828", dash: [5, 4] }],
+    axes: [tAxis, ax("k")],
   }, [s.k, t.map(() => kmin)]);
-  mk("θ and ψ (deg)", {
+  mk(tr("ankle.plot.angles"), {
     series: [{ label: "θ (deg)", stroke: "#0f6b4a", width: 2 }, { label: "ψ (deg)", stroke: "#a86200", width: 2 }],
-    axes: [{ label: "t (s)" }, { label: "deg" }],
+    axes: [tAxis, ax("deg")],
   }, [s.theta_deg, s.psi_deg]);
-  mk("Actuated joints: RRR angles α1, α3 (deg, left) and sliders q2, q4 (a1, right)", {
+  mk(tr("ankle.plot.joints"), {
     scales: { deg: {}, a1: {} },
     series: [{ label: "α1 (deg)", stroke: "#2f6fb5", width: 2, scale: "deg" }, { label: "α3 (deg)", stroke: "#6b9bd8", width: 2, scale: "deg" },
              { label: "q2 (a1)", stroke: "#6b4ea2", width: 2, scale: "a1" }, { label: "q4 (a1)", stroke: "#b39ddb", width: 2, scale: "a1" }],
-    axes: [{ label: "t (s)" }, { label: "deg", scale: "deg" }, { label: "a1", scale: "a1", side: 1, grid: { show: false } }],
+    axes: [tAxis, ax("deg", { scale: "deg" }), ax("a1", { scale: "a1", side: 1, grid: { show: false } })],
   }, [s.alpha1_deg, s.alpha3_deg, s.q2, s.q4]);
 }
 
+// the decimals a row of axis ticks needs (uPlot's own tick spacing, formatted for the language)
+function decimals(vals) {
+  const step = vals.length > 1 ? Math.abs(vals[1] - vals[0]) : 1;
+  return step > 0 && isFinite(step) ? Math.max(0, Math.min(6, Math.ceil(-Math.log10(step) + 1e-9))) : 0;
+}
+
 // ---------------------------------------------------------------- Fig. 7
-const TREND_WORD = { increasing: "rises", decreasing: "falls", "not monotonic": "is not monotonic" };
+const TREND = { increasing: "rises", decreasing: "falls", "not monotonic": "not_monotonic" };
+const trendWord = (trend) => t(`ankle.trend.${TREND[trend] || "not_monotonic"}`);
 async function updateFig7() {
   const btn = $("fig7-run"), fine = $("fig7-fine").checked;
-  btn.disabled = true; $("fig7-note").textContent = "Computing the six curves…";
+  btn.disabled = true; $("fig7-note").textContent = t("ankle.fig7.computing");
   const seq = (S.fig7Seq = (S.fig7Seq || 0) + 1);
   try {
     const grid = fine ? { n_psi: 20, n_theta: 40 } : { n_psi: 10, n_theta: 20 };
@@ -412,7 +464,7 @@ async function updateFig7() {
     if (seq !== S.fig7Seq) return;
     S.fig7Result = res; S.fig7Grid = grid; S.fig7Lambdas = readLambdas();
     renderFig7();
-  } catch (e) { if (seq === S.fig7Seq) { $("fig7-note").textContent = "✗ " + (e.message || String(e)); } }
+  } catch (e) { if (seq === S.fig7Seq) { $("fig7-note").textContent = "✗ " + (e.data && e.data.detail ? plainError(Array.isArray(e.data.detail) ? e.data.detail[0] : e.data.detail) : e.message || String(e)); } }
   finally { if (seq === S.fig7Seq) btn.disabled = false; }
 }
 function renderFig7() {
@@ -424,24 +476,27 @@ function renderFig7() {
     const i = c.lambda_index;
     const div = document.createElement("div"); div.className = "plot"; div.id = `fig7-${i}`;
     const h = document.createElement("h3");
-    const claim = c.paper_trend === "increasing" ? "rises" : "falls";
-    h.textContent = `λ${i} (${c.name.split(" (")[0]}): k̄ ${TREND_WORD[c.trend]}; the paper: ${claim}` +
-      (c.little_effect_claimed ? ", little effect" : "") + ` — ${c.holds ? "holds" : "does not hold"}` +
-      (c.span !== null ? ` (span ${c.span.toFixed(4)})` : "");
+    h.textContent = t(c.holds ? "ankle.fig7.curve.holds" : "ankle.fig7.curve.not", {
+      i, what: lambdaName(i - 1), trend: trendWord(c.trend), paper: trendWord(c.paper_trend),
+      little: c.little_effect_claimed ? t("ankle.fig7.little") : "",
+      span: c.span !== null ? t("ankle.fig7.span", { span: fmt(c.span, 4) }) : "" });
     h.className = c.holds ? "ok" : "warn";
     div.appendChild(h); box.appendChild(div);
     const cur = c.values.map((v, j) => (j === c.values.reduce((b, w, k) => Math.abs(w - lam[i - 1]) < Math.abs(c.values[b] - lam[i - 1]) ? k : b, 0) ? c.mean_index[j] : null));
     const u = new uPlot({ width: Math.max(240, div.clientWidth - 4), height: 180, scales: { x: { time: false } },
       series: [{ label: `λ${i}` }, { label: "k̄", stroke: "#2f6fb5", width: 2, points: { show: true } },
-               { label: "nearest the design", stroke: "#c62828", width: 0, points: { show: true, size: 9, fill: "#c62828" } }],
-      axes: [{ label: `λ${i}` }, { label: "k̄", size: 60, values: (u, vals) => vals.map((v) => v.toFixed(c.span !== null && c.span < 0.01 ? 4 : 3)) }] },
+               { label: t("ankle.fig7.nearest"), stroke: "#c62828", width: 0, points: { show: true, size: 9, fill: "#c62828" } }],
+      axes: [{ label: `λ${i}`, values: (u, vals) => vals.map((v) => fmt(v, decimals(vals))) },
+             { label: "k̄", size: 60, values: (u, vals) => vals.map((v) => fmt(v, c.span !== null && c.span < 0.01 ? 4 : 3)) }] },
     [c.values, c.mean_index, cur], div);
     S.fig7.push(u);
   }
   const held = res.curves.filter((c) => c.holds).map((c) => `λ${c.lambda_index}`);
   const not = res.curves.filter((c) => !c.holds).map((c) => `λ${c.lambda_index}`);
-  $("fig7-note").textContent = `Grid ${grid.n_psi} × ${grid.n_theta} cells, k̄ taken as above. The paper's monotone trend holds for ${held.join(", ") || "none"}` +
-    (not.length ? `; not for ${not.join(", ")}` : "") + ". The paper: k̄ rises with λ1, λ2, λ3, λ5 and λ6, falls with λ4; λ2 and λ6 have little effect.";
+  const list = (xs) => xs.join(t("common.comma").trim() === "," ? ", " : t("common.comma"));
+  $("fig7-note").textContent = t("ankle.fig7.result", { psi: grid.n_psi, theta: grid.n_theta,
+    held: held.length ? list(held) : t("ankle.fig7.none") }) +
+    (not.length ? t("ankle.fig7.notfor", { not: list(not) }) : "") + " " + t("ankle.fig7.paper");
 }
 
 // ---------------------------------------------------------------- the platform views
@@ -514,13 +569,13 @@ function drawViews(rebound) {
     if (f !== i) {
       const [tx, ty] = P(add(O, [0, 0, 1.8]));
       const t = el("text", { x: tx, y: -ty, "font-size": 0.45, fill: "#c62828", "text-anchor": "middle", transform: "scale(1,-1)" }, g);
-      t.textContent = "unreachable here";
+      t.textContent = tr("ankle.view.unreachable");
     }
   }
   const s = res.samples;
-  $("pose").innerHTML = `t ${fmt(s.t_s[i], 2)} s · θ ${fmt(s.theta_deg[i])}° · ψ ${fmt(s.psi_deg[i])}° · k ${fmt(s.k[i], 3)}` +
-    ` · α1 ${fmt(s.alpha1_deg[i])}° q2 ${fmt(s.q2[i], 3)} α3 ${fmt(s.alpha3_deg[i])}° q4 ${fmt(s.q4[i], 3)}` +
-    (s.ok[i] ? "" : ` · <span class="bad-mark">${s.reason[i]}</span>`);
+  $("pose").textContent = `t ${fmt(s.t_s[i], 2)} s · θ ${fmt(s.theta_deg[i])}° · ψ ${fmt(s.psi_deg[i])}° · k ${fmt(s.k[i], 3)}` +
+    ` · α1 ${fmt(s.alpha1_deg[i])}° q2 ${fmt(s.q2[i], 3)} α3 ${fmt(s.alpha3_deg[i])}° q4 ${fmt(s.q4[i], 3)}` + (s.ok[i] ? "" : " · ");
+  if (!s.ok[i]) $("pose").appendChild(Object.assign(document.createElement("span"), { className: "bad-mark", textContent: reasonAt(i) }));
 }
 function setFrame(i) {
   const res = S.result; if (!res) return;
@@ -565,7 +620,7 @@ function showPlayButton() {
   const st = S.run, mine = runIsThis(st);
   const resume = mine && (st.state === "paused" || st.state === "pausing");
   const pause = (mine && (st.state === "playing" || st.state === "seeking")) || S.playing;
-  iconButton($("play"), pause ? "pause" : "play", pause ? "Pause" : resume ? "Resume" : "Play");
+  iconButton($("play"), pause ? "pause" : "play", t(pause ? "ankle.pause" : resume ? "ankle.resume" : "ankle.play"));
   $("play").disabled = mine && st.state === "stopping";
 }
 function setLocked(on) { // the exercise a moving platform plays is not edited under it
@@ -585,7 +640,7 @@ function onLive(msg, state) {
   if (mine && !S.playing && !S.seekDrag) follow(frameAt(st.t_s));
   const other = isActive(st) && !mine;
   $("run-note").hidden = !other;
-  if (other) $("run-note").textContent = `The 3D view plays another exercise (${describeRun(st)}): stop it to play this one.`;
+  if (other) $("run-note").textContent = t("ankle.run.other", { what: describeRun(st) });
   $("seek").disabled = mine && isMoving(st);
   showPlayButton();
 }
@@ -599,12 +654,12 @@ async function play() {
   if (S.playing) { stop(); return; }
   if (res.valid && S.body) {
     $("play-note").classList.remove("warn");
-    if (isActive(st)) { status("The 3D view plays another exercise: stop it first (the run bar, or Esc)", "bad"); return; }
+    if (isActive(st)) { status(tr("ankle.status.busy"), "bad"); return; }
     try {
       const r = await api("/api/ankle/playback", { ...S.body, include_geometry: false, speed: 1, loop: false });
       S.myRun = r.run_id; S.frame = 0;
-      status("Playing in 3D", "ok");
-    } catch (e) { status("3D: " + e.message, "bad"); }
+      status(tr("ankle.status.playing"), "ok");
+    } catch (e) { status(tr("ankle.status.play_failed", { why: e.data && e.data.detail && typeof e.data.detail === "object" && !Array.isArray(e.data.detail) ? plainError(e.data.detail) : e.message }), "bad"); }
     return;
   }
   $("play-note").classList.add("warn"); // not valid: stepped through here only
@@ -638,23 +693,25 @@ function start() {
   for (let i = 0; i < 6; i++) $(`lambda-${i}`).addEventListener("input", () => { clearTimeout(S.dTimer); S.dTimer = setTimeout(onDesign, 250); });
   document.querySelectorAll("#exercise-form input").forEach((e) => e.addEventListener("input", scheduleValidate));
   document.querySelectorAll('input[name="kind"]').forEach((e) => e.addEventListener("change", () => { showKindTools(); scheduleValidate(); }));
-  $("ff-undo").onclick = () => { S.waypoints.pop(); $("ff-count").textContent = `${S.waypoints.length} waypoints`; scheduleValidate(); drawMap(); };
-  $("ff-clear").onclick = () => { S.waypoints = []; $("ff-count").textContent = "0 waypoints"; S.result = null; renderResult(); drawMap(); };
+  const count = () => { $("ff-count").textContent = t("ankle.ff.count", { n: S.waypoints.length }); };
+  count();
+  $("ff-undo").onclick = () => { S.waypoints.pop(); count(); scheduleValidate(); drawMap(); };
+  $("ff-clear").onclick = () => { S.waypoints = []; count(); S.result = null; renderResult(); drawMap(); };
   $("kmap").addEventListener("click", (ev) => {
     if (kind() !== "freeform" || !S.box || S.locked) return;
     const cv = $("kmap"), rect = cv.getBoundingClientRect();
     const g = mapGeom({ width: rect.width, height: rect.height });
-    const [t, p] = g.inv(ev.clientX - rect.left, ev.clientY - rect.top);
-    if (t < S.box.theta[0] || t > S.box.theta[1] || p < S.box.psi[0] || p > S.box.psi[1]) return;
-    S.waypoints.push([t, p]);
-    $("ff-count").textContent = `${S.waypoints.length} waypoints`;
+    const [th, p] = g.inv(ev.clientX - rect.left, ev.clientY - rect.top);
+    if (th < S.box.theta[0] || th > S.box.theta[1] || p < S.box.psi[0] || p > S.box.psi[1]) return;
+    S.waypoints.push([th, p]);
+    count();
     drawMap(); scheduleValidate();
   });
   $("r-reading").addEventListener("change", updateMean);
   $("lift-r").addEventListener("input", () => { if ($("r-reading").value === "fixed") { clearTimeout(S.rTimer); S.rTimer = setTimeout(updateMean, 250); } });
   $("fig7-run").onclick = updateFig7;
   $("play").onclick = play;
-  iconButton($("play"), "play", "Play");
+  iconButton($("play"), "play", t("ankle.play"));
   // the slider steps through the samples here; while the 3D view is paused on this
   // exercise, letting go moves the platform there along the path (a seek)
   $("seek").addEventListener("input", () => { stop(); S.seekDrag = runIsThis(S.run); setFrame(Number($("seek").value)); });
@@ -663,13 +720,13 @@ function start() {
     if (!was || !S.result) return;
     const ts = S.result.samples.t_s[S.frame] - S.result.samples.t_s[0];
     try { await control("ankle", "seek", { t_s: ts }); $("seek-msg").textContent = ""; }
-    catch (e) { $("seek-msg").textContent = "✗ " + e.message; }
+    catch (e) { $("seek-msg").textContent = "✗ " + (e.data && e.data.detail && typeof e.data.detail === "object" && !Array.isArray(e.data.detail) ? plainError(e.data.detail) : e.message); }
   });
   live.on(onLive);
   let rt = null;
   window.addEventListener("resize", () => { clearTimeout(rt); rt = setTimeout(() => { drawMap(); if (S.result) renderPlots(); renderFig7(); }, 150); });
   showKindTools();
-  openViewer($("ankle-viewer"), "/ankle-viewer/", "ankle trainer");
+  openViewer($("ankle-viewer"), "/ankle-viewer/", t("ankle.viewer.what"));
   updateMean().then(validate).then(() => updateFig7());
 }
 installRunBar(); start(); showServerWarnings();

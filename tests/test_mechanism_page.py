@@ -386,7 +386,7 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
                          "document.getElementById('verdict').textContent.includes('Not valid')")
     assert pg.get_attribute("#check-speed", "class") == "bad"
     assert pg.get_attribute("#check-rom", "class") == "ok"
-    assert "move the plate too fast" in pg.inner_text("#violations")
+    assert "moves the plate too fast" in pg.inner_text("#violations")
     n = pg.evaluate("window.__ankle.state.validations")
     pg.fill("#max_speed_dps", "200")
     pg.fill("#max_accel_dps2", "2000")
@@ -410,7 +410,7 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
                          "document.getElementById('verdict').textContent.includes('Not valid') && "
                          "document.getElementById('check-rom').className === 'bad'")
     assert pg.get_attribute("#check-rom", "class") == "bad"
-    assert "leave the patient's ROM" in pg.inner_text("#violations")
+    assert "leaves the patient's ROM" in pg.inner_text("#violations")
 
     # a wider ROM and a line through an unreachable pose and low k
     for f, v in {"rom-theta_min_deg": -60, "rom-theta_max_deg": 80, "rom-psi_min_deg": -40,
@@ -425,10 +425,12 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
     assert pg.get_attribute("#check-ik", "class") == "bad"
     assert pg.get_attribute("#check-k_min", "class") == "bad"
     assert pg.get_attribute("#check-rom", "class") == "ok"
-    assert "limb 2 (P-S-S) cannot assemble" in pg.inner_text("#violations")
-    assert "trainer-map" in pg.inner_text("#map-sub")  # the map widened to the ROM
+    assert "the four limbs cannot assemble at the lift r" in pg.inner_text("#violations")
+    # the map widened to the ROM
+    assert pg.get_attribute("#map-sub", "data-source") == "/api/ankle/trainer-map"
+    assert "widened to the ROM" in pg.inner_text("#map-sub")
     pg.click("#violations li.k_min button")
-    assert "k_min: transmission index" in pg.inner_text("#pose")
+    assert "transmission index k" in pg.inner_text("#pose") and "below 0.55" in pg.inner_text("#pose")
     pg.wait_for_timeout(300)
     pg.screenshot(path=str(artifacts / "ankle.png"), full_page=True)
 
