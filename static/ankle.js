@@ -55,9 +55,9 @@ function kind() { return document.querySelector('input[name="kind"]:checked').va
 function readTrajectory() {
   const k = kind();
   if (k === "ellipse") return { kind: "ellipse", center_deg: [num("el-ct"), num("el-cp")], radii_deg: [num("el-at"), num("el-ap")],
-                                period_s: num("el-period"), cycles: Math.max(1, Math.round(num("el-cycles") || 1)) };
+                                period_s: num("el-period"), cycles: num("el-cycles") };
   if (k === "line") return { kind: "line", start_deg: [num("ln-st"), num("ln-sp")], end_deg: [num("ln-et"), num("ln-ep")],
-                             duration_s: num("ln-duration"), cycles: Math.max(1, Math.round(num("ln-cycles") || 1)) };
+                             duration_s: num("ln-duration"), cycles: num("ln-cycles") };
   return { kind: "freeform", waypoints_deg: S.waypoints.map((p) => [+p[0].toFixed(2), +p[1].toFixed(2)]),
            duration_s: num("ff-duration"), closed: $("ff-closed").checked };
 }
@@ -94,6 +94,55 @@ function placeErrors(err) {
     else rest.push(plainError(x));
   } else rest.push(err && err.data && err.data.detail ? plainError(err.data.detail) : (err.message || String(err)));
   if (rest.length) $("err-traj").textContent = rest.join("; ");
+}
+
+// What the browser can check before sending (the server's bounds, app/routes/ankle.py), said
+// beside the field in the page's language; a blank or non-number is never silently replaced.
+function labelText(id) {
+  const l = document.querySelector(`label[for="${id}"]`);
+  if (!l) return id;
+  const words = l.querySelector("[data-i18n]");
+  return (words || l).textContent.trim();
+}
+const TRAJ_FIELDS = {
+  ellipse: [["el-ct", -90, 90], ["el-cp", -90, 90], ["el-at", 0, 90], ["el-ap", 0, 90], ["el-period", 0.01, 3600, "s"], ["el-cycles", 1, 1000, "", true]],
+  line: [["ln-st", -90, 90], ["ln-sp", -90, 90], ["ln-et", -90, 90], ["ln-ep", -90, 90], ["ln-duration", 0.01, 3600, "s"], ["ln-cycles", 1, 1000, "", true]],
+  freeform: [["ff-duration", 0.01, 3600, "s"]],
+};
+function checkInputs() {
+  const bad = []; // [input id, error element id, sentence]
+  const one = (id, lo, hi, unit = "deg", whole = false, optional = false, errId = null) => {
+    const raw = $(id).value.trim(), v = Number(raw), label = labelText(id);
+    const u = unit ? " " + unit : "";
+    if (raw === "" || !isFinite(v)) {
+      if (!optional || $(id).validity.badInput) bad.push([id, errId, t("ankle.err.required", { label })]);
+      return null;
+    }
+    if (v < lo || v > hi || (whole && !Number.isInteger(v))) {
+      bad.push([id, errId, t(whole ? "ankle.err.whole" : "ankle.err.range", { label, lo: fmt(lo, lo % 1 ? 2 : 0), hi: fmt(hi, 0), unit: u, got: raw })]);
+      return null;
+    }
+    return v;
+  };
+  const rom = {};
+  for (const f of ["theta_min_deg", "theta_max_deg", "psi_min_deg", "psi_max_deg"]) rom[f] = one(`rom-${f}`, -90, 90, "deg", false, false, `err-rom-${f}`);
+  for (const a of ["theta", "psi"]) {
+    const lo = rom[`${a}_min_deg`], hi = rom[`${a}_max_deg`];
+    if (lo !== null && hi !== null && lo >= hi)
+      bad.push([`rom-${a}_min_deg`, `err-rom-${a}_min_deg`, t("ankle.err.order", { min: labelText(`rom-${a}_min_deg`), max: labelText(`rom-${a}_max_deg`), a: fmt(lo, 0), b: fmt(hi, 0) })]);
+  }
+  one("lift-r", 0, 100, "a1", false, true, "err-r");
+  one("k_min", 0, 1, "", false, true, "err-k_min");
+  one("max_speed_dps", 0.01, 1000, "deg/s", false, true, "err-max_speed_dps");
+  one("max_accel_dps2", 0.01, 100000, "deg/s²", false, true, "err-max_accel_dps2");
+  for (const [id, lo, hi, unit, whole] of TRAJ_FIELDS[kind()]) one(id, lo, hi, unit ?? "deg", !!whole, false, "err-traj");
+  const lines = [];
+  for (const [id, errId, msg] of bad) {
+    $(id).setAttribute("aria-invalid", "true");
+    if (errId === "err-traj") lines.push(msg); else if (!$(errId).textContent) $(errId).textContent = msg;
+  }
+  if (lines.length) $("err-traj").textContent = lines.join(" ");
+  return bad.length === 0;
 }
 
 // ---------------------------------------------------------------- the mean index
@@ -321,6 +370,11 @@ async function validate() {
   clearErrors();
   const tr = readTrajectory();
   const rom = readRom(), r = num("lift-r"), kmin = num("k_min");
+  if (!checkInputs()) { // nothing is validated until the inputs are fixed: no verdict of older ones
+    if (seq !== S.seq) return;
+    S.result = null; S.body = null; renderResult(); drawMap(); stopMine();
+    status(t("ankle.status.inputs"), "bad"); window.__ankle.ready = true; return;
+  }
   const need = tr.kind === "freeform" && tr.closed ? 3 : 2;
   if (tr.kind === "freeform" && tr.waypoints_deg.length < need) {
     $("err-traj").textContent = t(need === 3 ? "ankle.ff.need3" : "ankle.ff.need2");

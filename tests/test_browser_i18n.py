@@ -13,14 +13,18 @@ from .test_browser import halt_all
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 T = 60_000
-PAGES = {"console": ("/", "#arc-S1"), "login": ("/static/login.html", "#login-form")}
+PAGES = {"console": ("/", "#arc-S1"), "login": ("/static/login.html", "#login-form"),
+         "ankle": ("/static/ankle.html", "#kmap"), "mechanism": ("/static/mechanism.html", "#plot-hip-torque canvas")}
 SIZES = [(1440, 900), (1024, 768), (390, 844)]
 
 # what may stay in Latin letters in Chinese: units, file formats, keys, and proper names
 ALLOWED = ["mm", "cm", "deg", "kg", "Hz", "N", "m", "s", "t", "x", "y", "r", "CSV", "JSON", "PDF", "Esc",
            "Enter", "Ctrl", "Backspace", "English", "LLR-Ro", "LLR", "Ro", "ROS", "ESCM", "d_LS2", "RMS",
            # the validator's check names, shown to engineers in the checks' tooltips
-           "workspace", "singularity", "continuity"]
+           "workspace", "singularity", "continuity",
+           # the mechanisms' engineering symbols (issue 14: the studio and the trainer keep them):
+           # the ankle trainer's limb types, seed 003's rotation matrices, the optimiser's name
+           "RRR", "P-S-S", "Rx", "Ry", "PSO"]
 
 # every English word a user can see or hear: text nodes of visible elements, the options of
 # visible selects, and placeholder / title / aria-label / alt of visible elements
@@ -177,6 +181,96 @@ def test_axe_core_finds_no_serious_or_critical_violation_in_chinese(open_zh, nam
     from axe_playwright_python.sync_playwright import Axe
 
     pg = open_zh(name)
+    result = Axe().run(pg).response
+    bad = [(v["id"], v["impact"], [n["target"] for n in v["nodes"][:3]]) for v in result["violations"]
+           if v["impact"] in ("serious", "critical")]
+    assert len(result["passes"]) > 10
+    assert bad == [], bad
+
+
+def ankle_settled(pg, n: int) -> None:
+    """Wait for the ankle page's validation number n+1 (the page validates on every input)."""
+    pg.wait_for_function(f"window.__ankle.ready && window.__ankle.state.validations > {n}", timeout=T)
+
+
+def test_the_ankle_trainer_in_chinese_shows_no_english_word_after_checking_failing_and_fig_7(open_zh, artifacts):
+    pg = open_zh("ankle")
+    pg.wait_for_function("document.querySelectorAll('#fig7-plots .uplot').length === 6", timeout=T)
+    pg.wait_for_function("document.getElementById('verdict').textContent !== ''", timeout=T)
+    assert pg.get_attribute("html", "lang") == "zh-CN"
+    assert "合格" in pg.inner_text("#verdict") and "平均传动指标" in pg.inner_text("#mean-index")
+    assert pg.locator("#ankle-plots .uplot").count() == 3
+    assert english_words(pg) == []
+    # a failing exercise: the verdict, the checklist, the failing stretches and one sample's reason
+    n = pg.evaluate("window.__ankle.state.validations")
+    pg.fill("#el-period", "1")
+    ankle_settled(pg, n)
+    pg.wait_for_selector("#violations li.speed", timeout=T)
+    assert "不合格" in pg.inner_text("#verdict") and "踏板转得过快" not in pg.inner_text("#verdict")
+    assert "转得过快" in pg.inner_text("#violations li.speed")
+    pg.click("#violations li.speed button")
+    assert "踏板转得过快" in pg.inner_text("#pose")
+    assert english_words(pg) == []
+    pg.screenshot(path=str(artifacts / "i18n-ankle-zh-failing.png"), full_page=True)
+    # a line, a drawn curve (its waypoint count and the "at least two" line), a bad field
+    pg.check('input[name="kind"][value="line"]')
+    assert english_words(pg) == []
+    pg.check('input[name="kind"][value="freeform"]')
+    pg.wait_for_function("document.getElementById('err-traj').textContent !== ''", timeout=T)
+    assert pg.inner_text("#ff-count") == "0 个路径点"
+    assert english_words(pg) == []
+    pg.check('input[name="kind"][value="ellipse"]')
+    pg.fill("#rom-theta_min_deg", "50")
+    pg.wait_for_function("document.getElementById('err-rom-theta_min_deg').textContent !== ''", timeout=T)
+    assert pg.inner_text("#err-rom-theta_min_deg") == "θ 最小必须小于θ 最大（50 不小于 40 deg）。"
+    assert pg.inner_text("#verdict") == ""  # no verdict of the inputs before
+    assert english_words(pg) == []
+
+
+def test_the_mechanism_studio_in_chinese_shows_no_english_word_after_optimising_and_undoing(open_zh, artifacts):
+    pg = open_zh("mechanism")
+    pg.wait_for_function("window.__mech.ready && document.querySelectorAll('#mech-plots .uplot').length === 4", timeout=T)
+    assert "最小力矩" in pg.inner_text("#hip-summary") and "未优化" in pg.inner_text("#knee-summary")
+    assert english_words(pg) == []
+    before = pg.input_value("#hip-a1_mm")
+    pg.fill("#pso-particles", "10")
+    pg.fill("#pso-iterations", "30")
+    pg.click("#opt-hip")
+    pg.wait_for_selector("#opt-verdict", timeout=T)
+    pg.wait_for_selector("#conv-plot .uplot", timeout=T)
+    pg.wait_for_function("!document.getElementById('opt-hip').disabled", timeout=T)
+    assert "髋关节" in pg.inner_text("#opt-verdict") and "约束裕量" in pg.inner_text("#opt-margins")
+    assert pg.input_value("#hip-a1_mm") != before  # the PSO's design is in the form
+    assert english_words(pg) == []
+    pg.screenshot(path=str(artifacts / "i18n-mechanism-zh-optimised.png"), full_page=True)
+    # Undo puts the design from before the optimisation back
+    assert pg.is_visible("#opt-undo")
+    pg.click("#opt-undo")
+    assert pg.input_value("#hip-a1_mm") == before and pg.is_hidden("#opt-undo")
+    # a value below the PSO's range is said beside its field, in Chinese; a bad PSO setting too
+    pg.fill("#hip-a1_mm", "120")
+    pg.wait_for_function("document.getElementById('err-hip-a1_mm').textContent !== ''", timeout=T)
+    assert "超出 PSO 范围 150–200" in pg.inner_text("#err-hip-a1_mm")
+    pg.fill("#pso-iterations", "0")
+    pg.click("#opt-knee")
+    assert "迭代次数" in pg.inner_text("#err-opt")
+    assert english_words(pg) == []
+
+
+@pytest.mark.parametrize("lang", ["en", "zh"])
+@pytest.mark.parametrize("name", ["ankle", "mechanism"])
+def test_axe_core_finds_no_serious_or_critical_violation_on_the_trainer_and_studio_in_both_languages(open_zh, name, lang):
+    from axe_playwright_python.sync_playwright import Axe
+
+    pg = open_zh(name, lang=lang)
+    if name == "ankle":  # with the map, the checklist, the plots and Fig. 7 drawn
+        pg.wait_for_function("document.querySelectorAll('#fig7-plots .uplot').length === 6", timeout=T)
+        n = pg.evaluate("window.__ankle.state.validations")
+        pg.fill("#el-period", "1")  # and a failing exercise's stretches
+        ankle_settled(pg, n)
+        pg.wait_for_selector("#violations li button", timeout=T)
+    else:
+        pg.wait_for_function("document.querySelectorAll('#mech-plots .uplot').length === 4", timeout=T)
     result = Axe().run(pg).response
     bad = [(v["id"], v["impact"], [n["target"] for n in v["nodes"][:3]]) for v in result["violations"]
            if v["impact"] in ("serious", "critical")]
