@@ -501,8 +501,10 @@ function renderPlots() {
 
 // the decimals a row of axis ticks needs (uPlot's own tick spacing, formatted for the language)
 function decimals(vals) {
-  const step = vals.length > 1 ? Math.abs(vals[1] - vals[0]) : 1;
-  return step > 0 && isFinite(step) ? Math.max(0, Math.min(6, Math.ceil(-Math.log10(step) + 1e-9))) : 0;
+  // the fewest decimals that write every tick exactly (a step of 0.25 needs two)
+  const exact = (d) => vals.every((v) => v === null || Math.abs(Math.round(v * 10 ** d) - v * 10 ** d) < 1e-6 * (1 + Math.abs(v * 10 ** d)));
+  for (let d = 0; d < 6; d++) if (exact(d)) return d;
+  return 6;
 }
 
 // ---------------------------------------------------------------- Fig. 7

@@ -196,8 +196,9 @@ function plotIn(id, title, xLabel, yLabel, x, series, data, bands) {
 }
 // axis numbers for the language, with the decimals uPlot's tick spacing needs
 function ticksFor(u, vals) {
-  const step = vals.length > 1 ? Math.abs(vals[1] - vals[0]) : 1;
-  const d = step > 0 && isFinite(step) ? Math.max(0, Math.min(6, Math.ceil(-Math.log10(step) + 1e-9))) : 0;
+  // the fewest decimals that write every tick exactly (a step of 0.25 needs two)
+  const exact = (k) => vals.every((v) => v === null || Math.abs(Math.round(v * 10 ** k) - v * 10 ** k) < 1e-6 * (1 + Math.abs(v * 10 ** k)));
+  let d = 0; while (d < 6 && !exact(d)) d++;
   return vals.map((v) => fmt(v, d));
 }
 const CUR = { stroke: "#2f6fb5", width: 2.5 };
