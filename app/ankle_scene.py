@@ -108,20 +108,9 @@ JOINT = (246, 246, 246)
 TRACE = (235, 120, 20)
 TOE = (168, 98, 0)
 
-LEGEND_MD = """
-- **blue**: limbs 1 and 3, planar RRR in the bracket plane, actuated at B1, B3
-  (link l11, then l21 to the platform)
-- **purple**: limbs 2 and 4, P-S-S: sliders on the grey vertical rails at B2, B4,
-  rods l22 to the platform
-- **dark grey**: the bracket turning about the base x axis (psi), and the passive
-  R-P-R limb: the P joint from O to O' along w0, the R joint about v at O' (theta)
-- **green**: the moving platform through A1..A4; **tan**: the foot plate; both turn
-  **red** while the pose does not assemble (the last good pose stays)
-- **red / green / blue axes**: u, v, w of the platform; **orange line**: the toe's
-  trace along the exercise (brown ball: the toe now); **white balls**: joints
-- **scale**: seed 003 gives lengths in units of a1 only; drawn with a1 = {a1_mm:g} mm
-  (foot plate {foot_m:.2f} m long)
-"""
+# the GUI's words: the pages' catalogue (static/i18n/<lang>.json, keys ankle.scene.*), in
+# the language of the page that opened the view last (GET /ankle-viewer/?lang=zh)
+LEGEND_KEYS = ("blue", "purple", "grey", "green", "axes", "scale")
 
 _SQ = math.sqrt(0.5)
 _AXIS_X = (_SQ, 0.0, _SQ, 0.0)   # cylinder z -> world x (rotation about y by +90 deg)
@@ -478,6 +467,8 @@ class AnkleScene(ViserScene):
         self._ok = True                                   # the requested pose assembles
         self._path: tuple[np.ndarray, np.ndarray] | None = None
         self._gui_status = None
+        self._gui_folders: list = []
+        self.lang = "en"
         self._drawn = False
         self.poses_sent = 0
         self._settle()
@@ -492,7 +483,26 @@ class AnkleScene(ViserScene):
         self._rig.nodes.clear()
         self._rig.bad = False
         self._gui_status = None
+        self._gui_folders = []
         self._drawn = False
+
+    def set_language(self, lang: str) -> bool:
+        """Draw the GUI panel in ``lang`` ("en" or "zh"; anything else: English) from now
+        on, rebuilding it if it is shown.  The panel is one for every viewer (viser's GUI
+        is the server's), so the last page to open the view sets it.  True if it changed."""
+        from .i18n import language
+
+        lang = language(lang)
+        with self._lock:
+            if lang == self.lang:
+                return False
+            self.lang = lang
+            if self._server is not None:
+                for folder in self._gui_folders:
+                    folder.remove()
+                self._gui_folders = []
+                self._build_gui()
+        return True
 
     # -- public drawing API --------------------------------------------------------------
     @property
@@ -623,16 +633,23 @@ class AnkleScene(ViserScene):
     @property
     def legend_md(self) -> str:
         """The GUI legend (colours, limbs, and the a1 scale note)."""
-        return LEGEND_MD.format(a1_mm=round(self.a1_m * 1000.0, 3), foot_m=2 * FOOT_HALF_U * self.a1_m)
+        from .i18n import text
+
+        params = {"a1_mm": f"{round(self.a1_m * 1000.0, 3):g}",
+                  "foot_m": f"{2 * FOOT_HALF_U * self.a1_m:.2f}"}
+        return "\n" + "".join(f"- {text(self.lang, f'ankle.scene.legend.{k}', **params)}\n"
+                               for k in LEGEND_KEYS)
 
     def _status_text(self) -> str:
+        from .i18n import text
+
         d, r = self._rig.design, self._rig.r
-        head = (f"Design ({', '.join(f'{v:g}' for v in d.lambdas)}), lift r = {r:.4g} a1 "
-                f"({r * self.a1_m:.3f} m).")
+        head = text(self.lang, "ankle.scene.status", lambdas=", ".join(f"{v:g}" for v in d.lambdas),
+                    r=f"{r:.4g}", r_m=f"{r * self.a1_m:.3f}")
         if self._good is None:
-            return head + " **No pose assembles to show at this lift.**"
+            return head + " " + text(self.lang, "ankle.scene.status.none")
         if not self._ok:
-            return head + " **The requested pose does not assemble**: showing the last good one."
+            return head + " " + text(self.lang, "ankle.scene.status.bad")
         return head
 
     def _update_status(self) -> None:
@@ -640,12 +657,15 @@ class AnkleScene(ViserScene):
             self._gui_status.content = self._status_text()
 
     def _build_gui(self) -> None:
-        gui = self._server.gui
-        with gui.add_folder("View"):
-            reset = gui.add_button("Reset camera", hint="Back to the oblique view of the whole machine")
+        from .i18n import text
+
+        gui, lang = self._server.gui, self.lang
+        with gui.add_folder(text(lang, "ankle.scene.view")) as view:
+            reset = gui.add_button(text(lang, "ankle.scene.reset"), hint=text(lang, "ankle.scene.reset.hint"))
             self._gui_status = gui.add_markdown(self._status_text())
-        with gui.add_folder("Legend", expand_by_default=True):
+        with gui.add_folder(text(lang, "ankle.scene.legend"), expand_by_default=True) as legend:
             gui.add_markdown(self.legend_md)
+        self._gui_folders = [view, legend]
 
         @reset.on_click
         def _(event) -> None:

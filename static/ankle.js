@@ -5,7 +5,7 @@
 "use strict";
 import { api, control, describeRun, iconButton, installRunBar, isActive, isMoving, live, openViewer,
   showServerWarnings } from "/static/common.js";
-import { fmt as fmtN, t } from "/static/i18n.js";
+import { fmt as fmtN, lang, t } from "/static/i18n.js";
 import { plainError } from "/static/messages.js";
 
 const tr = t; // t is also the name of a time here and there
@@ -782,7 +782,8 @@ function start() {
   let rt = null;
   window.addEventListener("resize", () => { clearTimeout(rt); rt = setTimeout(() => { drawMap(); if (S.result) renderPlots(); renderFig7(); }, 150); });
   showKindTools();
-  openViewer($("ankle-viewer"), "/ankle-viewer/", t("ankle.viewer.what"));
+  // the 3D panel in the page's language (the scene reads the same catalogue, app/i18n.py)
+  openViewer($("ankle-viewer"), `/ankle-viewer/?lang=${lang}`, t("ankle.viewer.what"));
   updateMean().then(validate).then(() => updateFig7());
 }
 installRunBar(); start(); showServerWarnings();

@@ -298,3 +298,68 @@ def test_the_ankle_speed_factor_is_validated_as_played(aclient):
     finally:
         c.post("/api/ankle/playback/stop")
         c.app.state.ankle_player.wait_for_state("idle", 10.0)
+
+
+async def _gui_bytes(url: str, seconds: float) -> bytes:
+    """Every message viser sends a new client over ``seconds`` (the GUI panel among them),
+    decoded, as UTF-8 JSON bytes."""
+    import viser
+    from websockets.asyncio.client import connect
+
+    got = b""
+    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
+                       max_size=None, proxy=None, ping_interval=None) as ws:
+        t_end = time.monotonic() + seconds
+        while (now := time.monotonic()) < t_end:
+            try:
+                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
+            except TimeoutError:
+                break
+            if isinstance(data, bytes | bytearray) and len(data) >= 16:  # zstd msgpack frames
+                import msgspec
+
+                got += msgspec.json.encode(decode_frame(data))
+    return got
+
+
+@pytestmark_http
+def test_the_3d_panel_speaks_the_language_of_the_page_that_opens_it(ankle_server):
+    # the ankle page opens /ankle-viewer/?lang=<its language>; the scene builds its GUI
+    # panel from the same catalogue (static/i18n/<lang>.json) and a viewer receives it
+    app, base = ankle_server
+    scene = app.state.ankle_scene
+    ws = base.replace("http://", "ws://") + "/ankle-viewer"
+    zh = {"视图", "重置视角", "图例", "蓝色", "升降高度"}
+    try:
+        assert httpx.get(base + "/ankle-viewer/?lang=zh", timeout=30).status_code == 200
+        assert scene.lang == "zh"
+        got = asyncio.run(_gui_bytes(ws, 3.0))
+        assert all(w.encode() in got for w in zh), [w for w in zh if w.encode() not in got]
+        assert b"Reset camera" not in got
+        # an unknown language changes nothing; English again
+        assert httpx.get(base + "/ankle-viewer/?lang=fr", timeout=30).status_code == 200
+        assert scene.lang == "zh"
+        assert httpx.get(base + "/ankle-viewer/?lang=en", timeout=30).status_code == 200
+        assert scene.lang == "en"
+        got = asyncio.run(_gui_bytes(ws, 3.0))
+        assert b"Reset camera" in got and b"Legend" in got and "视图".encode() not in got
+    finally:
+        scene.set_language("en")
+
+
+def test_the_scene_panel_texts_come_from_the_catalogue_in_each_language():
+    from app.ankle_scene import AnkleScene
+    from app.i18n import catalogue, text
+
+    sc = AnkleScene(a1_m=0.05)
+    assert sc.lang == "en" and "a1 = 50 mm" in sc.legend_md and "0.18 m" in sc.legend_md
+    assert "**blue**" in sc.legend_md and "lift r = " in sc._status_text()
+    assert sc.set_language("zh") and not sc.set_language("zh")
+    assert "**蓝色**" in sc.legend_md and "a1 = 50 mm" in sc.legend_md and "升降高度" in sc._status_text()
+    assert sc.set_language("xx") and sc.lang == "en"  # not a language: English
+    # every panel key in both catalogues, with the same placeholders (as the pages' test)
+    keys = [k for k in catalogue("en") if k.startswith("ankle.scene.")]
+    assert len(keys) >= 12 and all(k in catalogue("zh") for k in keys)
+    assert text("zh", "ankle.scene.legend.scale", a1_mm=70, foot_m="0.25").endswith("脚踏板长 0.25 m）")
+    with pytest.raises(KeyError):
+        text("en", "no.such.key.anywhere")

@@ -44,6 +44,7 @@ from robot.errors import InputError
 
 from ..deps import to_leg
 from ..errors import STATE_CONFLICT, FieldErrorsOut, PlaybackRefusedOut
+from ..i18n import LANGUAGES
 from ..live import live_hub
 from ..playback import PlaybackRefused, PlaybackStateError, Player
 from ..responses import FastJSON
@@ -313,7 +314,13 @@ def add_viewer_proxy(target: APIRouter, path: str, scene_attr: str) -> None:
         return RedirectResponse(f"{path}/" + (f"?{query}" if query else ""), status_code=307)
 
     async def page(request: Request):
-        return await proxy_get(request, "", scene_of(request))
+        scene = scene_of(request)
+        got = await proxy_get(request, "", scene)
+        # ?lang=en|zh: the page that opens the view asks for its GUI panel in its language
+        lang = request.query_params.get("lang")
+        if got.status_code == 200 and lang in LANGUAGES and hasattr(scene, "set_language"):
+            await run_in_threadpool(scene.set_language, lang)
+        return got
 
     async def asset(asset_path: str, request: Request):
         return await proxy_get(request, asset_path, scene_of(request))
