@@ -782,8 +782,12 @@ function start() {
   let rt = null;
   window.addEventListener("resize", () => { clearTimeout(rt); rt = setTimeout(() => { drawMap(); if (S.result) renderPlots(); renderFig7(); }, 150); });
   showKindTools();
-  // the 3D panel in the page's language (the scene reads the same catalogue, app/i18n.py)
-  openViewer($("ankle-viewer"), `/ankle-viewer/?lang=${lang}`, t("ankle.viewer.what"));
+  // the 3D panel in the page's language: once the view opens, GET /ankle-viewer/?lang= asks the
+  // scene to rebuild its GUI from the same catalogue (app/i18n.py); viser sends the change to
+  // the frame.  (The frame's own address stays bare: viser's client opens its websocket at
+  // the page's address, and a query there breaks it.)
+  openViewer($("ankle-viewer"), "/ankle-viewer/", t("ankle.viewer.what"))
+    .then((open) => open && fetch(`/ankle-viewer/?lang=${lang}`)).catch(() => {});
   updateMean().then(validate).then(() => updateFig7());
 }
 installRunBar(); start(); showServerWarnings();

@@ -470,7 +470,7 @@ def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, art
     pg.fill("#el-period", "200")  # long enough to still be playing while we look (and pause)
     pg.wait_for_function(f"window.__ankle.state.validations > {n}", timeout=60_000)
     assert pg.inner_text("#verdict").startswith("✓ Valid")
-    pg.wait_for_function("document.getElementById('ankle-viewer').src.endsWith('/ankle-viewer/?lang=en')",
+    pg.wait_for_function("document.getElementById('ankle-viewer').src.endsWith('/ankle-viewer/')",
                          timeout=30_000)
 
     def state() -> dict:
