@@ -276,3 +276,29 @@ def test_axe_core_finds_no_serious_or_critical_violation_on_the_trainer_and_stud
            if v["impact"] in ("serious", "critical")]
     assert len(result["passes"]) > 10
     assert bad == [], bad
+
+
+def test_the_ankle_page_asks_for_its_3d_panel_in_its_language(browser, live_server):
+    # once the 3D view opens, the page asks the scene for its panel in the page's language
+    # (GET /ankle-viewer/?lang=zh; tests/test_ankle_viewer.py shows the scene rebuilding it);
+    # the frame's own address stays bare (viser's websocket is opened at it)
+    ctx = browser.new_context(viewport={"width": 1440, "height": 900})
+    try:
+        pg = ctx.new_page()
+        asked: list[str] = []
+
+        def fake_viewer(route):
+            asked.append(route.request.url.split("/ankle-viewer", 1)[1])
+            route.fulfill(status=200, body="<!doctype html><title>3D</title>", content_type="text/html")
+
+        pg.route("**/ankle-viewer/**", fake_viewer)
+        pg.route("**/viewer/**", lambda route: route.fulfill(status=503, body="off"))
+        pg.goto(live_server + "/static/ankle.html?lang=zh")
+        pg.wait_for_selector("#kmap", timeout=T)
+        pg.wait_for_function("document.getElementById('ankle-viewer').src.endsWith('/ankle-viewer/')", timeout=T)
+        pg.wait_for_timeout(500)
+        assert "/?lang=zh" in asked and asked.count("/") >= 1, asked
+        assert pg.get_attribute("#ankle-viewer", "title") == "踝关节训练器三维视图"
+    finally:
+        ctx.close()
+        halt_all(live_server)
