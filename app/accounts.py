@@ -293,7 +293,7 @@ class _Failed(LoginRefused):
 
 def _taken(username: str) -> ConflictError:
     return ConflictError("username", username, "a name no other user has",
-                         f"username = {username!r} is taken")
+                         f"username = {username!r} is taken", code="exists")
 
 
 def _user_dict(u: User) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from robot.errors import InputError, format_value
 
+from .api_errors import ApiError, install_api_error_handler, pydantic_reason, reason_of_allowed
 from .responses import FastJSON
 from .security import is_private
 
@@ -224,6 +225,8 @@ def _validation_items(exc: RequestValidationError, body_model: type[BaseModel] |
             ctx = (err.get("ctx") or {}).get("error", "malformed JSON")
             items.append({"loc": ["body"], "type": etype, "field": "body", "value": None,
                           "allowed": "a JSON object matching the schema in /docs",
+                          "reason": "malformed_json",
+                          "params": {"position": pos} if pos is not None else {},
                           "msg": f"body: malformed JSON ({ctx}"
                                  + (f" at character {pos})" if pos is not None else ")")})
             continue
@@ -254,6 +257,7 @@ def _validation_items(exc: RequestValidationError, body_model: type[BaseModel] |
             text += f" (got {_short(value)})"
         if allowed:
             text += f"; allowed: {allowed}"
+        reason, params = pydantic_reason(etype, err.get("ctx"), info, allowed, value)
         items.append({
             "loc": list(loc),
             "msg": text,
@@ -261,6 +265,8 @@ def _validation_items(exc: RequestValidationError, body_model: type[BaseModel] |
             "field": field,
             "value": _json_safe(value) if etype != "missing" else None,
             "allowed": allowed,
+            "reason": reason,
+            "params": _json_safe(params),
         })
     return items
 
@@ -273,11 +279,24 @@ def _short(value: Any) -> str:
 
 def input_error_response(err: InputError, prefix: str | None = None) -> FastJSON:
     e = err.prefixed(prefix) if prefix else err
+    d = input_error_item(e)
+    return FastJSON({"detail": [d], "errors": [d]}, status_code=422)
+
+
+def input_error_item(e: InputError) -> dict:
+    """The error item of a robot :class:`InputError` (its reason read from ``allowed``
+    unless it names one)."""
     d = e.to_dict()
     d["value"] = _json_safe(d["value"])
     d["loc"] = ["body", *e.field.replace("[", ".[").split(".")]
     d["type"] = "value_error"
-    return FastJSON({"detail": [d]}, status_code=422)
+    code = getattr(e, "code", None)
+    reason, params = (code, dict(getattr(e, "params", None) or {})) if code else \
+        reason_of_allowed(e.allowed)
+    if isinstance(e.value, float) and not math.isfinite(e.value) and not code:
+        reason, params = "not_a_number", {}
+    d["reason"], d["params"] = reason, _json_safe(params)
+    return d
 
 
 def _body_model(request: Request) -> type[BaseModel] | None:
@@ -297,10 +316,12 @@ def install_error_handlers(app: FastAPI) -> None:
     """The 422/4xx handlers, and the error answers documented in the OpenAPI schema
     (:func:`document_error_responses`)."""
     document_error_responses(app)
+    install_api_error_handler(app)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError):
-        return FastJSON({"detail": _validation_items(exc, _body_model(request))}, status_code=422)
+        items = _validation_items(exc, _body_model(request))
+        return FastJSON({"detail": items, "errors": items}, status_code=422)
 
     @app.exception_handler(InputError)
     async def _input(request: Request, exc: InputError):
@@ -310,15 +331,20 @@ def install_error_handlers(app: FastAPI) -> None:
     async def _http(request: Request, exc: StarletteHTTPException):
         parse = _body_parse_error(exc)
         if parse is not None:
-            return FastJSON({"detail": [parse]}, status_code=422)
-        return FastJSON({"detail": exc.detail}, status_code=exc.status_code,
+            return FastJSON({"detail": [parse], "errors": [parse]}, status_code=422)
+        reason = {404: "not_found", 405: "invalid", 401: "unauthorized", 403: "forbidden",
+                  503: "unavailable"}.get(exc.status_code, "invalid")
+        err = ApiError(str(exc.detail), field="path", value=request.url.path, reason=reason,
+                       status=exc.status_code, shape="text", headers=getattr(exc, "headers", None))
+        return FastJSON({"detail": exc.detail, "errors": err.items}, status_code=exc.status_code,
                         headers=getattr(exc, "headers", None))
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception):  # pragma: no cover - safety net
         log.exception("unexpected error on %s %s", request.method, request.url.path)
-        return FastJSON({"detail": [{"field": "body", "msg": f"internal error: {type(exc).__name__}",
-                                     "value": None, "allowed": None}]}, status_code=500)
+        item = {"field": "body", "msg": f"internal error: {type(exc).__name__}",
+                "value": None, "allowed": None, "reason": "invalid", "params": {}}
+        return FastJSON({"detail": [item], "errors": [item]}, status_code=500)
 
 
 # -- a body that is not JSON at all --------------------------------------------------------
@@ -346,6 +372,7 @@ def _body_parse_error(exc: StarletteHTTPException) -> dict | None:
         what = "could not be read as JSON"
     return {"loc": ["body"], "type": "json_invalid", "field": "body", "value": None,
             "allowed": "a JSON object (UTF-8) matching the schema in /docs",
+            "reason": "malformed_json", "params": {},
             "msg": f"body: malformed JSON ({what})"}
 
 

@@ -21,7 +21,7 @@ import json
 import re
 from typing import Any
 
-from .responses import FastJSON
+from .api_errors import ApiError
 
 __all__ = ["JSONGuardMiddleware", "check_json", "JSONBodyError"]
 
@@ -47,7 +47,9 @@ class JSONBodyError(ValueError):
 
     def to_item(self) -> dict:
         return {"loc": self.loc, "type": self.type, "field": self.field, "value": self.value,
-                "allowed": self.allowed, "msg": self.msg}
+                "allowed": self.allowed,
+                "reason": "duplicate_key" if self.type == "json_duplicate_key" else "bad_unicode",
+                "params": {}, "msg": self.msg}
 
 
 class _Dup(dict):
@@ -172,7 +174,8 @@ class JSONGuardMiddleware:
             try:
                 check_json(body)
             except JSONBodyError as e:
-                return await FastJSON({"detail": [e.to_item()]}, status_code=422)(scope, receive, send)
+                item = e.to_item()
+                return await ApiError(e.msg, items=[item]).response()(scope, receive, send)
             except (ValueError, RecursionError):
                 pass  # not JSON: FastAPI gives its own 422 (app.errors)
         replayed = False

@@ -9,7 +9,7 @@ import ipaddress
 from collections.abc import Callable, Sequence
 from urllib.parse import urlsplit
 
-from .responses import FastJSON
+from .api_errors import ApiError, Unauthorized
 
 __all__ = ["BodyLimitMiddleware", "TokenMiddleware", "VIEWER_COOKIE", "PRIVATE_PREFIXES", "cross_site",
            "foreign_host", "is_private", "viewer_cookie_value", "cookie_value", "COOKIE_MAX_BYTES",
@@ -77,12 +77,9 @@ class BodyLimitMiddleware:
         await self.app(scope, replay, send)
 
     async def _refuse(self, scope, receive, send):
-        resp = FastJSON(
-            {"detail": [{"field": "body", "value": None,
-                         "allowed": f"at most {self.max_bytes} bytes",
-                         "msg": f"request body too large; allowed: at most {self.max_bytes} bytes"}]},
-            status_code=413,
-        )
+        resp = ApiError(f"request body too large; allowed: at most {self.max_bytes} bytes",
+                        field="body", allowed=f"at most {self.max_bytes} bytes", reason="too_large",
+                        params={"max_bytes": self.max_bytes}, status=413).response()
         await resp(scope, receive, send)
 
 
@@ -275,10 +272,9 @@ class TokenMiddleware:
             if scope["type"] == "websocket":
                 await send({"type": "websocket.close", "code": 4401})
                 return
-            resp = FastJSON({"detail": "missing or wrong access token: send "
-                             "'Authorization: Bearer <token>' (or sign in: POST /api/auth/login)"},
-                            status_code=401,
-                            headers={"WWW-Authenticate": "Bearer"})
+            resp = Unauthorized("missing or wrong access token: send "
+                                "'Authorization: Bearer <token>' (or sign in: POST /api/auth/login)",
+                                field="token", headers={"WWW-Authenticate": "Bearer"}).response()
             return await resp(scope, receive, send)
         return await self.app(scope, receive, send)
 
@@ -287,8 +283,8 @@ class TokenMiddleware:
         if scope["type"] == "websocket":
             await send({"type": "websocket.close", "code": 4403})
             return
-        resp = FastJSON({"detail": [{"field": field, "value": value, "allowed": allowed, "msg": msg}]},
-                        status_code=403)
+        resp = ApiError(msg, field=field, value=value, allowed=allowed, reason="cross_site",
+                        status=403).response()
         await resp(scope, receive, send)
 
 

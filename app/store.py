@@ -102,11 +102,14 @@ class NotFoundError(StoreError):
 class ConflictError(StoreError):
     """The request contradicts what is stored (a taken code, an outdated version)."""
 
-    def __init__(self, field: str, value: Any, allowed: str, reason: str):
+    def __init__(self, field: str, value: Any, allowed: str, reason: str, *,
+                 code: str = "conflict", params: dict[str, Any] | None = None):
         self.field = field
         self.value = value
         self.allowed = allowed
         self.reason = reason
+        self.code = code  # the error item's machine reason (app.api_errors.REASONS)
+        self.params = dict(params or {})
         super().__init__(f"{reason}; allowed: {allowed}")
 
     def to_dict(self) -> dict[str, Any]:
@@ -1265,14 +1268,16 @@ class Store:
 
 def _code_taken(code: str, *, field: str = "code", hint: str = "") -> ConflictError:
     return ConflictError(field, code, "a code no other patient has",
-                         f"{field} = {code!r} is already another patient's code{hint}")
+                         f"{field} = {code!r} is already another patient's code{hint}",
+                         code="exists")
 
 
 def _outdated(expected: int | None, current: int | None) -> ConflictError:
     now = "" if current is None else f" (it is {current} now)"
     return ConflictError("version", expected, "the patient's current version (GET it again)",
                          f"version = {expected} is not the patient's current version{now}: "
-                         "someone else changed the patient")
+                         "someone else changed the patient", code="stale",
+                         params={"current": current})
 
 
 def _checked_end(start: datetime, end: datetime) -> datetime:

@@ -38,12 +38,18 @@ class InputError(RehabError):
         allowed: the allowed range or choices, in the caller's units
             (``"305..395 mm"``, ``"one of 'sitting', 'lying'"``).
         reason: a plain sentence saying what is wrong.
+        code: optionally, a machine code for what is wrong (``"out_of_range"``); the web
+            layer reads one from ``allowed`` when none is given.
+        params: the code's numbers (``{"min": 0.3, "max": 0.45}``).
     """
 
-    def __init__(self, field: str, value: Any, allowed: str, reason: str | None = None):
+    def __init__(self, field: str, value: Any, allowed: str, reason: str | None = None, *,
+                 code: str | None = None, params: dict[str, Any] | None = None):
         self.field = field
         self.value = value
         self.allowed = allowed
+        self.code = code
+        self.params = dict(params or {})
         self.reason = reason or f"{field} = {format_value(value)} is outside the allowed range"
         super().__init__(f"{self.reason}; allowed: {allowed}")
 
@@ -61,7 +67,7 @@ class InputError(RehabError):
     def prefixed(self, prefix: str) -> InputError:
         """The same error with its field under ``prefix`` (``leg`` -> ``leg.thigh_mm``)."""
         return InputError(f"{prefix}.{self.field}", self.value, self.allowed, self.reason.replace(
-            self.field, f"{prefix}.{self.field}", 1))
+            self.field, f"{prefix}.{self.field}", 1), code=self.code, params=self.params)
 
 
 class UnknownDeviceError(InputError):

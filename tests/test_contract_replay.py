@@ -22,6 +22,11 @@ pytestmark = pytest.mark.xdist_group("contract")
 
 #: fields that hold how long something took, not what it answers
 VOLATILE = {"seconds"}
+#: fields added since the recording (DESIGN.md: "add fields freely; do not rename or remove"):
+#: an answer may hold these beside the recorded ones; any other new field is a difference.
+#: The error family's ``errors``, ``reason`` and ``params`` (issue 12 item 6), and the
+#: ``code`` and ``params`` of violations and ``note_items`` of a workspace (issue 14 item 8).
+ADDED = {"errors", "reason", "params", "code", "note_items"}
 REL = ABS = 1e-6
 #: cases whose numbers come from an iterative optimiser: (relative, absolute) tolerance
 OPTIMISED = {"fit": (1e-4, 1e-2)}
@@ -56,8 +61,9 @@ def first_difference(want, got, path: str = "", rel: float = REL, abs_: float = 
     if type(want) is not type(got):
         return f"{path}: {type(want).__name__} {want!r:.80} != {type(got).__name__} {got!r:.80}"
     if isinstance(want, dict):
-        if set(want) != set(got):
-            return f"{path}: fields {sorted(set(want) ^ set(got))} differ"
+        differ = (set(want) - set(got)) | (set(got) - set(want) - ADDED)
+        if differ:
+            return f"{path}: fields {sorted(differ)} differ"
         for k in sorted(want):
             if k in VOLATILE:
                 continue
@@ -82,6 +88,10 @@ def test_the_comparison_finds_a_changed_number_field_and_length():
     assert first_difference(a, {"x": [1.0, {"y": "s", "z": 2.0 + 1e-5}], "seconds": 1}) == \
         ".x[1].z: 2.0 != 2.00001"
     assert "fields" in first_difference(a, {"x": [1.0, {"y": "s"}], "seconds": 1})
+    # an added field is allowed only when it is one of ADDED; a removed one never is
+    assert first_difference(a, {**a, "errors": []}) is None
+    assert first_difference(a, {**a, "surprise": 1}) == ": fields ['surprise'] differ"
+    assert first_difference({"m": 1, "reason": "x"}, {"m": 1}) == ": fields ['reason'] differ"
     assert "items" in first_difference(a, {"x": [1.0], "seconds": 1})
     assert first_difference({"v": True}, {"v": 1}) is not None
     assert first_difference({"m": "a"}, {"m": "b"}) == ".m: 'a' != 'b'"

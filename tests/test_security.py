@@ -817,7 +817,7 @@ def _body_operations(base: str):
                 yield spec, method.upper(), url, content["application/json"]["schema"]
 
 
-ITEM_KEYS = {"field", "value", "allowed", "msg", "loc", "type"}
+ITEM_KEYS = {"field", "value", "allowed", "msg", "loc", "type", "reason", "params"}
 
 
 def test_a_lone_surrogate_in_any_string_field_of_any_route_is_a_422_naming_it(local):
@@ -844,6 +844,7 @@ def test_a_lone_surrogate_in_any_string_field_of_any_route_is_a_422_naming_it(lo
                 assert set(item) == ITEM_KEYS, item
                 assert item["field"] == _dotted(loc) and item["loc"] == ["body", *loc], (url, item)
                 assert item["value"] == "\\ud800" and item["type"] == "string_unicode", item
+                assert item["reason"] == "bad_unicode" and r.json()["errors"] == [item]
                 assert item["msg"].startswith(f"{_dotted(loc)}: ") and "surrogate" in item["msg"]
                 n_fields += 1
         assert n_ops >= 30 and n_fields >= 70, (n_ops, n_fields)
@@ -901,6 +902,7 @@ def test_a_duplicate_key_at_any_depth_is_a_422_naming_it(local, body, field, val
         assert r.status_code == 422, r.text[:300]
         [item] = r.json()["detail"]
         assert set(item) == ITEM_KEYS and item["type"] == "json_duplicate_key", item
+        assert item["reason"] == "duplicate_key", item
         assert item["field"] == field and item["msg"].startswith(field + ": given 2 times"), item
         if values is not None:
             assert item["value"] == values, item

@@ -133,12 +133,16 @@ def test_a_patient_is_created_read_listed_updated_and_deleted(api):
 ])
 def test_an_unknown_patient_is_404_patient_not_found(api, method, url):
     r = api.request(method, url)
-    assert r.status_code == 404 and r.json() == {"detail": "patient not found"}
+    assert r.status_code == 404 and r.json()["detail"] == "patient not found"
+    # the error family's item beside it: a reason and the resource, no sentence to parse
+    assert r.json()["errors"] == [{"field": "patient", "value": 999, "allowed": None,
+                                   "reason": "not_found", "params": {"what": "patient", "id": 999},
+                                   "msg": "patient not found"}]
 
 
 def test_updating_an_unknown_patient_is_404(api):
     r = api.put("/api/patients/999", json={"code": "X", "leg": ORTHOSIS_LEG})
-    assert r.status_code == 404 and r.json() == {"detail": "patient not found"}
+    assert r.status_code == 404 and r.json()["detail"] == "patient not found"
 
 
 def test_a_taken_code_is_409_naming_code(api):

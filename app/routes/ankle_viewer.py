@@ -30,6 +30,7 @@ from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.played import check_played_ankle
 
 from ..ankle_scene import AnkleScene
+from ..api_errors import Refused
 from ..deps import heavy_work
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
@@ -78,7 +79,7 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
     with heavy_work():
         design, path, rep = validate_request(req, speed=req.speed)
     if not rep.valid:
-        return _refused(rep, req.speed)
+        raise _refused(rep, req.speed)
     if req.speed != 1.0:
         path = build_path(req)  # the path's own time (the check ran it time-scaled)
     motion = AnkleMotion.from_path(path)
@@ -113,7 +114,7 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
         st = player.play(motion, speed=req.speed, loop=req.loop, accel_limits=[amax, amax, math.inf],
                          check=check, info=info, on_start=show)
     except (PlaybackStateError, PlaybackRefused) as e:
-        return refusal_409(e)
+        raise refusal_409(e) from None
     return FastJSON(format_state(st, "ankle", scene is not None))
 
 
@@ -136,16 +137,18 @@ def describe_exercise(spec: dict, duration_s: float) -> str:
     return f"given samples over {duration_s:g} s"
 
 
-def _refused(rep: at.AnkleReport, speed: float) -> FastJSON:
+def _refused(rep: at.AnkleReport, speed: float) -> Refused:
     failed = [c.name for c in rep.checks if not c.ok]
     at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
-    return FastJSON({"detail": {
-        "message": f"not played: the exercise fails {', '.join(failed)}{at_speed}",
-        "failed": failed, "checks": [c.to_dict() for c in rep.checks],
-        "violations": [v.to_dict() for v in rep.violations[:20]]}}, status_code=409)
+    msg = f"not played: the exercise fails {', '.join(failed)}{at_speed}"
+    return Refused(msg, field="trajectory", reason="failed_checks",
+                   params={"failed": failed, "speed": speed},
+                   refusal={"message": msg, "failed": failed,
+                            "checks": [c.to_dict() for c in rep.checks],
+                            "violations": [v.to_dict() for v in rep.violations[:20]]})
 
 
-def _failed_at(req: AnklePlaybackRequest, speed: float) -> FastJSON | None:
+def _failed_at(req: AnklePlaybackRequest, speed: float) -> Refused | None:
     """The 409 of the playing exercise at another speed factor, or None if it passes."""
     _, _, rep = validate_request(req, speed=speed)
     return None if rep.valid else _refused(rep, speed)

@@ -18,6 +18,7 @@ from ..accounts import (
     Accounts,
     LoginRefused,
 )
+from ..api_errors import ApiError, Forbidden, Unauthorized
 from ..audit import AdminUser, CurrentUser, NotSignedIn, PermissionDenied, audit_event
 from ..responses import FastJSON
 from ..schemas import In
@@ -68,13 +69,13 @@ def install_accounts(app: FastAPI, settings) -> Accounts:
 
 
 async def _forbidden(request: Request, exc: PermissionDenied):
-    return FastJSON({"detail": str(exc)}, status_code=403)
+    return Forbidden(str(exc), field="user").response()
 
 
 async def _unauthorized(request: Request, exc: NotSignedIn):
-    return FastJSON({"detail": "not signed in: POST /api/auth/login or send "
-                     "'Authorization: Bearer <token>'"}, status_code=401,
-                    headers={"WWW-Authenticate": "Bearer"})
+    return Unauthorized("not signed in: POST /api/auth/login or send "
+                        "'Authorization: Bearer <token>'", field="user",
+                        headers={"WWW-Authenticate": "Bearer"}).response()
 
 
 def accounts_of(request: Request) -> Accounts:
@@ -97,7 +98,10 @@ def login(req: LoginIn, request: Request, store: StoreDep):
         store.record_audit(audit_event(request, user=req.username[:64]), "auth.login-refused",
                            f"user/{req.username[:64]}", detail={"status": e.status})
         headers = {"Retry-After": str(max(1, round(e.retry_after_s)))} if e.retry_after_s else {}
-        return FastJSON({"detail": str(e)}, status_code=e.status, headers=headers)
+        raise ApiError(str(e), field="username", value=req.username[:64], status=e.status,
+                       shape="text", headers=headers,
+                       reason="locked" if e.status == 429 else "unauthorized",
+                       params={"retry_after_s": e.retry_after_s} if e.retry_after_s else {}) from None
     store.record_audit(audit_event(request, user=user["username"]), "auth.login",
                        f"user/{user['id']}")
     resp = FastJSON({"user": user, "expires_in_s": accounts.session_ttl_s})

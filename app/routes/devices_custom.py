@@ -52,6 +52,7 @@ from robot.devices import (
 from robot.errors import InputError, UnknownDeviceError
 from robot.mechanism import HipESCM, KneeESCM, KneeLimits
 
+from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
 from ..responses import FastJSON
 from ..schemas import In, Out
 
@@ -192,10 +193,10 @@ def _plain(obj: Any) -> Any:
     return obj
 
 
-def _conflict(field: str, value: Any, allowed: str, reason: str) -> FastJSON:
-    return FastJSON({"detail": [{"field": field, "value": value, "allowed": allowed,
-                                 "loc": ["body", *field.split(".")], "type": "conflict",
-                                 "msg": f"{reason}; allowed: {allowed}"}]}, status_code=409)
+def _conflict(field: str, value: Any, allowed: str, reason: str, code: str = "exists",
+              **params: Any) -> Conflict:
+    return Conflict(f"{reason}; allowed: {allowed}", field=field, value=value, allowed=allowed,
+                    reason=code, params=params, loc=["body", *field.split(".")], type="conflict")
 
 
 def _retag(e: InputError, field: str, value: Any = None) -> InputError:
@@ -364,17 +365,16 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
         if existing is None:
             # another device (a hand-written file) may use the id under another name
             if any(d.id == req.id for d in list_devices()):
-                return _conflict("id", req.id, "a free id, or overwrite=true",
-                                 f"a device {req.id!r} exists")
+                raise _conflict("id", req.id, "a free id, or overwrite=true",
+                                f"a device {req.id!r} exists")
         elif not req.overwrite:
-            return _conflict("id", req.id, "a free id, or overwrite=true",
-                             f"the custom device {req.id!r} exists")
+            raise _conflict("id", req.id, "a free id, or overwrite=true",
+                            f"the custom device {req.id!r} exists")
         try:
             path = _write(folder, req.id, raw, existing)
         except OSError as e:
-            return FastJSON({"detail": [{"field": "id", "value": req.id, "allowed": None,
-                                         "msg": f"cannot write the device file: {e.strerror}"}]},
-                            status_code=503)
+            raise Unavailable(f"cannot write the device file: {e.strerror}", field="id",
+                              value=req.id, shape="items") from None
         reload_devices()
         saved = get_device(req.id)
     _audit_device(request, "device.create" if existing is None else "device.replace", req.id,
@@ -396,20 +396,21 @@ def delete_custom_device(
     folder = _folder(request)
     if device_id in preset_ids():
         msg = f"{device_id!r} is a preset device and cannot be deleted"
-        return FastJSON({"detail": [{"loc": ["path", "device_id"], "field": "device_id",
-                                     "value": device_id, "allowed": "the id of a custom device",
-                                     "type": "value_error",
-                                     "msg": f"{msg}; allowed: the id of a custom device"}]},
-                        status_code=422)
+        raise InvalidInput(f"{msg}; allowed: the id of a custom device", field="device_id",
+                           value=device_id, allowed="the id of a custom device",
+                           reason="not_one_of", params={"choices": sorted(_custom_files(folder))},
+                           loc=["path", "device_id"], type="value_error")
     with _LOCK:
         path = _custom_files(folder).get(device_id)
         if path is None:
-            return FastJSON({"detail": f"custom device {device_id!r} not found"}, status_code=404)
+            raise NotFound(f"custom device {device_id!r} not found", field="device_id",
+                           value=device_id, params={"what": "device", "id": device_id})
         users = _patients_using(request, device_id)
         if users and not force:
-            return _conflict("device_id", device_id, "a device no patient record uses, or force=true",
-                             f"{len(users)} patient record(s) use {device_id!r} "
-                             f"({', '.join(users[:5])}{'...' if len(users) > 5 else ''})")
+            raise _conflict("device_id", device_id, "a device no patient record uses, or force=true",
+                            f"{len(users)} patient record(s) use {device_id!r} "
+                            f"({', '.join(users[:5])}{'...' if len(users) > 5 else ''})",
+                            code="in_use", patients=len(users))
         try:
             path.unlink()
         except FileNotFoundError:

@@ -23,6 +23,7 @@ from sqlalchemy.exc import OperationalError
 from robot import Leg
 from robot.errors import InputError, UnknownDeviceError
 
+from ..api_errors import Conflict, NotFound, Unavailable
 from ..audit import audit_event
 from ..deps import to_leg
 from ..responses import FastJSON
@@ -85,17 +86,19 @@ def install_store(app: FastAPI, settings: Any, *, url: str | None = None) -> Sto
 
 
 async def _not_found(request: Request, exc: NotFoundError):
-    return FastJSON({"detail": str(exc)}, status_code=404)
+    return NotFound(str(exc), field=exc.what, value=exc.id,
+                    params={"what": exc.what, "id": exc.id}).response()
 
 
 async def _conflict(request: Request, exc: ConflictError):
-    return FastJSON({"detail": [exc.to_dict()]}, status_code=409)
+    return Conflict(str(exc), field=exc.field, value=exc.value, allowed=exc.allowed,
+                    reason=exc.code, params=exc.params).response()
 
 
 async def _unavailable(request: Request, exc: OperationalError):
     log.error("database unavailable on %s %s: %s", request.method, request.url.path, exc.orig)
-    return FastJSON({"detail": "the database is unavailable or busy; try again"},
-                    status_code=503, headers={"Retry-After": "1"})
+    return Unavailable("the database is unavailable or busy; try again", field="database",
+                       headers={"Retry-After": "1"}).response()
 
 
 # -- payloads ----------------------------------------------------------------------------

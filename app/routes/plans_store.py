@@ -13,6 +13,7 @@ from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
 from robot.plans.trajectory import from_request
 
+from ..api_errors import Refused
 from ..audit import audit_event
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
@@ -116,12 +117,14 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     speed, loop = _play_options(body, speed, loop)
     plan = store.get_plan(plan_id, patient_id=patient_id)
     if plan.stale:
-        return FastJSON({"detail": {"message": "the patient's profile changed since this plan was "
-                                    "validated: revalidate it before it plays", "stale": True}},
-                        status_code=409)
+        msg = "the patient's profile changed since this plan was validated: revalidate it " \
+              "before it plays"
+        raise Refused(msg, field="plan_id", value=plan_id, reason="stale",
+                      refusal={"message": msg, "stale": True})
     if not plan.valid:
-        return FastJSON({"detail": {"message": "this plan did not pass validation", "stale": False}},
-                        status_code=409)
+        msg = "this plan did not pass validation"
+        raise Refused(msg, field="plan_id", value=plan_id, reason="failed_checks",
+                      refusal={"message": msg, "stale": False})
     leg = profile_leg(store.patient_profile(patient_id))
     traj = from_request(plan.trajectory)
     from ..schemas import LimitsIn
@@ -137,7 +140,7 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
 
     rep, refused = at_speed(speed)
     if refused is not None:
-        return refused
+        raise refused
     from robot.motion import TrajectoryMotion
 
     from .playback import play_info
@@ -150,7 +153,7 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
                                leg=leg, device=leg.device, points_m=rep.p_m,
                                check_speed=lambda factor: at_speed(factor)[1], limits=lim, info=info)
     except (PlaybackStateError, PlaybackRefused) as e:
-        return refusal_409(e)
+        raise refusal_409(e) from None
     record_session_start(request.app, plan_id, audit=audit_event(request))
     return FastJSON(redact(format_state(state, "leg", request.app.state.scene is not None), request))
 

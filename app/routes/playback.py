@@ -4,6 +4,7 @@ import math
 
 from fastapi import APIRouter, Request
 
+from ..api_errors import Refused
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
@@ -25,9 +26,9 @@ def create_playback(req: PlaybackRequest, request: Request):
     if req.plan_id is not None:
         mismatch = _not_the_plan(req, leg, traj, request)
         if mismatch is not None:
-            return mismatch
+            raise mismatch
     if not rep.valid:
-        return refusal(rep, traj.total_duration_s, req.speed)
+        raise refusal(rep, traj.total_duration_s, req.speed)
     from robot.motion import TrajectoryMotion
 
     info = play_info(request, traj, req.leg.model_dump(exclude_none=True), leg.device.id,
@@ -38,7 +39,7 @@ def create_playback(req: PlaybackRequest, request: Request):
                                check_speed=lambda s: _refused_at(req, s),
                                limits=limits_of(leg, req.limits), info=info)
     except (PlaybackStateError, PlaybackRefused) as e:
-        return refusal_409(e)
+        raise refusal_409(e) from None
     hook = getattr(request.app.state, "on_playback_started", None)
     if hook is not None:
         hook(req, state, request)
@@ -111,11 +112,11 @@ def _not_the_plan(req: PlaybackRequest, leg, traj, request: Request) -> FastJSON
 
     store = request.app.state.store
     plan = store.get_plan(req.plan_id, patient_id=req.patient_id)
-    why = None
+    why, reason = None, "conflict"
     if plan.stale:
-        why = "the patient's profile changed since this plan was validated: revalidate it"
+        why, reason = "the patient's profile changed since this plan was validated: revalidate it", "stale"
     elif not plan.valid:
-        why = "this plan did not pass validation"
+        why, reason = "this plan did not pass validation", "failed_checks"
     elif not _same(from_request(plan.trajectory).to_request(), traj.to_request()):
         why = ("the trajectory is not the plan's (to play a stored plan: "
                "POST /api/patients/{id}/plans/{plan_id}/play)")
@@ -125,8 +126,9 @@ def _not_the_plan(req: PlaybackRequest, leg, traj, request: Request) -> FastJSON
         why = "the limits are not the plan's"
     if why is None:
         return None
-    return FastJSON({"detail": {"message": f"not played as plan {req.plan_id}: {why}",
-                                "stale": bool(plan.stale)}}, status_code=409)
+    msg = f"not played as plan {req.plan_id}: {why}"
+    return Refused(msg, field="plan_id", value=req.plan_id, reason=reason,
+                   refusal={"message": msg, "stale": bool(plan.stale)})
 
 
 def _same(a, b) -> bool:

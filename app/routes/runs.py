@@ -28,6 +28,7 @@ from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
 from robot.plans.trajectory import from_request, time_scaled
 
+from ..api_errors import NotFound, Refused
 from ..audit import audit_event
 from ..deps import heavy_work, to_leg
 from ..errors import PLAYBACK_REFUSED
@@ -148,8 +149,14 @@ def _runs(request: Request) -> RunManager:
     return request.app.state.runs
 
 
-def _refused(reason: str, status: int = 409, **detail) -> FastJSON:
-    return FastJSON({"detail": {"message": f"not run: {reason}", **detail}}, status_code=status)
+def _refused(reason: str, status: int = 409, **detail) -> Refused:
+    """A run that does not start (raise it): ``detail`` ``{message, ...}``."""
+    msg = f"not run: {reason}"
+    code = "stale" if detail.get("stale") else "failed_checks" if "failed" in detail else \
+        "state" if "state" in detail else "conflict"
+    params = {k: detail[k] for k in ("state", "run_id", "failed") if k in detail}
+    return Refused(msg, field="run", reason=code, params=params, status=status,
+                   refusal={"message": msg, **detail})
 
 
 # -- demonstrations ------------------------------------------------------------------------
@@ -215,9 +222,9 @@ def device_links(device_id: str):
     try:
         dev = get_device(device_id)
     except UnknownDeviceError:
-        return FastJSON({"detail": [{"field": "device_id", "value": device_id,
-                                     "message": f"unknown device {device_id!r}"}]},
-                        status_code=404)
+        raise NotFound(f"unknown device {device_id!r}", field="device_id", value=device_id,
+                       params={"what": "device", "id": device_id}, shape="items",
+                       message=f"unknown device {device_id!r}") from None
     out = [{"kind": "sim", "label": "Simulated orthosis (in this console)", "settings": None}]
     if dev.raw.get("ros2") is not None:
         from robot.links.ros2.settings import device_ros2_settings
@@ -315,15 +322,15 @@ def create_run(req: RunIn, request: Request):
     try:
         leg, traj, limits, info, plan = _what(req, request)
     except RunStartError as e:
-        return _refused(e.reason, **e.detail)
+        raise _refused(e.reason, **e.detail) from None
     runs = _runs(request)
     if runs.active():  # before the validation's work: it would be refused anyway
         st = runs.snapshot()
-        return _refused("another run is on the device: stop it first", state=st["state"],
-                        run_id=st["id"])
+        raise _refused("another run is on the device: stop it first", state=st["state"],
+                       run_id=st["id"])
     jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_RUN_S, "speed")
     if refused is not None:
-        return refused
+        raise refused
     patient_id = plan.patient_id if plan is not None else req.patient_id
     store = getattr(request.app.state, "store", None)
     if patient_id is not None and store is not None:
@@ -344,7 +351,7 @@ def create_run(req: RunIn, request: Request):
                          limits=joint_limits(leg, lim), info=info, session=session,
                          players=players, guard=_guard(req), validation_limits=lim)
     except RunStartError as e:
-        return _refused(e.reason, **e.detail)
+        raise _refused(e.reason, **e.detail) from None
     st = run.snapshot()
     _audit_run(request, "run.start", st, {"name": name, "plan_id": session["plan_id"],
                                           "speed": req.speed, "link": link_spec.get("kind")})
@@ -382,7 +389,9 @@ def _control(action: str, doc: str):
         except RunStartError as e:
             live_hub(request.app).event("run", "refused", control=action, message=e.reason,
                                         state=_runs(request).snapshot())
-            return FastJSON({"detail": {"message": e.reason, **e.detail}}, status_code=409)
+            raise Refused(e.reason, field="run", reason="state",
+                          params={k: v for k, v in e.detail.items() if k == "state"},
+                          refusal={"message": e.reason, **e.detail}) from None
         _audit_run(request, f"run.{action}", st)
         return FastJSON(st)
 
@@ -415,10 +424,10 @@ def simulate(req: SimulateIn, request: Request):
     try:
         leg, traj, limits, info, _ = _what(req, request)
     except RunStartError as e:
-        return _refused(e.reason, **e.detail)
+        raise _refused(e.reason, **e.detail) from None
     jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_SIMULATE_S, "speed")
     if refused is not None:
-        return refused
+        raise refused
     params = SimParams()
     pm = req.patient_model
     if pm is not None:

@@ -9,6 +9,7 @@ from robot.leg import Leg
 from robot.plans.trajectory import Trajectory, from_request, time_scaled
 from robot.validation import Report, make_limits, validate_motion
 
+from ..api_errors import Refused
 from ..deps import heavy_work, to_leg
 from ..responses import FastJSON
 from ..schemas import LimitsIn, ValidateRequest, ValidationOut
@@ -93,14 +94,16 @@ def run_validation(req: ValidateRequest, speed: float = 1.0) -> tuple[Leg, Traje
     return leg, traj, validate_trajectory(leg, traj, lim, speed=speed, sample_hz=req.sample_hz)
 
 
-def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the trajectory") -> FastJSON:
-    """The 409 of a playback that does not pass: the failed checks and the violations."""
+def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the trajectory") -> Refused:
+    """The 409 of a playback that does not pass (raise it): the failed checks and the
+    violations."""
     payload = report_payload(rep, duration_s, include_samples=False)
     at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
-    return FastJSON({"detail": {
-        "message": f"not played: {what} fails {', '.join(rep.failed)}{at_speed}",
-        "failed": rep.failed, "checks": payload["checks"],
-        "violations": payload["violations"][:20]}}, status_code=409)
+    msg = f"not played: {what} fails {', '.join(rep.failed)}{at_speed}"
+    return Refused(msg, field="trajectory", reason="failed_checks",
+                   params={"failed": rep.failed, "speed": speed},
+                   refusal={"message": msg, "failed": rep.failed, "checks": payload["checks"],
+                            "violations": payload["violations"][:20]})
 
 
 @router.post("/validate", response_model=ValidationOut)

@@ -29,7 +29,7 @@ import asyncio
 import contextlib
 import logging
 import math
-from typing import Any
+from typing import Any, NoReturn
 
 import httpx
 import numpy as np
@@ -42,6 +42,7 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
 
+from ..api_errors import ApiError, BadGateway, Conflict, Refused, Unavailable
 from ..deps import to_leg
 from ..errors import STATE_CONFLICT, FieldErrorsOut, PlaybackRefusedOut
 from ..live import live_hub
@@ -282,20 +283,22 @@ def run_gate(app_state: Any):
         yield
 
 
-def refusal_409(e: Exception) -> FastJSON:
-    """A play that the player does not start: ``{"detail": {"message", ...}}`` (the
-    validation refusal's shape)."""
+def refusal_409(e: Exception) -> Refused:
+    """A play that the player does not start (raise it): ``{"detail": {"message", ...}}``
+    (the validation refusal's shape)."""
     if isinstance(e, PlaybackStateError):
-        return FastJSON({"detail": {"message": f"not played: {e}", "state": e.state}}, status_code=409)
+        msg = f"not played: {e}"
+        return Refused(msg, field="state", value=e.state, reason="state",
+                       params={"state": e.state}, refusal={"message": msg, "state": e.state})
     assert isinstance(e, PlaybackRefused)
-    return FastJSON({"detail": {"message": f"not played: {e.reason}", "control": e.control,
-                                "reason": e.reason}}, status_code=409)
+    msg = f"not played: {e.reason}"
+    return Refused(msg, field=e.control, reason="not_taken", params={"control": e.control},
+                   refusal={"message": msg, "control": e.control, "reason": e.reason})
 
 
 def _disabled() -> FastJSON:
-    return FastJSON({"detail": [{"field": "viewer", "value": False, "allowed": "enable_viewer=true",
-                                 "msg": "the 3D viewer is disabled on this server"}]},
-                    status_code=503)
+    return Unavailable("the 3D viewer is disabled on this server", field="viewer", value=False,
+                       allowed="enable_viewer=true", shape="items").response()
 
 
 # -- viser's page ------------------------------------------------------------------------
@@ -354,7 +357,7 @@ async def proxy_get(request: Request, path: str, scene: Any) -> Response:
                            {k: v for k, v in r.headers.items() if k.lower() in _HOP_HEADERS})
         except httpx.HTTPError as e:
             log.warning("viewer proxy: %s", e)
-            return FastJSON({"detail": "the 3D viewer did not answer"}, status_code=502)
+            return BadGateway("the 3D viewer did not answer", field="viewer").response()
         if hit[0] == 200 and len(cache) < _PAGE_CACHE_MAX:
             cache[key] = hit
     status, body, headers = hit
@@ -469,22 +472,23 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
         viewer = getattr(request.app.state, scene_attr, None) is not None
         return FastJSON(redact(format_state(st, source, viewer), request))
 
-    def refused(request: Request, control: str, response: FastJSON, message: str) -> FastJSON:
+    def refused(request: Request, control: str, err: ApiError, message: str) -> NoReturn:
+        """Tell the live channel, then raise the refusal."""
         hub = getattr(request.app.state, "live", None)
         if hub is not None:
             viewer = getattr(request.app.state, scene_attr, None) is not None
             hub.event(source, "refused", control=control, message=message,
                       state=format_state(player_of(request).state(), source, viewer))
-        return response
+        raise err
 
-    def conflict(request: Request, control: str, e: PlaybackStateError) -> FastJSON:
-        return refused(request, control, _conflict(e), str(e))
+    def conflict(request: Request, control: str, e: PlaybackStateError) -> NoReturn:
+        refused(request, control, _conflict(e), str(e))
 
-    def not_taken(request: Request, control: str, e: PlaybackRefused, field: str, value: Any) -> FastJSON:
-        body = {"detail": [{"field": field, "value": value,
-                            "allowed": "what the motion can take within the limits",
-                            "msg": f"{control} refused: {e.reason}"}]}
-        return refused(request, control, FastJSON(body, status_code=409), f"{control} refused: {e.reason}")
+    def not_taken(request: Request, control: str, e: PlaybackRefused, field: str, value: Any) -> NoReturn:
+        msg = f"{control} refused: {e.reason}"
+        refused(request, control, Conflict(msg, field=field, value=value, reason="not_taken",
+                                           allowed="what the motion can take within the limits",
+                                           params={"control": control}), msg)
 
     def read(request: Request):
         return state(request, player_of(request).state())
@@ -540,15 +544,15 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
         if check is not None and now["state"] != "idle" and body.speed != now["speed"]:
             no = check(body.speed)
             if no is not None:
-                import orjson
-
-                why = _message(no).removeprefix("not played: ")
+                why = no.msg.removeprefix("not played: ")
                 msg = f"speed x{body.speed:g} refused: {why}" if why else f"speed x{body.speed:g} refused"
-                d = orjson.loads(no.body)
-                if isinstance(d.get("detail"), dict):
-                    d["detail"]["message"] = msg
-                    no = FastJSON(d, status_code=no.status_code)
-                return refused(request, "speed", no, msg)
+                if no.refusal is not None:
+                    no.refusal["message"] = msg
+                no.args = (msg,)
+                for item in no.items:
+                    item["msg"] = msg
+                    item["field"], item["value"] = "speed", body.speed
+                refused(request, "speed", no, msg)
         try:
             return state(request, player.set_speed(body.speed))
         except PlaybackRefused as e:
@@ -581,23 +585,9 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
                              summary=f"{name.capitalize()} the {what}")
 
 
-def _message(resp: FastJSON) -> str:
-    import orjson
-
-    try:
-        d = orjson.loads(resp.body).get("detail")
-    except Exception:
-        return ""
-    if isinstance(d, dict):
-        return str(d.get("message", ""))
-    if isinstance(d, list) and d:
-        return str(d[0].get("msg", ""))
-    return ""
-
-
-def _conflict(e: PlaybackStateError) -> FastJSON:
-    return FastJSON({"detail": [{"field": "state", "value": e.state, "allowed": e.allowed,
-                                 "msg": str(e)}]}, status_code=409)
+def _conflict(e: PlaybackStateError) -> Conflict:
+    return Conflict(str(e), field="state", value=e.state, allowed=e.allowed, reason="state",
+                    params={"state": e.state})
 
 
 def authorized(request: Any) -> bool:
