@@ -21,7 +21,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from robot.errors import InputError, format_value
 
-from .api_errors import ApiError, install_api_error_handler, pydantic_reason, reason_of_allowed
+from .api_errors import ApiError, ErrorItemOut, install_api_error_handler, pydantic_reason, reason_of_allowed
 from .responses import FastJSON
 from .security import is_private
 
@@ -387,10 +387,17 @@ class FieldErrorOut(BaseModel):
     field: str = Field(description="the field, dotted (leg.thigh_mm, waypoints_mm[3])")
     value: Any = Field(None, description="the value received (shortened; NaN as a string)")
     allowed: str | None = Field(None, description="what the field allows")
+    reason: str | None = Field(None, description="a machine code (app.api_errors.REASONS)")
+    params: dict[str, Any] | None = Field(None, description="the reason's numbers and names")
+
+
+_ERRORS = Field(None, description="the error family's items: the same shape on every error "
+                                  "answer ({field, value, allowed, reason, params, msg})")
 
 
 class FieldErrorsOut(BaseModel):
     detail: list[FieldErrorOut]
+    errors: list[ErrorItemOut] | None = _ERRORS
 
 
 class ValidationErrorItemOut(FieldErrorOut):
@@ -402,10 +409,12 @@ class ValidationErrorOut(BaseModel):
     """422: the request is malformed or outside a range (every item names its field)."""
 
     detail: list[ValidationErrorItemOut]
+    errors: list[ErrorItemOut] | None = _ERRORS
 
 
 class UnauthorizedOut(BaseModel):
     detail: str
+    errors: list[ErrorItemOut] | None = _ERRORS
 
 
 class PlaybackRefusalOut(BaseModel):
@@ -420,6 +429,7 @@ class PlaybackRefusalOut(BaseModel):
 
 class PlaybackRefusedOut(BaseModel):
     detail: PlaybackRefusalOut
+    errors: list[ErrorItemOut] | None = _ERRORS
 
 
 # ready-made ``responses=`` for route decorators

@@ -144,6 +144,14 @@ class EffectiveLimitsOut(Out):
     hip_capped_by_posture: bool
 
 
+class NoteOut(Out):
+    """A note in words (``message``, English) and as a ``code`` with its numbers."""
+
+    code: str
+    params: dict[str, Any]
+    message: str
+
+
 class WorkspaceOut(Out):
     device: str
     arcs: list[ArcOut]
@@ -153,6 +161,8 @@ class WorkspaceOut(Out):
     effective: EffectiveLimitsOut
     posture: dict[str, Any] | None = None
     notes: list[str]
+    note_items: list[NoteOut] = Field(default_factory=list, description=(
+        "the notes as codes: a page says them from its catalogue's note.<code>"))
 
 
 class ContainsRequest(LegRequest):
@@ -377,6 +387,11 @@ class ViolationOut(Out):
     unit: str
     joint: str | None
     message: str
+    code: str = Field("", description="what is wrong as a code (above_max, below_min, "
+                                      "speed_over, ...; empty when none): a page says it from "
+                                      "its catalogue's violation.<code>")
+    params: dict[str, Any] = Field(default_factory=dict, description=(
+        "the code's numbers in REST units (angle_deg, limit_dps, by_mm, t_s, joint ...)"))
 
 
 class ValidationOut(Out):

@@ -242,6 +242,11 @@ class Violation:
     unit: str
     joint: str | None
     message: str
+    #: what is wrong, as a code (``above_max``, ``speed_over``, ...; "" when not given) and
+    #: its numbers in SI (``angle_rad``, ``limit_rad_s``, ``by_m`` ...): the web layer
+    #: writes them in its units and the pages say them in their language
+    code: str = ""
+    params: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {"check": self.check, "t_s": self.t_s, "index": self.index,
@@ -944,6 +949,10 @@ _UNITS = {"workspace": ("deg", math.degrees), "joint_speed": ("deg/s", math.degr
           "actuator_stroke": ("mm", lambda x: x * 1e3), "actuator_speed": ("mm/s", lambda x: x * 1e3),
           "singularity": ("deg", math.degrees)}
 _VERB = {"joint_speed": "turns at", "joint_acceleration": "accelerates at", "joint_torque": "needs"}
+_OVER = {"joint_speed": "speed_over", "joint_acceleration": "acceleration_over",
+         "joint_torque": "torque_over"}
+#: the SI unit of each over-the-limit check's params (``worst_rad_s``, ``limit_nm``)
+_SI_UNIT = {"joint_speed": "rad_s", "joint_acceleration": "rad_s2", "joint_torque": "nm"}
 _ASSUMED_KEY = {"joint_speed": "max_speed_dps", "joint_acceleration": "max_accel_dps2",
                 "joint_torque": "max_torque_nm"}
 
@@ -972,9 +981,10 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
             m[index(v.t_s)] = True
         return m
 
-    def violation(check, itm, s, e, tw, value, limit, unit, message) -> Violation:
+    def violation(check, itm, s, e, tw, value, limit, unit, message, code="",
+                  params=None) -> Violation:
         return Violation(check, tw, index(tw), s, e, index(s), index(e), value, limit, unit,
-                         itm.joint if itm is not None else None, message)
+                         itm.joint if itm is not None else None, message, code, params or {})
 
     escm = dev.actuator_kind == "escm"
     for name in CHECK_NAMES:
@@ -999,13 +1009,15 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
                                     f"{itm.joint or ''} {name.replace('_', ' ')} could not be "
                                     f"certified between check points at t = {a:.3f}..{b:.3f} s "
                                     "(the motion runs at its limit there, or near the straight "
-                                    "knee): slow it down a little"))
+                                    "knee): slow it down a little", "uncertified",
+                                    {"check": name, "joint": itm.joint, "from_s": a, "to_s": b}))
         if name == "joint_acceleration":
             for ts, dv in segs.steps:
                 vs.append(Violation(name, ts, index(ts), ts, ts, index(ts), index(ts), None,
                                     math.degrees(lim.max_accel_rad_s2["knee"]), unit, None,
                                     f"the velocity jumps by {dv * 1e3:.1f} mm/s at {_fmt_t(ts)} "
-                                    "(ramp_s = 0): an infinite acceleration; give ramp_s > 0"))
+                                    "(ramp_s = 0): an infinite acceleration; give ramp_s > 0",
+                                    "velocity_jump", {"by_m_s": dv, "t_s": ts}))
         vs.sort(key=lambda v: v.start_s)
         bad[name] = mask_of(vs)
         violations += vs
@@ -1026,7 +1038,9 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
                                 float(tg[b]), index(tg[a]), index(tg[b]), float(step[i] * 1e3),
                                 L * 1e3, "mm", None,
                                 f"the ankle jumps {step[i] * 1e3:.1f} mm between given samples "
-                                f"at {_fmt_t(tg[i + 1])}; at most {L * 1e3:g} mm is allowed"))
+                                f"at {_fmt_t(tg[i + 1])}; at most {L * 1e3:g} mm is allowed",
+                                "sample_jump", {"by_m": float(step[i]), "limit_m": L,
+                                                "t_s": float(tg[i + 1])}))
         worst = float(step.max() * 1e3)
         bad["continuity"] = mask_of(vc)
         violations += vc
@@ -1077,7 +1091,8 @@ def _describe(name, itm, s, e, tw, w, unit, conv, lim, leg, src, violation) -> V
         if not math.isfinite(w):
             x, y = src.evaluate(np.array([tw]))[0][0] * 1e3
             return violation(name, itm, s, e, tw, math.inf, 0.0, unit,
-                             f"the point ({x:.1f}, {y:.1f}) mm at {t_txt} is beyond the leg's reach")
+                             f"the point ({x:.1f}, {y:.1f}) mm at {t_txt} is beyond the leg's reach",
+                             "unreachable", {"x_m": x * 1e-3, "y_m": y * 1e-3, "t_s": tw})
         h0, h1 = leg.hip_range_rad
         k0, k1 = leg.knee_range_rad
         m = lim.margin_rad
@@ -1092,30 +1107,39 @@ def _describe(name, itm, s, e, tw, w, unit, conv, lim, leg, src, violation) -> V
             extra += f" with a {math.degrees(m):g} deg margin"
         return violation(name, itm, s, e, tw, conv(w), 0.0, unit,
                          f"{itm.joint} reaches {math.degrees(q):.1f} deg at {t_txt}; this patient's "
-                         f"{'maximum' if above else 'minimum'} is {math.degrees(edge):g} deg{extra}")
+                         f"{'maximum' if above else 'minimum'} is {math.degrees(edge):g} deg{extra}",
+                         "above_max" if above else "below_min",
+                         {"joint": itm.joint, "angle_rad": q, "bound_rad": edge, "by_rad": w,
+                          "margin_rad": m, "t_s": tw})
     if name == "actuator_stroke":
         label, lo, hi = itm.label.split("|")
         lo, hi = float(lo), float(hi)
         return violation(name, itm, s, e, tw, conv(w), 0.0, unit,
                          f"{label} leaves its range by {w * 1e3:.1f} mm at {t_txt}; allowed "
-                         f"{lo * 1e3:.1f}..{hi * 1e3:.1f} mm")
+                         f"{lo * 1e3:.1f}..{hi * 1e3:.1f} mm", "stroke_outside",
+                         {"joint": itm.joint, "by_m": w, "min_m": lo, "max_m": hi, "t_s": tw})
     if name == "singularity":
         return violation(name, itm, s, e, tw, conv(-w), conv(-itm.limit), unit,
                          f"the knee comes within {conv(-w):.1f} deg of full extension at {t_txt} "
-                         "(near-singular: speeds there need care)")
+                         "(near-singular: speeds there need care)", "near_straight",
+                         {"joint": "knee", "within_rad": -w, "warn_rad": -itm.limit, "t_s": tw})
     L = conv(itm.limit)
     if not math.isfinite(w):
         what = name.removeprefix("joint_").removeprefix("actuator_")
         return violation(name, itm, s, e, tw, None, L, unit,
                          f"{itm.joint} {what} cannot be checked at {t_txt}: the leg cannot reach "
-                         "the point there (see the workspace check)")
+                         "the point there (see the workspace check)", "not_checkable",
+                         {"check": name, "joint": itm.joint, "t_s": tw})
     if name == "actuator_speed":
         return violation(name, itm, s, e, tw, conv(w), L, unit,
                          f"{itm.joint} screw runs at {conv(w):.1f} mm/s at {t_txt}; the limit is "
-                         f"{L:g} mm/s")
+                         f"{L:g} mm/s", "screw_speed_over",
+                         {"joint": itm.joint, "worst_m_s": w, "limit_m_s": itm.limit, "t_s": tw})
+    si = _SI_UNIT[name]
     return violation(name, itm, s, e, tw, conv(w), L, unit,
                      f"{itm.joint} {_VERB[name]} {conv(w):.1f} {unit} at {t_txt}; the limit is "
-                     f"{L:g} {unit}")
+                     f"{L:g} {unit}", _OVER[name],
+                     {"joint": itm.joint, f"worst_{si}": w, f"limit_{si}": itm.limit, "t_s": tw})
 
 
 def _summarise(name, entries, vs, unit, conv, lim, segs) -> Check:

@@ -12,6 +12,7 @@ from robot.validation import Report, make_limits, validate_motion
 from ..api_errors import Refused
 from ..deps import heavy_work, to_leg
 from ..responses import FastJSON
+from ..rest_params import rest_params
 from ..schemas import LimitsIn, ValidateRequest, ValidationOut
 
 router = APIRouter(prefix="/api", tags=["validation"])
@@ -29,6 +30,14 @@ def limits_of(leg: Leg, limits: LimitsIn | None):
     return make_limits(leg.device, limits.model_dump(exclude_none=True) if limits else None)
 
 
+def violation_codes(d: dict, v) -> dict:
+    """A violation's REST dict with its ``code`` and ``params`` (REST units); a violation
+    robot gave no code has ``code`` ``""`` and the page shows its ``message``."""
+    d["code"] = getattr(v, "code", "") or ""
+    d["params"] = rest_params(getattr(v, "params", None) or {})
+    return d
+
+
 def report_payload(rep: Report, duration_s: float, *, include_samples: bool = True) -> dict:
     checks = []
     for c in rep.checks:
@@ -41,7 +50,7 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
         d["value"] = _r(v.value)
         if "limit" in d:
             d["limit"] = _r(d["limit"])
-        violations.append(d)
+        violations.append(violation_codes(d, v))
     samples = None
     if include_samples:
         deg = np.degrees

@@ -43,8 +43,23 @@ def workspace_payload(ws: Workspace) -> dict:
             "hip_capped_by_posture": leg.hip_capped,
         },
         "notes": [note] if note else [],
+        "note_items": note_items(leg, note),
         "posture": posture_payload(leg),
     }
+
+
+def note_items(leg, note: str | None) -> list[dict]:
+    """The workspace's notes as ``{code, params, message}`` (the same order as ``notes``):
+    a page says them in its language from ``note.<code>``."""
+    if not note:
+        return []
+    deg = math.degrees
+    return [{"code": "posture_cap_assumed" if leg.posture_assumed else "posture_cap",
+             "params": {"posture": leg.posture, "backrest_deg": deg(leg.backrest_rad),
+                        "safety_angle_deg": deg(leg.safety_angle_rad),
+                        "cap_deg": deg(leg.hip_cap_rad), "entered_deg": deg(leg.hip_max_rad),
+                        "assumed": leg.posture_assumed},
+             "message": note}]
 
 
 def posture_payload(leg) -> dict:
