@@ -5,6 +5,7 @@
 "use strict";
 import { api, control, describeRun, iconButton, installRunBar, isActive, isMoving, live, openViewer,
   showServerWarnings } from "/static/common.js";
+import { plainError } from "/static/messages.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -86,8 +87,8 @@ function placeErrors(err) {
     else if (f === "k_min") target = ["err-k_min", "k_min"];
     else if (f === "max_speed_dps" || f === "max_accel_dps2") target = [`err-${f}`, f];
     else if (f.startsWith("trajectory") || f === "sample_hz") target = ["err-traj", null];
-    if (target && $(target[0])) { $(target[0]).textContent = x.msg; if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
-    else rest.push(x.msg);
+    if (target && $(target[0])) { $(target[0]).textContent = plainError(x); if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
+    else rest.push(plainError(x));
   } else rest.push(err.message || String(err));
   if (rest.length) $("err-traj").textContent = rest.join("; ");
 }

@@ -2,7 +2,7 @@
 "use strict";
 import { api, control, describeRun, iconButton, installRunBar, isActive, live, openViewer,
   showServerWarnings } from "/static/common.js";
-import { labelOf, plainError, unitOf } from "/static/messages.js";
+import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/messages.js";
 import { fmt, has, lang, t } from "/static/i18n.js";
 const tr = t; // where `t` names a time or a text element
 
@@ -251,7 +251,8 @@ async function refresh() {
     S.draw.live = null; // the inside test of the drawing belongs to the leg it was made on
     $("ws").classList.remove("stale");
     const pz = ws.posture;
-    $("posture-note").textContent = ws.notes.length ? ws.notes.join(" ") : pz
+    const notes = ws.note_items ? ws.note_items.map(noteText) : ws.notes;
+    $("posture-note").textContent = notes.length ? notes.join(" ") : pz
       ? t("console.posture", { posture: t(`posture.${pz.posture}`), backrest: fmt(pz.backrest_deg), safety: fmt(pz.safety_angle_deg), cap: fmt(pz.hip_cap_deg) }) +
         (pz.assumed ? t("console.posture.assumed") : "") : "";
     $("posture-note").title = pz && pz.assumed ? t("console.posture.tech") : "";
@@ -808,7 +809,7 @@ function worstViolation(c, v) {
 function failLine(c, v) {
   const w = worstViolation(c, v);
   if (!w) return c.summary;
-  if (w.value === null || !isFinite(w.value) || !(w.limit > 0) || !QUANTITY[c.name]) return cap(w.message);
+  if (w.value === null || !isFinite(w.value) || !(w.limit > 0) || !QUANTITY[c.name]) return cap(violationText(w));
   const d = c.unit === "deg/s^2" ? 0 : 1, unit = c.unit.replace("^2", "²");
   const over = w.value - w.limit;
   return t("console.fail_line", { joint: cap(jointWord(w.joint)), quantity: QUANTITY[c.name], value: fmt(w.value, d), unit,
@@ -1105,9 +1106,9 @@ async function play() {
     if (S.patientId && window.RehabPatients) window.RehabPatients.showSessions().catch(() => {});
   } catch (e) {
     const d = e.data && e.data.detail;
-    const msgs = d && d.violations ? d.violations.slice(0, 3).map((v) => v.message) : [e.message];
-    const why = d && d.message ? d.message.replace(/^not played:\s*/i, "") + ". " : "";
-    $("play-msg").textContent = tr("console.play.not_played", { why: `${why}${d && d.violations ? msgs.join("; ") : ""}` });
+    const lines = d && d.violations ? d.violations.slice(0, 3).map(violationText).join("; ") : "";
+    const why = e.data ? plainErrors(e.data).join(" ") + (lines ? " " : "") : e.message;
+    $("play-msg").textContent = tr("console.play.not_played", { why: `${why}${lines}` });
   }
 }
 function flash(id, text) {

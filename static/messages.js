@@ -7,7 +7,7 @@
 
 // the label of each field the pages send (the last part of its path): the catalogue's
 // "field.<name>" (static/i18n/*.json)
-import { has, t } from "/static/i18n.js";
+import { fmt, has, t } from "/static/i18n.js";
 export const FIELD_NAMES = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg", "knee_max_deg",
   "ankle_min_deg", "ankle_max_deg", "body_mass_kg", "period_s", "duration_s", "cycles", "speed", "t_s",
   "radius_mm", "center_mm", "start_mm", "end_mm", "waypoints_mm", "sample_hz", "margin_deg",
@@ -33,55 +33,80 @@ export function labelOf(field) {
 }
 const num = (x) => String(Number(x));
 
-// one refusal ({field, value, allowed, msg, type}) -> one sentence
+// one error item ({field, value, allowed, reason, params, msg}) -> one sentence, from the
+// catalogue's err.<reason> and the item's params (app/api_errors.py lists the reasons).
+// The server's English msg is shown only for a reason this page does not know.
 export function plainError(item) {
   if (!item || typeof item !== "object") return String(item || t("common.refused"));
-  const field = item.field || (Array.isArray(item.loc) ? item.loc.slice(1).filter((x) => typeof x === "string").join(".") : "");
-  const f = last(field), label = labelOf(field), unit = unitOf(f);
-  const allowed = String(item.allowed || "");
-  const u = (s) => (s ? " " + s : "");
+  const field = item.field || "";
+  const f = last(field), label = labelOf(field);
+  const p = item.params || {};
+  const unitText = p.unit !== undefined && p.unit !== "" ? p.unit : unitOf(f);
+  const unit = unitText ? " " + unitText : "";
   const got = item.value !== undefined && item.value !== null && typeof item.value !== "object"
-    ? (typeof item.value === "number" ? t("msg.got_number", { value: item.value, unit: u(unit) })
+    ? (typeof item.value === "number" ? t("msg.got_number", { value: item.value, unit })
       : t("msg.got_text", { value: item.value })) : "";
-  let m;
-  // "0 < hip_max_speed_dps <= 60 deg/s (device 'x')": a patient limit past the device's
-  if ((m = allowed.match(/<\s*\w+\s*<=\s*(-?[\d.eE+]+)\s*([^\s(]*)\s*\(device '([^']+)'\)/)))
-    return t("msg.device_limit", { label, hi: num(m[1]), unit: u(m[2] || unit), device: m[3], got });
-  // "300..450 mm (device 'x' shank range)"
-  if ((m = allowed.match(/(-?[\d.eE+]+)\s*\.\.\s*(-?[\d.eE+]+)\s*([^\s(;]*)/)))
-    return t("msg.between", { label, lo: num(m[1]), hi: num(m[2]), unit: u(m[3] || unit), got });
-  // "below hip_max_deg = 10 deg"
-  if ((m = allowed.match(/^(below|above)\s+(\w+)\s*=\s*(-?[\d.eE+]+)\s*(\S*)/)))
-    return t(`msg.${m[1]}`, { label, other: labelOf(m[2]), value: num(m[3]), unit: u(m[4] || unit), got });
-  // pydantic's bounds: "a finite number and >= 0.1 and <= 3600"
-  const lo = allowed.match(/(>=?)\s*(-?[\d.eE+]+)/), hi = allowed.match(/(<=?)\s*(-?[\d.eE+]+)/);
-  if (lo && hi) {
-    if (lo[1] === ">") return t("msg.more_than_at_most", { label, lo: num(lo[2]), hi: num(hi[2]), unit: u(unit), got });
-    return t("msg.between", { label, lo: num(lo[2]), hi: num(hi[2]), unit: u(unit), got });
+  const reason = item.reason || "";
+  const words = { label, got, unit };
+  if (reason === "out_of_range") {
+    const lo = p.min, hi = p.max;
+    const has = (x) => x !== undefined && x !== null;
+    const variant = has(lo) && has(hi) ? (p.min_exclusive ? "gt_le" : "between")
+      : has(lo) ? (p.min_exclusive ? "gt" : "ge") : has(hi) ? (p.max_exclusive ? "lt" : "le") : "";
+    if (!variant) return t("err.invalid", words);
+    return t(variant === "between" ? "err.out_of_range" : `err.out_of_range.${variant}`,
+      { ...words, lo: has(lo) ? num(lo) : "", hi: has(hi) ? num(hi) : "" });
   }
-  if (lo) return t(lo[1] === ">" ? "msg.more_than" : "msg.at_least", { label, value: num(lo[2]), unit: u(unit), got });
-  if (hi) return t(hi[1] === "<" ? "msg.less_than" : "msg.at_most", { label, value: num(hi[2]), unit: u(unit), got });
-  if (/pattern/i.test(String(item.type || "") + allowed)) {
-    const len = allowed.match(/at most (\d+) characters/);
-    return t("msg.pattern", { label, rule: t(PATTERN_WORDS[f] || "msg.pattern.other"),
-      length: len ? t("msg.pattern.length", { n: len[1] }) : "", got });
-  }
-  if (/missing/.test(String(item.type || ""))) return t("msg.required", { label });
-  if (/finite|number|float|int/.test(String(item.type || "")) || /Input should be a valid (number|integer)/.test(item.msg || ""))
-    return t("msg.not_number", { label, got });
-  // a refusal written by the console itself ("leg.x = 5 mm is ...; allowed: ..."): its words,
-  // without the field path and the validator's phrasing (in English: the server's words)
-  let text = String(item.msg || t("common.refused")).replace(/^[\w.[\]]+\s*(=\s*\S+(\s\S+)?)?:?\s*/, "");
-  if (/^(Input|String|Value) should/.test(text) || !text)
-    return t("msg.not_valid", { label, allowed: allowed ? t("msg.allowed", { allowed }) : "", got });
-  text = text.replace(/;\s*allowed:.*$/, "");
-  return t("msg.server_words", { label, text: text.replace(/\.$/, "") });
+  if (reason === "device_limit") return t("err.device_limit", { ...words, hi: num(p.max), device: p.device });
+  if (reason === "must_be_below" || reason === "must_be_above")
+    return t(`err.${reason}`, { ...words, other: labelOf(p.other), value: num(p.limit) });
+  if (reason === "pattern") return t("err.pattern", { ...words, rule: t(PATTERN_WORDS[f] || "msg.pattern.other"),
+    length: p.max_length ? t("msg.pattern.length", { n: p.max_length }) : "" });
+  if (reason === "not_one_of") return t("err.not_one_of", { ...words, choices: (p.choices || []).join(t("common.comma")) });
+  if (reason === "too_long" || reason === "too_short" || reason === "too_many_items" || reason === "too_few_items")
+    return t(`err.${reason}`, { ...words, n: p.max_length ?? p.min_length });
+  if (reason === "not_found") return t("err.not_found", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label, id: p.id ?? "" });
+  if (reason === "too_large") return t("err.too_large", { ...words, n: p.max_bytes });
+  if (reason === "failed_checks") return t("err.failed_checks", { ...words, checks: checkList(p.failed) });
+  if (reason === "state") return t("err.state", { ...words, state: has(`runbar.state.${p.state}`) ? t(`runbar.state.${p.state}`) : (p.state || "") });
+  if (reason && has(`err.${reason}`)) return t(`err.${reason}`, { ...words, ...p });
+  return t("msg.server_words", { label, text: String(item.msg || t("common.refused")).replace(/\.$/, "") });
+}
+// the failed checks' plain names ("Joint speed, Range of motion")
+function checkList(names) {
+  return (names || []).map((n) => (has(`check.${n}`) ? t(`check.${n}`) : n)).join(t("common.comma"));
 }
 
-// every sentence of a refusal's `detail`
+// every sentence of an error answer: its `errors` items (the error family), else its
+// `detail` (an older server)
 export function plainErrors(data) {
+  if (data && Array.isArray(data.errors) && data.errors.length) return data.errors.map(plainError);
   const d = data && data.detail;
   if (Array.isArray(d)) return d.map(plainError);
   if (d && typeof d === "object") return [d.message || plainError(d)];
   return [String(d || t("common.refused"))];
+}
+
+// a violation ({check, code, params, message, ...}) as one sentence in the page's language,
+// from the catalogue's violation.<code>; the English message only for a code not known here
+export function violationText(v) {
+  if (!v) return "";
+  const p = v.params || {};
+  const key = `violation.${v.code}`;
+  if (!v.code || !has(key)) return v.message || "";
+  const joint = p.joint && has(`joint.${p.joint}`) ? t(`joint.${p.joint}`) : (p.joint || "");
+  const vals = {};
+  for (const [k, x] of Object.entries(p)) vals[k] = typeof x === "number" ? fmt(x, /_s$/.test(k) && !/_mm_s$/.test(k) ? 2 : 1) : x;
+  return t(key, { ...vals, joint, check: p.check && has(`check.${p.check}`) ? t(`check.${p.check}`) : (p.check || "") });
+}
+
+// a workspace note ({code, params, message}) in the page's language (note.<code>)
+export function noteText(n) {
+  if (!n) return "";
+  const key = `note.${n.code}`;
+  if (!n.code || !has(key)) return n.message || "";
+  const p = n.params || {};
+  const vals = {};
+  for (const [k, x] of Object.entries(p)) vals[k] = typeof x === "number" ? fmt(x, 0) : x;
+  return t(key, { ...vals, posture: has(`posture.${p.posture}`) ? t(`posture.${p.posture}`) : p.posture });
 }

@@ -2,6 +2,7 @@
 // plan, see the plans (stale ones marked) and the session history; export and import.
 import { ask, download, iconButton } from "/static/common.js";
 import { applyI18n, fmt, fmtDate, fmtDateTime, t } from "/static/i18n.js";
+import { violationText } from "/static/messages.js";
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -182,7 +183,7 @@ async function showPlans() {
     const failed = (v.checks || []).filter((c) => !c.ok && c.severity !== "warning").map((c) => t(`check.${c.name}`));
     const first = (v.violations || []).find((x) => x.check !== "singularity");
     const why = !p.valid && !p.stale && failed.length
-      ? `<br><span class="detail bad-text">${esc(t("records.plan.fails", { checks: failed.join(t("common.comma")) }))}${first ? ": " + esc(first.message) : ""}</span>` : "";
+      ? `<br><span class="detail bad-text">${esc(t("records.plan.fails", { checks: failed.join(t("common.comma")) }))}${first ? ": " + esc(violationText(first)) : ""}</span>` : "";
     li.innerHTML = `<span class="icon" aria-hidden="true">${icon}</span><span><b>${esc(p.name)}</b> — ${word}${why}<br>
       <span class="detail plan-params">${esc(planParams(p.trajectory))}</span><br>
       <span class="detail">${esc(t("records.plan.detail", { kind: t(`kind.${p.trajectory.kind}`), when: when(p.created_at) }))}</span><br></span>`;
@@ -192,7 +193,7 @@ async function showPlans() {
     mk(t("records.revalidate"), async () => { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}/revalidate`, {}); await showPlans(); });
     mk("Play", async () => {
       try { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}/play`, {}); ctx.status(t("records.playing", { name: p.name }), "ok"); await showSessions(); }
-      catch (e) { ctx.status(t("console.play.not_played", { why: e.message.replace(/^not played:\s*/i, "") }), "bad"); }
+      catch (e) { ctx.status(t("console.play.not_played", { why: e.message }), "bad"); }
     }, p.stale || !p.valid);
     iconButton(span.querySelectorAll("button")[2], "play", t("console.play"));
     mk(t("records.delete"), async () => {
