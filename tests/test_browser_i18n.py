@@ -182,3 +182,52 @@ def test_axe_core_finds_no_serious_or_critical_violation_in_chinese(open_zh, nam
            if v["impact"] in ("serious", "critical")]
     assert len(result["passes"]) > 10
     assert bad == [], bad
+
+
+def test_a_server_refusal_a_failed_workspace_check_and_a_posture_note_show_no_english_word(open_zh, artifacts):
+    # issue 12 item 6 / issue 14 items 5 and 8: what the server says (a 422, the violation
+    # lines, the workspace notes) is said from the catalogue by its code, not in English
+    from .test_browser_draw import choose_tool, click_mm
+
+    pg = open_zh("console")
+    # a 422 from the server: a radius out of range, as the page's own api() turns it into words
+    said = pg.evaluate("""async () => { const { api } = await import('/static/common.js');
+      const leg = window.__rc.state.leg;
+      try { await api('/api/validate', { leg, trajectory: { kind: 'circle', center_mm: [300, -400],
+            radius_mm: 5000, period_s: 5 } }); return null; }
+      catch (e) { const p = document.createElement('p'); p.id = 'probe'; p.textContent = e.message;
+                  document.querySelector('main').prepend(p); return [e.status, e.message]; } }""")
+    assert said is not None and said[0] == 422
+    assert said[1] == "半径必须大于 0 且不超过 2000 mm（您输入的是 5000 mm）。"
+    assert english_words(pg) == []
+    pg.evaluate("document.getElementById('probe').remove()")
+
+    # a drawn line that leaves the workspace: banner, checklist and first failure line
+    c = pg.evaluate("window.__rc.state.circles.largest.center_mm")
+    choose_tool(pg, "line")
+    click_mm(pg, c)
+    pg.wait_for_timeout(400)
+    click_mm(pg, (40.0, 0.0))  # nearer the hip than |thigh - shank|: no leg reaches it
+    pg.click("#validate")
+    pg.wait_for_selector("#checklist li.bad[data-check='workspace']", timeout=T)
+    v = pg.evaluate("window.__rc.state.validation")
+    ws = [x for x in v["violations"] if x["check"] == "workspace"]
+    assert ws and all(x["code"] in ("unreachable", "above_max", "below_min") for x in ws), ws
+    line = pg.inner_text("#checklist li.bad[data-check='workspace'] .detail")
+    assert line and "reach" not in line and "t = " in line, line
+    assert "不安全" in pg.inner_text("#verdict") and line in pg.inner_text("#verdict")
+    assert english_words(pg) == []
+    pg.screenshot(path=str(artifacts / "i18n-zh-workspace-failure.png"))
+
+    # a posture that caps hip flexion: the note under the leg
+    pg.select_option("#device", "llr-ro-2018")
+    pg.wait_for_function("window.__rc.state.device && window.__rc.state.device.id === 'llr-ro-2018'", timeout=T)
+    for f, x in (("thigh_mm", 420), ("shank_mm", 330), ("hip_min_deg", 0), ("hip_max_deg", 80),
+                 ("knee_min_deg", -110), ("knee_max_deg", -10)):
+        pg.fill(f"#{f}", str(x))
+    pg.select_option("#posture", "sitting")
+    pg.wait_for_function("document.getElementById('posture-note').classList.contains('warn')", timeout=T)
+    note = pg.inner_text("#posture-note")
+    assert "70°" in note and "80" in note and "髋关节" in note, note
+    assert english_words(pg) == []
+    pg.screenshot(path=str(artifacts / "i18n-zh-posture-note.png"))
