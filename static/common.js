@@ -1,6 +1,6 @@
 // Rehab Console: what every page shares: REST calls, the access token, the 3D viewers.
 "use strict";
-import { plainErrors } from "/static/messages.js";
+import { plainError, plainErrors } from "/static/messages.js";
 import { fmt, lang, t } from "/static/i18n.js";
 import { installAccount } from "/static/account.js";
 
@@ -333,7 +333,7 @@ export function installRunBar() {
   document.addEventListener("keydown", onEscape, true);
   let queued = false;
   live.on((msg) => {
-    if (msg.type === "event" && msg.event === "refused") { renderBar(); say(msg.source, t("runbar.refused", { message: msg.message })); return; }
+    if (msg.type === "event" && msg.event === "refused") { renderBar(); say(msg.source, t("runbar.refused", { message: msg.error ? plainError(msg.error) : msg.message })); return; }
     if (msg.type === "event") { renderBar(); return; } // transitions at once
     if (!queued) { queued = true; requestAnimationFrame(() => { queued = false; renderBar(); }); }
   });

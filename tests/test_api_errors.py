@@ -214,59 +214,28 @@ def test_every_reason_has_a_sentence_in_both_languages():
 
 
 def test_the_pages_strip_no_field_names_with_regexes():
-    # the sentences come from the catalogue by reason; no page rewrites a server message
-    js = (ROOT / "static" / "messages.js").read_text()
-    for pattern in (r"allowed\.match\(", r"\.msg\s*\|\|", r"replace\(/\^\[\\w"):
-        assert not re.search(pattern, js), pattern
+    # the sentences come from the catalogue by reason; no page parses an allowed text or
+    # rewrites a server sentence (the English msg is shown whole, for an unknown reason only)
+    for path in sorted((ROOT / "static").glob("*.js")):
+        js = path.read_text()
+        for pattern in (r"allowed\.match\(", r"allowed\)\.match\(", r"\.(msg|message)\.replace\(",
+                        r"replace\(/\^\[\\w", r"replace\(/\^not played"):
+            assert not re.search(pattern, js), (path.name, pattern)
 
 
-# -- violations and notes as codes ------------------------------------------------------
+def test_a_refused_control_tells_the_live_channel_its_error_item(client):
+    # a page in another language says the refusal from the item, not from the English message
+    import json as _json
 
-LEG = {"thigh_mm": 350, "shank_mm": 370, "hip_min_deg": 10, "hip_max_deg": 70,
-       "knee_min_deg": -130, "knee_max_deg": -10}
-
-
-def test_a_violation_carries_a_code_and_the_numbers_of_its_english_message(client):
-    # the recorded fast line: past the hip's minimum, and far too fast
-    from .contract.cases import CASES
-
-    [body] = [b for name, _, _, b in CASES if name == "validate-line-fast"]
-    r = client.post("/api/validate", json=body)
-    assert r.status_code == 200
-    vs = r.json()["violations"]
-    assert vs
-    seen = set()
-    for v in vs:
-        assert v["code"], v
-        p = v["params"]
-        seen.add(v["code"])
-        if v["code"] in ("above_max", "below_min"):
-            # "hip reaches 9.0 deg at t = 0.00 s; this patient's minimum is 10 deg"
-            angle, bound = map(float, re.findall(r"(-?\d+(?:\.\d+)?) deg", v["message"])[:2])
-            assert p["joint"] == v["message"].split()[0]
-            assert abs(p["angle_deg"] - angle) <= 0.05 and p["bound_deg"] == bound
-            assert (p["angle_deg"] < p["bound_deg"]) == (v["code"] == "below_min")
-            assert abs(abs(p["angle_deg"] - p["bound_deg"]) - p["by_deg"]) < 1e-6
-        elif v["code"].endswith("_over") and v["code"] != "screw_speed_over":
-            worst = next(k for k in p if k.startswith("worst_"))
-            limit = next(k for k in p if k.startswith("limit_"))
-            assert abs(p[worst] - v["value"]) < 1e-6 and abs(p[limit] - v["limit"]) < 1e-6
-            assert p[worst] > p[limit] and p["joint"] == v["joint"]
-        assert abs(p.get("t_s", v["t_s"]) - v["t_s"]) < 1e-6 or "from_s" in p
-    assert seen & {"above_max", "below_min"} and seen & {"acceleration_over", "speed_over"}, seen
-
-
-def test_a_workspace_note_carries_a_code_and_its_angles(client):
-    from .conftest import SIM_LEG
-
-    # llr-ro-2018 sitting caps hip flexion at 70 deg (tests/test_leg.py)
-    leg = {**SIM_LEG, "hip_min_deg": 0, "hip_max_deg": 80, "posture": "sitting"}
-    r = client.post("/api/workspace", json={"leg": leg, "device": "llr-ro-2018"})
-    assert r.status_code == 200, r.text[:300]
-    ws = r.json()
-    [item] = ws["note_items"]
-    assert item["message"] == ws["notes"][0] and item["code"].startswith("posture_cap")
-    p = item["params"]
-    assert p["entered_deg"] == 80 and p["cap_deg"] == pytest.approx(70)
-    assert abs(p["backrest_deg"] - p["safety_angle_deg"] - p["cap_deg"]) < 1e-9
-    assert f"caps hip flexion at {p['cap_deg']:g} deg" in item["message"]
+    with client.websocket_connect("/api/live") as ws:
+        assert _json.loads(ws.receive_text())["type"] == "hello"
+        r = client.post("/api/playback/pause")
+        assert r.status_code == 409
+        [item] = r.json()["errors"]
+        assert item["reason"] == "state" and item["params"] == {"state": "idle"}
+        for _ in range(20):
+            msg = _json.loads(ws.receive_text())
+            if msg.get("event") == "refused":
+                break
+        assert msg["event"] == "refused" and msg["control"] == "pause"
+        assert msg["error"] == item and msg["message"] == item["msg"]

@@ -387,11 +387,12 @@ def _control(action: str, doc: str):
         try:
             st = _runs(request).control(action)
         except RunStartError as e:
-            live_hub(request.app).event("run", "refused", control=action, message=e.reason,
-                                        state=_runs(request).snapshot())
-            raise Refused(e.reason, field="run", reason="state",
+            err = Refused(e.reason, field="run", reason="state",
                           params={k: v for k, v in e.detail.items() if k == "state"},
-                          refusal={"message": e.reason, **e.detail}) from None
+                          refusal={"message": e.reason, **e.detail})
+            live_hub(request.app).event("run", "refused", control=action, message=e.reason,
+                                        error=err.items[0], state=_runs(request).snapshot())
+            raise err from None
         _audit_run(request, f"run.{action}", st)
         return FastJSON(st)
 

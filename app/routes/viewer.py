@@ -477,7 +477,7 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
         hub = getattr(request.app.state, "live", None)
         if hub is not None:
             viewer = getattr(request.app.state, scene_attr, None) is not None
-            hub.event(source, "refused", control=control, message=message,
+            hub.event(source, "refused", control=control, message=message, error=err.items[0],
                       state=format_state(player_of(request).state(), source, viewer))
         raise err
 
