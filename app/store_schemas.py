@@ -331,16 +331,20 @@ class PatientImportOut(PatientOut):
 
 # -- errors ------------------------------------------------------------------------------
 
-class NotFoundOut(Out):
-    detail: str
-
-
 class ErrorItemOut(Out):
     field: str
     value: Any = None
     allowed: str | None = None
+    reason: str | None = Field(None, description="a machine code (app.api_errors.REASONS)")
+    params: dict[str, Any] | None = Field(None, description="the reason's numbers and names")
     msg: str
+
+
+class NotFoundOut(Out):
+    detail: str
+    errors: list[ErrorItemOut] | None = Field(None, description="the error family's items")
 
 
 class ConflictOut(Out):
     detail: list[ErrorItemOut]
+    errors: list[ErrorItemOut] | None = Field(None, description="the error family's items")
