@@ -9,13 +9,15 @@ from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
 from ..schemas import PlaybackRequest
+from ..store_schemas import NotFoundOut
 from .validation import limits_of, refusal, run_validation
 from .viewer import redact, refusal_409, start_playback
 
 router = APIRouter(prefix="/api", tags=["playback"])
 
 
-@router.post("/playback", responses=PLAYBACK_REFUSED)
+@router.post("/playback", responses=PLAYBACK_REFUSED | {
+    404: {"model": NotFoundOut, "description": "plan_id names no plan of patient_id"}})
 def create_playback(req: PlaybackRequest, request: Request):
     """Validate at the playback speed, then play in the 3D view.  An invalid trajectory
     never plays: the answer is 409 with the failed checks and the violations (422 for
