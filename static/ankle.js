@@ -6,7 +6,7 @@
 import { api, control, describeRun, iconButton, installRunBar, isActive, isMoving, live, openViewer,
   showServerWarnings } from "/static/common.js";
 import { fmt as fmtN, lang, t } from "/static/i18n.js";
-import { plainError } from "/static/messages.js";
+import { plainError, plainErrors } from "/static/messages.js";
 
 const tr = t; // t is also the name of a time here and there
 
@@ -92,7 +92,7 @@ function placeErrors(err) {
     else if (f.startsWith("trajectory") || f === "sample_hz") target = ["err-traj", null];
     if (target && $(target[0])) { $(target[0]).textContent = plainError(x); if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
     else rest.push(plainError(x));
-  } else rest.push(err && err.data && err.data.detail ? plainError(err.data.detail) : (err.message || String(err)));
+  } else rest.push(err && err.data && (err.data.errors || err.data.detail) ? plainErrors(err.data).join("; ") : (err.message || String(err)));
   if (rest.length) $("err-traj").textContent = rest.join("; ");
 }
 

@@ -31,6 +31,7 @@ from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
 from robot.plans.trajectory import from_request, time_scaled
 
+from ..api_errors import NotFound, Refused
 from ..audit import audit_event
 from ..deps import heavy_work, to_leg
 from ..errors import PLAYBACK_REFUSED
@@ -151,8 +152,14 @@ def _runs(request: Request) -> RunManager:
     return request.app.state.runs
 
 
-def _refused(reason: str, status: int = 409, **detail) -> FastJSON:
-    return FastJSON({"detail": {"message": f"not run: {reason}", **detail}}, status_code=status)
+def _refused(reason: str, status: int = 409, **detail) -> Refused:
+    """A run that does not start (raise it): ``detail`` ``{message, ...}``."""
+    msg = f"not run: {reason}"
+    code = "stale" if detail.get("stale") else "failed_checks" if "failed" in detail else \
+        "state" if "state" in detail else "conflict"
+    params = {k: detail[k] for k in ("state", "run_id", "failed") if k in detail}
+    return Refused(msg, field="run", reason=code, params=params, status=status,
+                   refusal={"message": msg, **detail})
 
 
 # -- demonstrations ------------------------------------------------------------------------
@@ -272,9 +279,10 @@ def demo_figures(demo_id: str):
     the published 8 s (eq. 49-50 at constant speed, 100 samples a second), with their
     ranges and Table 2's limits.  404 for any other id."""
     if demo_id != "seed000-cycling":
-        return FastJSON({"detail": [{"field": "demo_id", "value": demo_id[:64],
-                                     "message": "figures exist for seed000-cycling only"}]},
-                        status_code=404)
+        raise NotFound("figures exist for seed000-cycling only", field="demo_id",
+                       value=demo_id[:64], allowed="seed000-cycling",
+                       params={"what": "demo figures", "id": demo_id[:64]}, shape="items",
+                       message="figures exist for seed000-cycling only")
     return FastJSON(_figures_payload())
 
 
@@ -292,11 +300,10 @@ def device_links(device_id: str):
     try:
         dev = get_device(device_id)
     except UnknownDeviceError:
-        return FastJSON({"detail": [{"field": "device_id", "value": device_id,
-                                     "allowed": "one of " + ", ".join(d.id for d in list_devices()),
-                                     "msg": f"unknown device {device_id!r}",
-                                     "message": f"unknown device {device_id!r}"}]},
-                        status_code=404)
+        raise NotFound(f"unknown device {device_id!r}", field="device_id", value=device_id,
+                       allowed="one of " + ", ".join(d.id for d in list_devices()),
+                       params={"what": "device", "id": device_id}, shape="items",
+                       message=f"unknown device {device_id!r}") from None
     out = [{"kind": "sim", "label": "Simulated orthosis (in this console)", "settings": None}]
     if dev.raw.get("ros2") is not None:
         from robot.links.ros2.settings import device_ros2_settings
@@ -394,15 +401,15 @@ def create_run(req: RunIn, request: Request):
     try:
         leg, traj, limits, info, plan = _what(req, request)
     except RunStartError as e:
-        return _refused(e.reason, **e.detail)
+        raise _refused(e.reason, **e.detail) from None
     runs = _runs(request)
     if runs.active():  # before the validation's work: it would be refused anyway
         st = runs.snapshot()
-        return _refused("another run is on the device: stop it first", state=st["state"],
-                        run_id=st["id"])
+        raise _refused("another run is on the device: stop it first", state=st["state"],
+                       run_id=st["id"])
     jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_RUN_S, "speed")
     if refused is not None:
-        return refused
+        raise refused
     patient_id = plan.patient_id if plan is not None else req.patient_id
     store = getattr(request.app.state, "store", None)
     if patient_id is not None and store is not None:
@@ -423,7 +430,7 @@ def create_run(req: RunIn, request: Request):
                          limits=joint_limits(leg, lim), info=info, session=session,
                          players=players, guard=_guard(req), validation_limits=lim)
     except RunStartError as e:
-        return _refused(e.reason, **e.detail)
+        raise _refused(e.reason, **e.detail) from None
     st = run.snapshot()
     _audit_run(request, "run.start", st, {"name": name, "plan_id": session["plan_id"],
                                           "speed": req.speed, "link": link_spec.get("kind")})
@@ -459,9 +466,12 @@ def _control(action: str, doc: str):
         try:
             st = _runs(request).control(action)
         except RunStartError as e:
+            err = Refused(e.reason, field="run", reason="state",
+                          params={k: v for k, v in e.detail.items() if k == "state"},
+                          refusal={"message": e.reason, **e.detail})
             live_hub(request.app).event("run", "refused", control=action, message=e.reason,
-                                        state=_runs(request).snapshot())
-            return FastJSON({"detail": {"message": e.reason, **e.detail}}, status_code=409)
+                                        error=err.items[0], state=_runs(request).snapshot())
+            raise err from None
         _audit_run(request, f"run.{action}", st)
         return FastJSON(st)
 
@@ -494,10 +504,10 @@ def simulate(req: SimulateIn, request: Request):
     try:
         leg, traj, limits, info, _ = _what(req, request)
     except RunStartError as e:
-        return _refused(e.reason, **e.detail)
+        raise _refused(e.reason, **e.detail) from None
     jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_SIMULATE_S, "speed")
     if refused is not None:
-        return refused
+        raise refused
     params = SimParams()
     pm = req.patient_model
     if pm is not None:

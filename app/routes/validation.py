@@ -9,8 +9,10 @@ from robot.leg import Leg
 from robot.plans.trajectory import Trajectory, from_request, time_scaled
 from robot.validation import Report, make_limits, validate_motion
 
+from ..api_errors import Refused
 from ..deps import heavy_work, to_leg
 from ..responses import FastJSON
+from ..rest_params import rest_params
 from ..schemas import LimitsIn, ValidateRequest, ValidationOut
 
 router = APIRouter(prefix="/api", tags=["validation"])
@@ -28,6 +30,14 @@ def limits_of(leg: Leg, limits: LimitsIn | None):
     return make_limits(leg.device, limits.model_dump(exclude_none=True) if limits else None)
 
 
+def violation_codes(d: dict, v) -> dict:
+    """A violation's REST dict with its ``code`` and ``params`` (REST units); a violation
+    robot gave no code has ``code`` ``""`` and the page shows its ``message``."""
+    d["code"] = getattr(v, "code", "") or ""
+    d["params"] = rest_params(getattr(v, "params", None) or {})
+    return d
+
+
 def report_payload(rep: Report, duration_s: float, *, include_samples: bool = True) -> dict:
     checks = []
     for c in rep.checks:
@@ -40,7 +50,7 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
         d["value"] = _r(v.value)
         if "limit" in d:
             d["limit"] = _r(d["limit"])
-        violations.append(d)
+        violations.append(violation_codes(d, v))
     samples = None
     if include_samples:
         deg = np.degrees
@@ -93,14 +103,16 @@ def run_validation(req: ValidateRequest, speed: float = 1.0) -> tuple[Leg, Traje
     return leg, traj, validate_trajectory(leg, traj, lim, speed=speed, sample_hz=req.sample_hz)
 
 
-def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the trajectory") -> FastJSON:
-    """The 409 of a playback that does not pass: the failed checks and the violations."""
+def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the trajectory") -> Refused:
+    """The 409 of a playback that does not pass (raise it): the failed checks and the
+    violations."""
     payload = report_payload(rep, duration_s, include_samples=False)
     at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
-    return FastJSON({"detail": {
-        "message": f"not played: {what} fails {', '.join(rep.failed)}{at_speed}",
-        "failed": rep.failed, "checks": payload["checks"],
-        "violations": payload["violations"][:20]}}, status_code=409)
+    msg = f"not played: {what} fails {', '.join(rep.failed)}{at_speed}"
+    return Refused(msg, field="trajectory", reason="failed_checks",
+                   params={"failed": rep.failed, "speed": speed},
+                   refusal={"message": msg, "failed": rep.failed, "checks": payload["checks"],
+                            "violations": payload["violations"][:20]})
 
 
 @router.post("/validate", response_model=ValidationOut)
