@@ -20,7 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["joint_pass", "check_pass", "judge_pass", "piecewise_eval", "N_OUT", "OUT", "SLACK", "N_SLACK"]
+__all__ = ["joint_pass", "check_pass", "judge_pass", "piecewise_eval", "N_OUT", "OUT", "SLACK", "N_SLACK",
+           "CAP_ROW"]
 
 #: rows of the output array
 OUT = ("hip", "knee", "hd", "kd", "hdd", "kdd", "c1", "s1", "ck", "sk",
@@ -156,7 +157,12 @@ def joint_pass(p, v, a, l1, l2, mid, dyn, escm, out, reach):  # pragma: no cover
 
 #: rows of the per-cell slack array of :func:`check_pass`
 SLACK = ("cert", "q_hip", "q_knee", "qd", "qdd", "tau_hip", "tau_knee", "tau_ankle",
-         "hip_screw", "knee_screw", "knee_d2", "hip_screw_speed", "knee_screw_speed")
+         "hip_screw", "knee_screw", "knee_d2", "hip_screw_speed", "knee_screw_speed",
+         "cap_vh", "cap_vk", "cap_ah", "cap_ak", "cap_jh")
+#: the first row of the cell's a-priori caps (hip and knee speed, acceleration, and the
+#: joint-jerk norm bound Jc: :mod:`robot.continuous`), for checks built on top of this pass
+#: (:mod:`robot.ankle_profile`'s ankle); inf where the caps do not hold
+CAP_ROW = SLACK.index("cap_vh")
 N_SLACK = len(SLACK)
 
 
@@ -246,6 +252,11 @@ def check_pass(t, p, v, a, j3, l1, l2, mid, dyn, escm, mech, lim, out, reach,
         slack[5, i] = (dq1 + dq2 + dq3) * hh
         slack[6, i] = (dq2 + dq3) * hh
         slack[7, i] = dq3 * hh
+        slack[13, i] = vh
+        slack[14, i] = vk
+        slack[15, i] = ah
+        slack[16, i] = ak
+        slack[17, i] = jh
         if use_escm:
             dh = mech[1] * vh * vh + mech[0] * ah
             dk = mech[3] * vk * vk + mech[2] * ak
@@ -255,7 +266,7 @@ def check_pass(t, p, v, a, j3, l1, l2, mid, dyn, escm, mech, lim, out, reach,
             slack[11, i] = dh * hh
             slack[12, i] = dk * hh
         else:
-            for r in range(8, N_SLACK):
+            for r in range(8, 13):
                 slack[r, i] = 0.0
 
 

@@ -126,11 +126,16 @@ class Engine:
     """Runs the grid of one motion through the compiled pass and judges every item.
 
     ``evaluate(t) -> (p, v, a)``; ``kernel(t, p, v, a, j3) -> (rows, reach, slack)``.
+    ``out_names``/``slack_names``: the names of the kernel's rows (default
+    :data:`robot._fast.OUT` and :data:`robot._fast.SLACK`; a kernel may append rows).
     """
 
-    def __init__(self, evaluate, kernel, items: list[Item]):
+    def __init__(self, evaluate, kernel, items: list[Item], *, out_names=None, slack_names=None):
         from ._fast import OUT, SLACK
 
+        OUT = tuple(out_names) if out_names is not None else OUT
+        SLACK = tuple(slack_names) if slack_names is not None else SLACK
+        self._out = OUT
         self.evaluate = evaluate
         self.kernel = kernel
         self.items = items
@@ -172,7 +177,7 @@ class Engine:
             if n_bad:
                 tr.bad += int(n_bad)
                 bad = (flags[i] & 1).astype(bool)
-                g = it.value(dict(zip(_out_names(), out, strict=True)))
+                g = it.value(dict(zip(self._out, out, strict=True)))
                 g = np.where(reach, g, np.nan)
                 score = np.where(np.isnan(g), np.inf, g)
                 for s, e in _runs(bad)[:20]:
@@ -183,7 +188,7 @@ class Engine:
             if n_und:
                 over = (flags[i] & 2).astype(bool)
                 if depth >= REFINE_DEPTH:
-                    g = it.value(dict(zip(_out_names(), out, strict=True)))
+                    g = it.value(dict(zip(self._out, out, strict=True)))
                     sl = slack[self._spec[i, 3]]
                     for c in np.flatnonzero(over)[:20].tolist():
                         u = (max(g[c], g[c + 1]) if it.combine == "max"

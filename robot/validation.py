@@ -53,10 +53,14 @@ from .motion import JointMotion
 from .plans.trajectory import Samples
 
 __all__ = ["Limits", "Check", "Violation", "Report", "make_limits", "validate", "validate_motion",
-           "validate_samples", "CHECK_NAMES", "LIMIT_FIELDS", "warm_up"]
+           "validate_samples", "CHECK_NAMES", "ANKLE_CHECKS", "LIMIT_FIELDS", "warm_up"]
 
 CHECK_NAMES = ("workspace", "joint_speed", "joint_acceleration", "actuator_stroke",
                "actuator_speed", "joint_torque", "singularity", "continuity")
+#: the checks an ankle profile adds (:func:`validate_motion` with ``ankle``), listed after
+#: the workspace; absent without a profile (the answers are then unchanged)
+ANKLE_CHECKS = ("ankle_range", "ankle_speed", "ankle_acceleration")
+_ORDER = {name: i for i, name in enumerate(CHECK_NAMES[:1] + ANKLE_CHECKS + CHECK_NAMES[1:])}
 JOINTS = ("hip", "knee", "ankle")
 MAX_STRETCHES_PER_CHECK = 10
 _REL = 1e-9      # relative slack on a limit (round-off)
@@ -273,6 +277,9 @@ class Report:
     #: how the motion was checked (continuous time: points, spans, the bound); empty for
     #: a per-sample check of given samples
     checked: Mapping[str, Any] = field(default_factory=dict)
+    #: with an ankle profile: ``ankle_rad``, ``ankle_rate``, ``ankle_acc`` (N,) at ``t_s``
+    #: (and ``torque_nm`` then holds the torques of the moving ankle); else empty
+    ankle: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def check(self, name: str) -> Check:
         return next(c for c in self.checks if c.name == name)
@@ -878,7 +885,8 @@ def _returned_times(src, sample_hz: float, max_samples: int) -> np.ndarray:
 
 def validate_motion(leg: Leg, motion, limits: Limits | None = None, *,
                     device: Device | None = None, sample_hz: float = 100.0,
-                    max_samples: int | None = None, first_failure: bool = False) -> Report:
+                    max_samples: int | None = None, first_failure: bool = False,
+                    ankle=None) -> Report:
     """Check a motion against every limit at every instant (:mod:`robot.continuous` has
     the argument).  The verdict does not depend on ``sample_hz``, which only sets how
     densely the report's samples (``t_s``, ``hip_rad``, ...) are given (at most
@@ -895,6 +903,14 @@ def validate_motion(leg: Leg, motion, limits: Limits | None = None, *,
         first_failure: stop checking once a limit fails (a verdict for a caller that
             only needs yes or no, e.g. a player choosing a ramp); the report then names
             what failed first, not every stretch that fails.
+        ankle: an :class:`robot.ankle_profile.AnkleProfile` moving the ankle on the
+            motion's time base (default None: the ankle held at 0, as before).  Adds the
+            checks ``ankle_range`` (the patient's ankle ROM, with the margin),
+            ``ankle_speed`` and ``ankle_acceleration`` (the ankle's limits), all over
+            continuous time (:func:`_ankle_kernel` states the bounds), and the torques of
+            every joint then come from the dynamics with the ankle moving.  A flexion
+            profile is a function of time: it needs a trajectory (or a time-scaled one),
+            and the whole span is checked (no periodic shortcut).
 
     Raises:
         InputError: the motion needs more check points than
@@ -910,16 +926,30 @@ def validate_motion(leg: Leg, motion, limits: Limits | None = None, *,
     items = _items(leg, dev, lim)
     kernel = _kernel(leg, dev, lim)
     segs = src.check_segments()
-    t_ret = _returned_times(src, sample_hz, max_samples or MAX_RETURNED_SAMPLES)
-    eng = Engine(src.evaluate, kernel, items)
-    eng.run(segs, stop_on_failure=first_failure)
+    names: dict[str, Any] = {}
     t_lo = float(getattr(src, "start_s", 0.0))
+    if ankle is not None:
+        if not ankle.follows_leg and isinstance(src, (_WarpedSource, _PlayedSource, _JointSource)):
+            raise InputError("trajectory.ankle.mode", ankle.mode,
+                             "'foot_angle' for a ramped, paused or joint-space motion",
+                             "a flexion profile runs on a trajectory's own time base; this "
+                             "motion is ramped or paused")
+        kernel, names = _ankle_kernel(leg, kernel, ankle, t_lo, float(src.total_duration_s))
+        items += _ankle_items(leg, lim)
+        if not ankle.follows_leg:
+            segs = _whole_span(src, segs)
+    t_ret = _returned_times(src, sample_hz, max_samples or MAX_RETURNED_SAMPLES)
+    eng = Engine(src.evaluate, kernel, items, **names)
+    eng.run(segs, stop_on_failure=first_failure)
     if not (first_failure and eng.failed()):
         eng.refine_peaks(t_lo, t_lo + float(src.total_duration_s))
 
     # returned samples
     p, v, a = src.evaluate(t_ret)
     rows, reach = _per_sample(leg, dev, Samples(t_ret, p, v, a))
+    ankle_rows: dict[str, np.ndarray] = {}
+    if ankle is not None:
+        ankle_rows = _ankle_samples(leg, ankle, t_ret, rows, t_lo, float(src.total_duration_s))
     gap = 2.0 * max(eng.max_cell_s, 1e-12)
     ws_near = None
     if lim.margin_rad == 0.0:
@@ -930,26 +960,30 @@ def validate_motion(leg: Leg, motion, limits: Limits | None = None, *,
         def ws_near(tw):
             return float(ws.boundary_distance(src.evaluate(np.array([tw]))[0])[0]) <= _POINT_TOL_M
 
-    per_check: dict[str, list] = {name: [] for name in CHECK_NAMES}
+    per_check: dict[str, list] = {name: [] for name in CHECK_NAMES + ANKLE_CHECKS}
     for itm, tr in zip(items, eng.track, strict=True):
         runs = merge_runs(tr.runs, gap)
         if itm.check == "workspace" and ws_near is not None:
             runs = [r for r in runs if not (math.isfinite(r[3]) and ws_near(r[2]))]
         per_check[itm.check].append((itm, tr, runs))
-    return _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p, rows, reach, proven)
+    return _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p, rows, reach, proven,
+                         ankle_rows)
 
 
 _UNITS = {"workspace": ("deg", math.degrees), "joint_speed": ("deg/s", math.degrees),
           "joint_acceleration": ("deg/s^2", math.degrees), "joint_torque": ("N m", float),
           "actuator_stroke": ("mm", lambda x: x * 1e3), "actuator_speed": ("mm/s", lambda x: x * 1e3),
-          "singularity": ("deg", math.degrees)}
-_VERB = {"joint_speed": "turns at", "joint_acceleration": "accelerates at", "joint_torque": "needs"}
+          "singularity": ("deg", math.degrees), "ankle_range": ("deg", math.degrees),
+          "ankle_speed": ("deg/s", math.degrees), "ankle_acceleration": ("deg/s^2", math.degrees)}
+_VERB = {"joint_speed": "turns at", "joint_acceleration": "accelerates at", "joint_torque": "needs",
+         "ankle_speed": "turns at", "ankle_acceleration": "accelerates at"}
 _ASSUMED_KEY = {"joint_speed": "max_speed_dps", "joint_acceleration": "max_accel_dps2",
-                "joint_torque": "max_torque_nm"}
+                "joint_torque": "max_torque_nm", "ankle_speed": "max_speed_dps",
+                "ankle_acceleration": "max_accel_dps2"}
 
 
 def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, reach,
-                  proven) -> Report:
+                  proven, ankle_rows=None) -> Report:
     n = t_ret.shape[0]
     checks: list[Check] = []
     violations: list[Violation] = []
@@ -977,7 +1011,7 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
                          itm.joint if itm is not None else None, message)
 
     escm = dev.actuator_kind == "escm"
-    for name in CHECK_NAMES:
+    for name in CHECK_NAMES + tuple(n for n in ANKLE_CHECKS if per_check.get(n)):
         if name == "continuity":
             continue
         if name in ("actuator_stroke", "actuator_speed") and not escm:
@@ -1039,7 +1073,7 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
         checks.append(Check("continuity", True, "error", 0.0, L * 1e3, "mm", None, None,
                             "the motion is continuous (C2 in position) by construction"))
 
-    order = {name: i for i, name in enumerate(CHECK_NAMES)}
+    order = _ORDER
     checks.sort(key=lambda c: order[c.name])
     violations.sort(key=lambda v: (v.start_s, order[v.check]))
     valid = all(c.ok for c in checks if c.severity == "error")
@@ -1067,12 +1101,170 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
                   "+ Jc h/2, torques + D h/2 (robot.continuous); periodic repetitions "
                   "checked once"),
     }
+    if ankle_rows:
+        checked["ankle"] = ("the ankle profile: angle + A_a h^2/8, speed + J_a h^2/8, acceleration "
+                            "+ J_a h/2 with the ankle's own caps (robot.validation._ankle_kernel); "
+                            "torques from the dynamics with the ankle moving")
+        for arr in ankle_rows.values():
+            arr.flags.writeable = False
     return Report(valid, tuple(checks), tuple(violations), t_ret, p_ret, hip, knee, hd, kd, hdd,
-                  kdd, tau, bad, actuators, lim, checked)
+                  kdd, tau, bad, actuators, lim, checked, dict(ankle_rows or {}))
+
+
+# -- the ankle profile -------------------------------------------------------------------
+
+_ANKLE_ROWS = ("ankle_q", "ankle_qd", "ankle_qdd")
+_SQRT2_UP = 1.4142136  # >= sqrt(2): |h''' + k'''| <= sqrt(2) |q'''|
+
+
+def _ankle_items(leg: Leg, lim: Limits) -> list:
+    from .continuous import Item
+
+    m = lim.margin_rad
+    lo, hi = leg.ankle_min_rad + m, leg.ankle_max_rad - m
+    L, A = lim.max_speed_rad_s["ankle"], lim.max_accel_rad_s2["ankle"]
+    return [
+        Item("ankle_range", "ankle", 0, "ankle_q", None, hi, 0.0, _ANGLE_TOL, "max", "ankle_q", "max"),
+        Item("ankle_range", "ankle", 1, "ankle_q", None, lo, 0.0, _ANGLE_TOL, "max", "ankle_q", "min"),
+        Item("ankle_speed", "ankle", 2, "ankle_qd", None, 0.0, L, L * _REL, "max", "ankle_qd"),
+        Item("ankle_acceleration", "ankle", 2, "ankle_qdd", None, 0.0, A, A * _REL, "mean",
+             "ankle_qdd"),
+    ]
+
+
+def _whole_span(src, segs):
+    """One span over the whole motion at the finest cell of its own grid, with the jerk
+    bound of the whole motion (a time-based ankle profile does not repeat with the leg)."""
+    from .plans.trajectory import _segs
+
+    t0, T = float(getattr(src, "start_s", 0.0)), float(src.total_duration_s)
+    j3 = float(src.derivative_bounds()[2])
+    h = float(np.min((segs.t1_s - segs.t0_s) / segs.cells)) if segs.cells.size else T / 1024
+    n = max(64, math.ceil(T / max(h, 1e-12) - 1e-9))
+    return _segs([(t0, t0 + T, n, j3)], segs.steps)
+
+
+def _ankle_kernel(leg: Leg, base, ankle, t0: float, T: float):
+    """The compiled pass with the ankle moving: rows ``ankle_q``, ``ankle_qd``,
+    ``ankle_qdd`` appended, the torques replaced by the dynamics with the ankle
+    (:func:`robot.model.inverse_dynamics`), and their slacks between check points.
+
+    The bounds use the cell's a-priori caps of the compiled pass (``|hd| <= vh``,
+    ``|kd| <= vk``, ``|hdd| <= ah``, ``|kdd| <= ak``, the joint jerk ``|(h, k)'''| <= Jc``,
+    valid where the cell is certified) and the ankle's:
+
+    * foot_angle: ``ankle = const - (h + k)``: ``|ankle''| <= ah + ak``, the ankle's jerk
+      at most ``sqrt(2) Jc``; the foot's absolute angle is constant;
+    * flexion: ``|ankle'| <= A w``, ``|ankle''| <= A w^2``, jerk ``<= A w^3`` (exact,
+      :meth:`robot.ankle_profile.AnkleProfile.flexion_bounds`).
+
+    Angle ``+ |ankle''| h^2/8``, speed ``+ jerk h^2/8``, acceleration ``+ jerk h/2``
+    (:mod:`robot.continuous`).  Torques ``+ D h/2``: in absolute link angles ``phi``
+    (:mod:`robot.model`), ``Q_j = D_jj phi_j'' + sum_l [Re P_jl phi_l'' + Im P_jl
+    phi_l'^2] + g Re(B_j z_j)`` with ``|P_jl| = |A_jl|`` turning at ``|(phi_j - phi_l)'|``,
+    so ``|Q_j'| <= D_jj J_j + sum_l |A_jl| (r_jl A_l + J_l + r_jl W_l^2 + 2 W_l A_l) +
+    g |B_j| W_j`` with ``W, A, J`` the caps of the rate, acceleration and jerk of ``phi``
+    and ``r_jl`` of the relative rates; hip ``Q1 + Q2 + Q3``, knee ``Q2 + Q3``, ankle ``Q3``.
+    """
+    from ._fast import CAP_ROW, OUT, SLACK
+    from .model import _consts, inverse_dynamics, planar_chain
+
+    chain = planar_chain(leg)
+    k = _consts(chain)
+    d11, d22, d33 = abs(k.d11), abs(k.d22), abs(k.d33)
+    m12, m13, m23 = abs(k.a12), abs(k.a13), abs(k.a23)
+    g1, g2, g3 = abs(k.gb1), abs(k.gb2), abs(k.gb3)
+    F1, F2, F3 = ankle.flexion_bounds(T)
+    foot = ankle.follows_leg
+    ih, ik, ihd, ikd, ihdd, ikdd = (OUT.index(n) for n in ("hip", "knee", "hd", "kd", "hdd", "kdd"))
+    it = OUT.index("tau_hip")
+    st = SLACK.index("tau_hip")
+
+    def run(t, p, v, a, j3):
+        out, reach, slack = base(t, p, v, a, j3)
+        qa, qda, qdda = ankle.state(t, start_s=t0, duration_s=T, hip_rad=out[ih], knee_rad=out[ik],
+                                    hip_rate=out[ihd], knee_rate=out[ikd], hip_acc=out[ihdd],
+                                    knee_acc=out[ikdd])
+        q = np.stack([out[ih], out[ik], qa], axis=-1)
+        qd = np.stack([out[ihd], out[ikd], qda], axis=-1)
+        qdd = np.stack([out[ihdd], out[ikdd], qdda], axis=-1)
+        with np.errstate(invalid="ignore"):
+            out[it:it + 3] = inverse_dynamics(chain, q, qd, qdd, threads=1).T
+        m = t.shape[0]
+        h = np.zeros(m)
+        h[:-1] = np.diff(t)
+        vh, vk, ah, ak, jh = (slack[CAP_ROW + i] for i in range(5))
+        cert = slack[0] == 1.0
+        with np.errstate(invalid="ignore", over="ignore"):
+            w = vh + vk
+            a1, a2, j1, j2 = ah, ah + ak, jh, _SQRT2_UP * jh
+            if foot:
+                aa, ja = a2, j2
+                w3 = a3 = j3_ = 0.0
+                r13, r23 = vh, w
+            else:
+                aa, ja = F2, F3
+                w3, a3, j3_ = w + F1, a2 + F2, j2 + F3
+                r13, r23 = vk + F1, F1
+            r12 = vk
+            D1 = (d11 * j1 + m12 * (r12 * a2 + j2 + r12 * w * w + 2.0 * w * a2)
+                  + m13 * (r13 * a3 + j3_ + r13 * w3 * w3 + 2.0 * w3 * a3) + g1 * vh)
+            D2 = (d22 * j2 + m12 * (r12 * a1 + j1 + r12 * vh * vh + 2.0 * vh * a1)
+                  + m23 * (r23 * a3 + j3_ + r23 * w3 * w3 + 2.0 * w3 * a3) + g2 * w)
+            D3 = (d33 * j3_ + m13 * (r13 * a1 + j1 + r13 * vh * vh + 2.0 * vh * a1)
+                  + m23 * (r23 * a2 + j2 + r23 * w * w + 2.0 * w * a2) + g3 * w3)
+            hh, h2 = 0.5 * h, 0.125 * h * h
+            extra = np.stack([np.broadcast_to(aa * h2, (m,)), np.broadcast_to(ja * h2, (m,)),
+                              np.broadcast_to(ja * hh, (m,))])
+            tau_sl = np.stack([(D1 + D2 + D3) * hh, (D2 + D3) * hh, D3 * hh])
+        tau_sl = np.where(cert, tau_sl, np.inf)
+        extra = np.where(cert, extra, np.inf)
+        slack[st:st + 3] = tau_sl
+        return (np.vstack([out, qa[None], qda[None], qdda[None]]), reach,
+                np.vstack([slack, extra]))
+
+    return run, {"out_names": OUT + _ANKLE_ROWS, "slack_names": SLACK + _ANKLE_ROWS}
+
+
+def _ankle_samples(leg: Leg, ankle, t, rows, t0: float, T: float) -> dict[str, np.ndarray]:
+    """The ankle at the returned samples, and (in ``rows``) the torques and screw forces
+    of the moving ankle."""
+    from .model import inverse_dynamics
+
+    qa, qda, qdda = ankle.state(t, start_s=t0, duration_s=T, hip_rad=rows["hip"],
+                                knee_rad=rows["knee"], hip_rate=rows["hd"], knee_rate=rows["kd"],
+                                hip_acc=rows["hdd"], knee_acc=rows["kdd"])
+    q = np.stack([rows["hip"], rows["knee"], qa], axis=-1)
+    qd = np.stack([rows["hd"], rows["kd"], qda], axis=-1)
+    qdd = np.stack([rows["hdd"], rows["kdd"], qdda], axis=-1)
+    with np.errstate(invalid="ignore"):
+        tau = inverse_dynamics(leg, q, qd, qdd)
+    rows["tau"] = tau
+    rows["tau_hip"], rows["tau_knee"], rows["tau_ankle"] = tau[:, 0], tau[:, 1], tau[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if "hip_lever" in rows and np.any(rows["hip_lever"]):
+            rows["hip_force"] = np.where(rows["hip_lever"] != 0, tau[:, 0] / rows["hip_lever"], np.inf)
+            rows["knee_force"] = np.where(rows["knee_lever"] != 0, tau[:, 1] / rows["knee_lever"],
+                                          np.inf)
+    return {"ankle_rad": np.array(qa, dtype=float), "ankle_rate": np.array(qda, dtype=float),
+            "ankle_acc": np.array(qdda, dtype=float)}
 
 
 def _describe(name, itm, s, e, tw, w, unit, conv, lim, leg, src, violation) -> Violation:
     t_txt = _fmt_t(tw)
+    if name == "ankle_range":
+        m = lim.margin_rad
+        above = itm.label == "max"
+        edge = leg.ankle_max_rad - m if above else leg.ankle_min_rad + m
+        if not math.isfinite(w):
+            return violation(name, itm, s, e, tw, None, 0.0, unit,
+                             f"the ankle cannot be checked at {t_txt}: the leg cannot reach the "
+                             "point there (see the workspace check)")
+        q = edge + w if above else edge - w
+        extra = f" with a {math.degrees(m):g} deg margin" if m > 0 else ""
+        return violation(name, itm, s, e, tw, conv(w), 0.0, unit,
+                         f"ankle reaches {math.degrees(q):.1f} deg at {t_txt}; this patient's "
+                         f"{'maximum' if above else 'minimum'} is {math.degrees(edge):g} deg{extra}")
     if name == "workspace":
         if not math.isfinite(w):
             x, y = src.evaluate(np.array([tw]))[0][0] * 1e3
@@ -1105,7 +1297,7 @@ def _describe(name, itm, s, e, tw, w, unit, conv, lim, leg, src, violation) -> V
                          "(near-singular: speeds there need care)")
     L = conv(itm.limit)
     if not math.isfinite(w):
-        what = name.removeprefix("joint_").removeprefix("actuator_")
+        what = name.removeprefix("joint_").removeprefix("actuator_").removeprefix("ankle_")
         return violation(name, itm, s, e, tw, None, L, unit,
                          f"{itm.joint} {what} cannot be checked at {t_txt}: the leg cannot reach "
                          "the point there (see the workspace check)")
@@ -1122,6 +1314,13 @@ def _summarise(name, entries, vs, unit, conv, lim, segs) -> Check:
     first = vs[0].start_s if vs else None
     known = [v for v in vs if v.value is not None and math.isfinite(v.value)]
     msg = (known or vs)[0].message if vs else ""
+    if name == "ankle_range":
+        peak = max(tr.peak for _, tr, _ in entries)
+        ok_peak = math.isfinite(peak)
+        summary = msg or (f"the ankle stays inside its range (worst {max(-conv(peak), 0.0):.2f} deg "
+                          "inside)" if ok_peak else "no reachable instant to check")
+        return Check(name, not vs, "error", conv(peak) if ok_peak else None, 0.0, unit, first,
+                     "ankle", summary)
     if name == "workspace":
         unknown = any(tr.unknown for _, tr, _ in entries)
         peak = max(tr.peak for _, tr, _ in entries)
