@@ -287,6 +287,30 @@ SampleHz = Annotated[float, Field(ge=MIN_SAMPLE_HZ, le=MAX_SAMPLE_HZ,
                                   "are continuous in time)")]
 
 
+class FootAngleIn(In):
+    """The foot kept at a chosen angle to the floor while hip and knee move."""
+
+    mode: Literal["foot_angle"]
+    foot_deg: float = Field(ge=-90, le=90, description="the foot's angle to the floor, toes up "
+                            "positive, -90..90 deg (0: flat)")
+
+
+class FlexionIn(In):
+    """A dorsi/plantar-flexion exercise on the trajectory's time base:
+    ``center - amplitude cos(2 pi cycles t / T)`` over the whole motion."""
+
+    mode: Literal["flexion"]
+    amplitude_deg: float = Field(gt=0, le=90, description="half the swing, 0 < A <= 90 deg")
+    center_deg: float = Field(0.0, ge=-90, le=90, description="the middle of the swing, deg")
+    cycles: int = Field(1, ge=1, le=1000, description="whole flexion cycles over the motion")
+
+
+AnkleIn = Annotated[FootAngleIn | FlexionIn, Field(discriminator="mode")]
+ANKLE_FIELD_DESCRIPTION = ("optional ankle profile moved with the leg (validated against the "
+                           "ankle's range, speed, acceleration and torque); absent: the ankle "
+                           "held at 0")
+
+
 class CircleIn(In):
     kind: Literal["circle"]
     center_mm: PointMm
@@ -296,6 +320,7 @@ class CircleIn(In):
     start_angle_deg: float | None = Field(None, ge=-360, le=360)
     direction: Literal["ccw", "cw"] | None = None
     ramp_s: float | None = Field(None, ge=0, le=MAX_TIME_S)
+    ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 class LineIn(In):
@@ -304,6 +329,7 @@ class LineIn(In):
     end_mm: PointMm
     duration_s: Seconds = Field(description="one whole out-and-back")
     cycles: Cycles = 1
+    ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 class FreeformIn(In):
@@ -313,6 +339,7 @@ class FreeformIn(In):
     closed: bool = False
     cycles: Cycles = 1
     ramp_s: float | None = Field(None, ge=0, le=MAX_TIME_S)
+    ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 class SamplesIn(In):
@@ -320,6 +347,7 @@ class SamplesIn(In):
     t_s: list[Annotated[float, Field(ge=-1e6, le=1e6)]] = Field(min_length=2,
                                                                 max_length=MAX_GIVEN_SAMPLES)
     points_mm: list[PointMm] = Field(min_length=2, max_length=MAX_GIVEN_SAMPLES)
+    ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 TrajectoryIn = Annotated[CircleIn | LineIn | FreeformIn | SamplesIn, Field(discriminator="kind")]

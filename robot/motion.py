@@ -89,13 +89,16 @@ class TrajectoryMotion:
 
     Times are measured from the trajectory's start (a ``samples`` trajectory's first
     time is its t = 0).  The ankle joint is held at 0 (the leg trajectories plan hip and
-    knee only).  Angles are the knee-flexed branch, the hip wrapped to the turn about the
-    middle of its range (as :func:`robot.leg.inverse_kinematics`).
+    knee only), or follows ``ankle``, an :class:`robot.ankle_profile.AnkleProfile` on the
+    same time base (the one :func:`robot.validation.validate_motion` checked with it).
+    Angles are the knee-flexed branch, the hip wrapped to the turn about the middle of
+    its range (as :func:`robot.leg.inverse_kinematics`).
     """
 
-    def __init__(self, leg, trajectory):
+    def __init__(self, leg, trajectory, ankle=None):
         self.leg = leg
         self.trajectory = trajectory
+        self.ankle = ankle
         t0 = getattr(trajectory, "t_s", None)
         self._t0 = float(t0[0]) if t0 is not None else 0.0
 
@@ -112,9 +115,15 @@ class TrajectoryMotion:
         rows, reach = _per_sample(self.leg, self.leg.device, Samples(t, p, v, a))
         n = t.shape[0]
         z = np.zeros(n)
-        q = np.stack([rows["hip"], rows["knee"], z], axis=-1)
-        qd = np.stack([rows["hd"], rows["kd"], z], axis=-1)
-        qdd = np.stack([rows["hdd"], rows["kdd"], z], axis=-1)
+        qa = qda = qdda = z
+        if self.ankle is not None:
+            qa, qda, qdda = self.ankle.state(
+                t, start_s=0.0, duration_s=self.duration_s, hip_rad=rows["hip"],
+                knee_rad=rows["knee"], hip_rate=rows["hd"], knee_rate=rows["kd"],
+                hip_acc=rows["hdd"], knee_acc=rows["kdd"])
+        q = np.stack([rows["hip"], rows["knee"], qa], axis=-1)
+        qd = np.stack([rows["hd"], rows["kd"], qda], axis=-1)
+        qdd = np.stack([rows["hdd"], rows["kdd"], qdda], axis=-1)
         return JointState(t, q, qd, qdd, p, reach)
 
 

@@ -8,7 +8,7 @@ from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
 from ..schemas import PlaybackRequest
-from .validation import limits_of, refusal, run_validation
+from .validation import ankle_of, limits_of, refusal, run_validation
 from .viewer import redact, refusal_409, start_playback
 
 router = APIRouter(prefix="/api", tags=["playback"])
@@ -33,7 +33,8 @@ def create_playback(req: PlaybackRequest, request: Request):
     info = play_info(request, traj, req.leg.model_dump(exclude_none=True), leg.device.id,
                      limits=req.limits, patient_id=req.patient_id, plan_id=req.plan_id)
     try:
-        state = start_playback(request.app.state, TrajectoryMotion(leg, traj), speed=req.speed,
+        state = start_playback(request.app.state, TrajectoryMotion(leg, traj, ankle_of(req.trajectory)),
+                               speed=req.speed,
                                loop=req.loop, leg=leg, device=leg.device, points_m=rep.p_m,
                                check_speed=lambda s: _refused_at(req, s),
                                limits=limits_of(leg, req.limits), info=info)
@@ -116,6 +117,8 @@ def _not_the_plan(req: PlaybackRequest, leg, traj, request: Request) -> FastJSON
         why = "the patient's profile changed since this plan was validated: revalidate it"
     elif not plan.valid:
         why = "this plan did not pass validation"
+    elif req.trajectory.ankle is not None and "ankle" not in plan.trajectory:
+        why = "the plan has no ankle profile (stored plans keep none yet)"
     elif not _same(from_request(plan.trajectory).to_request(), traj.to_request()):
         why = ("the trajectory is not the plan's (to play a stored plan: "
                "POST /api/patients/{id}/plans/{plan_id}/play)")

@@ -5,6 +5,8 @@ import math
 import numpy as np
 from fastapi import APIRouter
 
+from robot.ankle_profile import AnkleProfile
+from robot.errors import InputError
 from robot.leg import Leg
 from robot.plans.trajectory import Trajectory, from_request, time_scaled
 from robot.validation import Report, make_limits, validate_motion
@@ -20,8 +22,29 @@ def _r(x):
     return None if x is None else (round(x, 9) if math.isfinite(x) else None)
 
 
-def trajectory_of(req_traj) -> Trajectory:
-    return from_request(req_traj.model_dump(exclude_none=True))
+def trajectory_of(req_traj, *, allow_ankle: bool = False) -> Trajectory:
+    """The SI trajectory of a request's ``trajectory`` (its ``ankle`` profile apart:
+    :func:`ankle_of`).  Where the ankle profile is not supported yet (``allow_ankle``
+    False: runs, stored plans, fastest timing) a profile is refused, never ignored."""
+    if getattr(req_traj, "ankle", None) is not None and not allow_ankle:
+        raise InputError("trajectory.ankle", req_traj.ankle.mode, "absent for this call",
+                         "an ankle profile is validated (POST /api/validate) and played in the "
+                         "3D view (POST /api/playback); this call does not move the ankle yet")
+    return from_request(req_traj.model_dump(exclude_none=True, exclude={"ankle"}))
+
+
+def ankle_of(req_traj) -> AnkleProfile | None:
+    """The request's ankle profile in SI (degrees become radians here), or None."""
+    a = getattr(req_traj, "ankle", None)
+    if a is None:
+        return None
+    try:
+        if a.mode == "foot_angle":
+            return AnkleProfile("foot_angle", foot_rad=math.radians(a.foot_deg))
+        return AnkleProfile("flexion", amplitude_rad=math.radians(a.amplitude_deg),
+                            center_rad=math.radians(a.center_deg), cycles=a.cycles)
+    except InputError as e:
+        raise e.prefixed("trajectory.ankle") from None
 
 
 def limits_of(leg: Leg, limits: LimitsIn | None):
@@ -55,6 +78,10 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
             "violating": np.logical_or.reduce(
                 [rep.bad[c.name] for c in rep.checks if c.severity == "error"]),
         }
+        if rep.ankle:
+            samples.update({"ankle_deg": deg(rep.ankle["ankle_rad"]),
+                            "ankle_dps": deg(rep.ankle["ankle_rate"]),
+                            "ankle_dps2": deg(rep.ankle["ankle_acc"])})
         a = rep.actuators
         if a:
             samples.update({
@@ -76,21 +103,24 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
 
 
 def validate_trajectory(leg: Leg, traj: Trajectory, lim, *, speed: float = 1.0,
-                        sample_hz: float = 100.0) -> Report:
+                        sample_hz: float = 100.0, ankle: AnkleProfile | None = None) -> Report:
     """The continuous-time validation of ``traj`` played at ``speed`` (joint speeds x
-    speed, accelerations x speed^2; the report's times are the played ones).  Heavy work:
-    at most :data:`robot.bounds.MAX_HEAVY_REQUESTS` run at once (the others wait)."""
+    speed, accelerations x speed^2; the report's times are the played ones), with its
+    ``ankle`` profile if any.  Heavy work: at most :data:`robot.bounds.MAX_HEAVY_REQUESTS`
+    run at once (the others wait)."""
     with heavy_work():
-        return validate_motion(leg, time_scaled(traj, speed), lim, sample_hz=sample_hz)
+        return validate_motion(leg, time_scaled(traj, speed), lim, sample_hz=sample_hz,
+                               ankle=ankle)
 
 
 def run_validation(req: ValidateRequest, speed: float = 1.0) -> tuple[Leg, Trajectory, Report]:
     """Validate a request's trajectory over continuous time; ``speed`` checks it played
     that many times faster (a playback speed factor)."""
     leg = to_leg(req.leg, req.device)
-    traj = trajectory_of(req.trajectory)
+    traj = trajectory_of(req.trajectory, allow_ankle=True)
     lim = limits_of(leg, req.limits)
-    return leg, traj, validate_trajectory(leg, traj, lim, speed=speed, sample_hz=req.sample_hz)
+    return leg, traj, validate_trajectory(leg, traj, lim, speed=speed, sample_hz=req.sample_hz,
+                                          ankle=ankle_of(req.trajectory))
 
 
 def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the trajectory") -> FastJSON:
@@ -107,7 +137,8 @@ def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the
 def create_validation(req: ValidateRequest):
     """Validate a trajectory against every patient and device limit: a checklist
     (`workspace`, `joint_speed`, `joint_acceleration`, `actuator_stroke`,
-    `actuator_speed`, `joint_torque`, `singularity` (warning), `continuity`), the
+    `actuator_speed`, `joint_torque`, `singularity` (warning), `continuity`; with
+    `trajectory.ankle` also `ankle_range`, `ankle_speed`, `ankle_acceleration`), the
     violating stretches with plain messages, and the sampled joint-space signals.
     Every limit is checked over continuous time (``checked`` says how densely and with
     which bound); ``sample_hz`` only sets how densely the returned samples are given
