@@ -27,7 +27,7 @@ const LIMIT_FIELDS = [
 ];
 // the checks in plain words; the validator's name (and the seed behind it) is the tooltip
 const CHECKS = ["workspace", "joint_speed", "joint_acceleration", "actuator_stroke", "actuator_speed", "joint_torque",
-  "singularity", "continuity"];
+  "singularity", "continuity", "ankle_range", "ankle_speed", "ankle_acceleration"];
 const CHECK_LABELS = Object.fromEntries(CHECKS.map((c) => [c, t(`check.${c}`)]));
 const CHECK_TECH = Object.fromEntries(CHECKS.map((c) => [c, t(`check.${c}.tech`)]));
 // the arcs and the corner in a therapist's words (seed 001's names one tooltip away)
@@ -347,7 +347,44 @@ function timeError() {
   if (v < TIME_MIN_S || v > TIME_MAX_S) return t("msg.between", { label, lo: TIME_MIN_S, hi: TIME_MAX_S, unit: " s", got: t("msg.got_number", { value: v, unit: "" }) });
   return "";
 }
+// the ankle profile of the form ({mode, ...} in REST units), null when the ankle is held at
+// 0; {error} when a field is not one the server takes (said next to the field)
+const ANKLE_FIELDS = { foot_angle: [["ankle-foot-deg", "foot_deg", -90, 90]],
+  flexion: [["ankle-amplitude-deg", "amplitude_deg", 0, 90], ["ankle-center-deg", "center_deg", -90, 90],
+    ["ankle-cycles", "cycles", 1, 1000]] };
+function ankleSpec() {
+  const mode = $("ankle-mode").value;
+  for (const list of Object.values(ANKLE_FIELDS)) for (const [id] of list) { $("err-" + id).textContent = ""; $(id).setAttribute("aria-invalid", "false"); }
+  if (!ANKLE_FIELDS[mode]) return null;
+  const out = { mode };
+  let error = "";
+  for (const [id, key, lo, hi] of ANKLE_FIELDS[mode]) {
+    const raw = $(id).value.trim(), v = parseNumber(raw), label = tr(`field.${key}`);
+    let e = "";
+    if (!Number.isFinite(v)) e = raw === "" ? tr("msg.required", { label }) : tr("msg.not_number", { label, got: tr("msg.got_typed", { value: raw }) });
+    else if (key === "cycles" && !(Number.isInteger(v) && v >= lo && v <= hi)) e = tr("console.ankle.cycles_error", { got: tr("msg.got_typed", { value: raw }) });
+    else if (v < lo || v > hi || (key === "amplitude_deg" && v === 0)) e = tr("msg.between", { label, lo, hi, unit: "°", got: tr("msg.got_number", { value: v, unit: "°" }) });
+    if (e) { $("err-" + id).textContent = e; $(id).setAttribute("aria-invalid", "true"); error = error || e; }
+    out[key] = v;
+  }
+  return error ? { error } : out;
+}
+// the patient's ankle range in force (the device's where the form leaves it blank)
+function ankleRange() {
+  const j = S.device && S.device.joints.ankle, L = S.leg || {};
+  return [L.ankle_min_deg ?? (j && j.min_deg), L.ankle_max_deg ?? (j && j.max_deg)];
+}
+function showAnkleRows() {
+  const mode = $("ankle-mode").value;
+  $("ankle-foot-row").hidden = mode !== "foot_angle"; $("ankle-flex-rows").hidden = mode !== "flexion";
+}
 function currentTrajectory() {
+  const tj = legTrajectory();
+  const a = tj && ankleSpec();
+  if (a && !a.error) tj.ankle = a;
+  return tj;
+}
+function legTrajectory() {
   const T = timeValue(), cycles = readCycles();
   if (S.mode === "circle") {
     const c = currentDomainCircles()[S.radiusIndex];
@@ -795,6 +832,7 @@ function clearDraw() { Object.assign(S.draw, { points: [], line: null, circle: n
 // check's worst (the largest share of its limit), not from the first one in time.
 const QUANTITY = Object.fromEntries(["joint_speed", "joint_acceleration", "joint_torque", "actuator_speed"]
   .map((c) => [c, t(`quantity.${c}`)]));
+QUANTITY.ankle_speed = QUANTITY.joint_speed; QUANTITY.ankle_acceleration = QUANTITY.joint_acceleration;
 const JOINTS = ["hip", "knee", "ankle"];
 const jointWord = (j) => JOINTS.includes(j) ? t(`joint.${j}`) : (j || "");
 const cap = (x) => x && lang === "en" ? x[0].toUpperCase() + x.slice(1) : x;
@@ -808,6 +846,11 @@ function worstViolation(c, v) {
 function failLine(c, v) {
   const w = worstViolation(c, v);
   if (!w) return c.summary;
+  if (c.name === "ankle_range" && w.value !== null && isFinite(w.value))
+    { // the range in force: the patient's, narrowed by the margin (the comfort margin by default)
+      const m = (v.limits && v.limits.margin_deg) || 0, [lo, hi] = ankleRange();
+      return tr("console.ankle.fail_range", { past: fmt(w.value, 2), t: fmt(w.t_s, 2), lo: fmt(lo + m, 1), hi: fmt(hi - m, 1) });
+    }
   if (w.value === null || !isFinite(w.value) || !(w.limit > 0) || !QUANTITY[c.name]) return cap(w.message);
   const d = c.unit === "deg/s^2" ? 0 : 1, unit = c.unit.replace("^2", "²");
   const over = w.value - w.limit;
@@ -815,7 +858,8 @@ function failLine(c, v) {
     t: fmt(w.t_s, 2), limit: fmt(w.limit, 0), over: fmt(over, d), pct: fmt(100 * w.value / w.limit, 0) }).trim();
 }
 // how much of the device's own limit a passing check uses: "uses 72 % of the knee speed limit"
-const DEVICE_KEY = { joint_speed: "max_speed_dps", joint_acceleration: "max_accel_dps2", joint_torque: "max_torque_nm" };
+const DEVICE_KEY = { joint_speed: "max_speed_dps", joint_acceleration: "max_accel_dps2", joint_torque: "max_torque_nm",
+  ankle_speed: "max_speed_dps", ankle_acceleration: "max_accel_dps2" };
 function headroomUsed(c) {
   const key = DEVICE_KEY[c.name], j = c.joint;
   const d = key && j && S.device && S.device.joints[j] && S.device.joints[j][key];
@@ -835,7 +879,7 @@ function renderChecklist(v) {
     const used = headroomUsed(c);
     if (c.ok && used) worst = ` · ${used}`;
 
-    if (c.name === "workspace" && c.worst !== null) worst = c.ok ? "" : t("console.check.past_limit", { v: fmt(c.worst, 2) });
+    if ((c.name === "workspace" || c.name === "ankle_range") && c.worst !== null) worst = c.ok ? "" : t("console.check.past_limit", { v: fmt(c.worst, 2) });
     if (c.name === "actuator_stroke" && c.worst !== null) worst = c.ok ? t("console.check.spare", { v: fmt(-c.worst, 1) }) : t("console.check.out_of_range", { v: fmt(c.worst, 1) });
     if (c.name === "singularity" && c.worst !== null) worst = t("console.check.singularity", { v: fmt(c.worst, 1), limit: fmt(c.limit, 0) });
     // the validator's summary is English: another language says the same from the numbers
@@ -890,6 +934,8 @@ async function validateNow() {
   if (terr) { status(terr, "bad"); return null; }
   const lim = limitsOk();
   if (!lim) { $("limits-box").open = true; status(tr("console.fix_limits"), "bad"); return null; }
+  const ank = ankleSpec();
+  if (ank && ank.error) { status(ank.error, "bad"); return null; }
   status(tr("console.validating"));
   try {
     const body = { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100 };
@@ -976,6 +1022,13 @@ function renderPlots(v) {
     { label: tr("plot.hip", { unit: "N m" }), stroke: "#2f6fb5", width: 2 }, { label: tr("plot.knee", { unit: "N m" }), stroke: "#6b4ea2", width: 2 },
     { label: tr("plot.hip_max"), stroke: "rgba(47,111,181,.6)", dash: [4, 4] }, { label: tr("plot.knee_max"), stroke: "rgba(107,78,162,.6)", dash: [4, 4] }],
   [s.hip_torque_nm, s.knee_torque_nm, flat(lim.hip_max_torque_nm), flat(lim.knee_max_torque_nm)], [], "N m");
+  if (s.ankle_deg) { // the ankle profile: its angle against the patient's range, its speed against the limit
+    mk("plot.ankle", [
+      { label: tr("plot.ankle_angle"), stroke: "#0f8a5f", width: 2 }, { label: tr("plot.ankle_speed"), stroke: "#a86200", width: 1.5 },
+      { label: tr("plot.ankle_max"), stroke: "rgba(15,138,95,.5)", dash: [4, 4] }, { label: tr("plot.ankle_min"), stroke: "rgba(15,138,95,.5)", dash: [4, 4] }],
+    [s.ankle_deg, s.ankle_dps, flat(ankleRange()[1]), flat(ankleRange()[0])],
+    [{ series: [3, 4], fill: "rgba(15,138,95,.08)" }], tr("plot.ankle_units"));
+  }
   if (s.hip_screw_mm) {
     mk("plot.screws", [
       { label: tr("plot.hip_screw", { unit: "mm" }), stroke: "#0f8a5f", width: 2 }, { label: tr("plot.knee_screw_len"), stroke: "#a86200", width: 2 },
@@ -993,7 +1046,8 @@ function renderPlots(v) {
 // is past the limit, a ring at the worst point, and under the plot the very line the banner
 // and the checklist say (failLine).  Checks with no plot of their own band the angle plot.
 const FAIL_PLOT = { joint_speed: "plot.speeds", joint_acceleration: "plot.accels", joint_torque: "plot.torques",
-  workspace: "plot.angles", actuator_speed: "plot.screw_speeds", actuator_stroke: "plot.screws" };
+  workspace: "plot.angles", actuator_speed: "plot.screw_speeds", actuator_stroke: "plot.screws",
+  ankle_range: "plot.ankle", ankle_speed: "plot.ankle", ankle_acceleration: "plot.ankle" };
 function plotFailures(v) {
   const out = [];
   for (const c of v.checks) {
@@ -1003,7 +1057,8 @@ function plotFailures(v) {
     let plot = FAIL_PLOT[c.name] || "plot.angles";
     if ((plot === "plot.screws" || plot === "plot.screw_speeds") && !v.samples.hip_screw_mm) plot = "plot.angles";
     const stretches = (v.violations || []).filter((x) => x.check === c.name && x.joint === w.joint);
-    const series = FAIL_PLOT[c.name] && plot === FAIL_PLOT[c.name] ? { hip: 0, knee: 1 }[w.joint] : undefined;
+    const series = FAIL_PLOT[c.name] && plot === FAIL_PLOT[c.name] ? (plot === "plot.ankle"
+      ? { ankle_range: 0, ankle_speed: 1 }[c.name] : { hip: 0, knee: 1 }[w.joint]) : undefined;
     out.push({ check: c.name, plot, worst: w, stretches, series, severity: c.severity,
       line: failLine(c, v), label: CHECK_LABELS[c.name] || c.name });
   }
@@ -1155,6 +1210,7 @@ function sameRun(w) {
   const t = currentTrajectory();
   if (!t || !w.trajectory || w.trajectory.kind !== t.kind) return false;
   for (const [k, v] of Object.entries(t)) {
+    if (k === "ankle") continue; // the 2D view draws the leg only
     const got = w.trajectory[k] === undefined && k === "closed" ? false : w.trajectory[k];
     if (!near(got, v)) return false;
   }
@@ -1263,6 +1319,9 @@ async function init() {
   $("lim-margin_deg").value = COMFORT_MARGIN_DEG; $("comfort-pct").value = COMFORT_PCT;
   $("lim-margin_deg").addEventListener("input", () => { S.inputT0 = performance.now(); refresh(); });
   $("comfort-pct").addEventListener("input", () => { invalidate(); readLimits(); });
+  $("ankle-mode").addEventListener("change", () => { showAnkleRows(); ankleSpec(); invalidate(); });
+  for (const id of ["ankle-foot-deg", "ankle-amplitude-deg", "ankle-center-deg", "ankle-cycles"])
+    $(id).addEventListener("input", () => { ankleSpec(); invalidate(); });
   const devs = await api("/api/devices");
   // the option says the id (short enough to show whole); the full name is the note below
   for (const d of devs) { S.devices[d.id] = d; const o = new Option(d.id, d.id); o.title = d.name; $("device").add(o); }
