@@ -928,6 +928,8 @@ def validate_motion(leg: Leg, motion, limits: Limits | None = None, *,
     segs = src.check_segments()
     names: dict[str, Any] = {}
     t_lo = float(getattr(src, "start_s", 0.0))
+    if ankle is None:
+        ankle = _played_foot_angle(motion)
     if ankle is not None:
         if not ankle.follows_leg and isinstance(src, (_WarpedSource, _PlayedSource, _JointSource)):
             raise InputError("trajectory.ankle.mode", ankle.mode,
@@ -1115,6 +1117,20 @@ def _build_report(leg, dev, lim, src, segs, eng, per_check, t_ret, p_ret, rows, 
 
 _ANKLE_ROWS = ("ankle_q", "ankle_qd", "ankle_qdd")
 _SQRT2_UP = 1.4142136  # >= sqrt(2): |h''' + k'''| <= sqrt(2) |q'''|
+
+
+def _played_foot_angle(motion):
+    """The foot_angle profile of a :class:`robot.motion.TrajectoryMotion` inside a warped
+    or played motion (a pause, a stop, a speed ramp): a function of the leg's state, it is
+    checked there as it is on the plain motion.  (A flexion, a function of the motion's
+    own time, is not: such ramps check hip and knee only.)"""
+    from .motion import TrajectoryMotion
+
+    inner = getattr(motion, "motion", None) or getattr(getattr(motion, "played", None), "motion", None)
+    if isinstance(motion, TrajectoryMotion):
+        inner = motion
+    prof = getattr(inner, "ankle", None) if isinstance(inner, TrajectoryMotion) else None
+    return prof if prof is not None and prof.follows_leg else None
 
 
 def _ankle_items(leg: Leg, lim: Limits) -> list:

@@ -277,3 +277,24 @@ def test_a_bad_profile_is_refused_naming_the_field_and_the_range(kw, field):
     with pytest.raises(InputError) as e:
         AnkleProfile(**kw)
     assert e.value.field == field
+
+
+def test_a_pause_ramp_of_a_level_foot_is_checked_with_its_ankle(leg):
+    from robot.motion import RateRamp, TrajectoryMotion, WarpedMotion
+
+    prof = profile("foot_angle", foot_deg=30.0)
+    tm = TrajectoryMotion(leg, circle(), ankle=prof)
+    warped = WarpedMotion(tm, RateRamp(t0_s=0.0, tau0_s=3.0, rate0=1.0, rate1=0.0, duration_s=1.5))
+    rep = validate_motion(leg, warped)
+    assert {"ankle_range", "ankle_speed", "ankle_acceleration"} <= {c.name for c in rep.checks}
+    js = warped.joint_state(rep.t_s)
+    assert np.allclose(rep.ankle["ankle_rad"], js.q[:, 2], atol=1e-9)
+    assert np.allclose(rep.ankle["ankle_rate"], js.qd[:, 2], atol=1e-9)
+    # the ramp slows the ankle to rest: its speed ends at 0 and never exceeds the plain one's
+    plain = validate_motion(leg, circle(), ankle=prof).check("ankle_speed").worst
+    assert rep.check("ankle_speed").worst <= plain + 1e-9
+    assert abs(rep.ankle["ankle_rate"][-1]) < 1e-9
+    # a flexion (a function of the motion's own time) is not carried into a ramp
+    flex = WarpedMotion(TrajectoryMotion(leg, circle(), ankle=profile(
+        "flexion", amplitude_deg=5.0, center_deg=0.0, cycles=1)), warped.ramp)
+    assert "ankle_range" not in {c.name for c in validate_motion(leg, flex).checks}
