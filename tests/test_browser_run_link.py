@@ -37,7 +37,7 @@ def choose_ros2(pg):
     pg.wait_for_selector("#run-ros2:not([hidden])", timeout=T)
 
 
-def test_the_run_view_sends_a_changed_domain_id_as_the_ros2_link_override_and_says_plainly_that_no_robot_answered(
+def test_the_run_view_sends_a_changed_domain_id_as_the_ros2_override_and_says_no_robot_answered(
         open_page, live_server):  # noqa: F811
     httpx.post(live_server + "/api/runs/current/estop", timeout=30)
     dev = httpx.get(live_server + "/api/devices/orthosis-2014/links", timeout=30).json()
