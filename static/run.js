@@ -177,10 +177,17 @@ function deviceValue(k) {
   return String(st[k]);
 }
 // what a time may be: its range, never past the device file's value when tighten-only
+// and, checked together (as the server does), a watchdog timeout that the heartbeat and the
+// stream fit in, a horizon that covers it and half a second to decelerate
 function timeRange(k) {
-  const [lo, hi] = rangeOf(RL.entry.allowed && RL.entry.allowed[k]);
-  const tight = (RL.entry.tighten_only || TIMES).includes(k);
-  return [lo, tight ? Math.min(hi, RL.entry.settings[k]) : hi];
+  let [lo, hi] = rangeOf(RL.entry.allowed && RL.entry.allowed[k]);
+  const st = RL.entry.settings, tight = (RL.entry.tighten_only || TIMES).includes(k);
+  if (k === "watchdog_timeout_s") lo = Math.max(lo, 3 * st.heartbeat_period_s, 2 * st.stream_period_s);
+  if (k === "stream_horizon_s") {
+    const w = Number(rlEl("watchdog_timeout_s").value.trim());
+    lo = Math.max(lo, st.stream_period_s + (Number.isFinite(w) && w > 0 ? w : st.watchdog_timeout_s) + 0.5);
+  }
+  return [+lo.toFixed(6), tight ? Math.min(hi, st[k]) : hi];
 }
 function showRanges() {
   const [dlo, dhi] = rangeOf(RL.entry.allowed && RL.entry.allowed.domain_id);
@@ -308,12 +315,13 @@ async function loadLinks() {
     $("run-link").replaceChildren(...r.links.map((l) => Object.assign(document.createElement("option"), { value: l.kind, textContent: linkLabel(l) })));
     const had = RL.dev;
     RL.dev = dev; RL.entry = r.links.find((l) => l.kind === "ros2") || null;
-    if (RL.entry) { showRanges(); if (fresh) fillDevice(); }
+    if (RL.entry && fresh) fillDevice();
     const saved = fresh ? rlSaved(dev) : null;
     const want = saved ? saved.kind : (had === null ? keep : "sim");
     if ([...$("run-link").options].some((o) => o.value === want)) $("run-link").value = want;
     else if ([...$("run-link").options].some((o) => o.value === keep)) $("run-link").value = keep;
     if (saved && RL.entry) for (const [k, v] of Object.entries(saved.changed || {})) if (rlEl(k)) rlEl(k).value = v;
+    if (RL.entry) showRanges();
     if (fresh && RL.entry) rlShow({});
     rlVisible();
     $("run-link").dataset.ready = dev;
@@ -384,8 +392,8 @@ async function init() {
   $("run-link").addEventListener("focus", loadLinks);
   $("run-link").addEventListener("change", () => { rlVisible(); rlSave(); });
   $("run-ros2").addEventListener("input", rlSave);
-  $("run-ros2").addEventListener("change", () => { rlSave(); if (RL.entry) rlShow(rlRead().errors); });
-  $("rl-reset").addEventListener("click", () => { if (RL.entry) { fillDevice(); rlShow({}); rlSave(); } });
+  $("run-ros2").addEventListener("change", () => { rlSave(); if (RL.entry) { showRanges(); rlShow(rlRead().errors); } });
+  $("rl-reset").addEventListener("click", () => { if (RL.entry) { fillDevice(); showRanges(); rlShow({}); rlSave(); } });
   $("run-start").addEventListener("click", startValidated);
   $("run-demo-start").addEventListener("click", () => start({ demo: $("run-demo").value }));
   $("run-stop").addEventListener("click", () => api("/api/runs/current/stop", {}).then(renderState).catch((e) => { $("run-msg").textContent = "✗ " + e.message; }));

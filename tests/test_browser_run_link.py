@@ -133,7 +133,17 @@ def test_the_page_refuses_a_watchdog_timeout_the_heartbeat_and_stream_do_not_fit
     pg.fill("#rl-watchdog_timeout_s", "0.06")
     pg.click("#run-demo-start")
     pg.wait_for_function("document.querySelector('#rl-err-watchdog_timeout_s').textContent !== ''", timeout=T)
-    assert "at least 0.4 s" in pg.inner_text("#rl-err-watchdog_timeout_s")
+    assert "between 0.4 and 0.5 s" in pg.inner_text("#rl-err-watchdog_timeout_s")
+    assert pg.inner_text("#rl-range-watchdog_timeout_s").startswith("0.4..0.5 s")
+    # the horizon's range follows the watchdog timeout typed: 0.2 + 0.45 + 0.5 s at least
+    pg.fill("#rl-watchdog_timeout_s", "0.45")
+    pg.dispatch_event("#rl-watchdog_timeout_s", "change")
+    assert pg.inner_text("#rl-range-stream_horizon_s").startswith("1.15..1.5 s")
+    pg.fill("#rl-stream_horizon_s", "1.1")
+    pg.click("#run-demo-start")
+    pg.wait_for_function("document.querySelector('#rl-err-stream_horizon_s').textContent !== ''", timeout=T)
+    assert "between 1.15 and 1.5 s" in pg.inner_text("#rl-err-stream_horizon_s")
+    assert pg.inner_text("#rl-err-watchdog_timeout_s") == ""
     assert bodies == []
 
 
