@@ -231,7 +231,8 @@ def test_an_invalid_trajectory_is_refused_and_the_page_says_why(page):
     page.click("#play")
     page.wait_for_function("document.getElementById('play-msg').textContent.length > 0", timeout=60_000)
     msg = page.inner_text("#play-msg")
-    assert "Not played" in msg and ("joint_speed" in msg or "turns at" in msg)
+    # the failed checks by their names (from the catalogue), then their worst lines
+    assert "Not played" in msg and "Joint speed" in msg, msg
     state = page.evaluate("fetch('/api/playback').then(r => r.json())")
     assert state["state"] != "playing"
 

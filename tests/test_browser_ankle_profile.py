@@ -9,6 +9,13 @@ from .test_browser import halt_all
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 
+def open_ankle_box(pg) -> None:
+    """The ankle box is folded by default (one line, so that Play stays on the first screen
+    at 1024x768): open it as a therapist would, by its summary."""
+    if not pg.evaluate("document.getElementById('ankle-box').open"):
+        pg.click("#ankle-box > summary")
+
+
 @pytest.fixture()
 def page(browser, live_server):
     ctx = browser.new_context(viewport={"width": 1440, "height": 900})
@@ -33,6 +40,7 @@ def test_a_flexion_past_the_ankle_range_fails_in_words_and_a_level_foot_passes(p
     page.click("#use-largest")
     page.fill("#time-value", "20")
     assert page.is_hidden("#ankle-flex-rows") and page.is_hidden("#ankle-foot-row")
+    open_ankle_box(page)
     page.select_option("#ankle-mode", "flexion")
     assert page.is_visible("#ankle-flex-rows")
     # the demonstration patient's ankle range is -15..30 deg, less the console's 5 deg
@@ -55,6 +63,7 @@ def test_a_flexion_past_the_ankle_range_fails_in_words_and_a_level_foot_passes(p
         page.screenshot(path=str(artifacts / f"ankle-profile-{w}x{h}.png"))
     page.set_viewport_size({"width": 1440, "height": 900})
 
+    open_ankle_box(page)
     page.select_option("#ankle-mode", "foot_angle")
     assert page.is_visible("#ankle-foot-row") and page.is_hidden("#ankle-flex-rows")
     page.fill("#ankle-foot-deg", "200")
@@ -68,6 +77,7 @@ def test_a_flexion_past_the_ankle_range_fails_in_words_and_a_level_foot_passes(p
     page.wait_for_selector("#checklist li[data-check='ankle_range'].bad")
     assert "past its range" in page.inner_text("#checklist li[data-check='ankle_range']")
 
+    open_ankle_box(page)
     page.select_option("#ankle-mode", "flexion")
     page.fill("#ankle-amplitude-deg", "10")
     page.fill("#ankle-center-deg", "5")
@@ -75,6 +85,7 @@ def test_a_flexion_past_the_ankle_range_fails_in_words_and_a_level_foot_passes(p
     page.wait_for_function("document.querySelector('#verdict').textContent.includes('Safe')")
     assert {"ankle_range", "ankle_speed", "ankle_acceleration"} <= set(checks(page, ".ok"))
 
+    open_ankle_box(page)
     page.select_option("#ankle-mode", "none")
     page.click("#validate")
     page.wait_for_selector("#checklist li[data-check='joint_torque']")
@@ -91,6 +102,7 @@ def test_the_ankle_choice_speaks_chinese(browser, live_server, artifacts):
         assert "训练中的踝关节" in pg.inner_text("#ankle-box")
         pg.click("#use-largest")
         pg.fill("#time-value", "20")
+        open_ankle_box(pg)
         pg.select_option("#ankle-mode", "flexion")
         pg.fill("#ankle-center-deg", "25")
         pg.click("#validate")

@@ -11,7 +11,9 @@ a condition, with generous timeouts.
 
 from __future__ import annotations
 
+import json
 import uuid
+from pathlib import Path
 
 import httpx
 import pytest
@@ -260,7 +262,10 @@ def test_a_refused_speed_change_is_said_and_the_selector_shows_the_speed_in_forc
     pg.select_option("#speed", "2")
     pg.wait_for_function("document.getElementById('speed-msg').textContent.includes('refused')", timeout=T)
     msg = pg.inner_text("#speed-msg")
-    assert "speed x2 refused" in msg and "joint_" in msg
+    # said from the catalogue: the speed refused and the checks it fails by their names
+    en = json.loads((Path(__file__).parents[1] / "static" / "i18n" / "en.json").read_text("utf-8"))
+    names = [v for k, v in en.items() if k.startswith("check.") and k.count(".") == 1]
+    assert "Speed ×2 refused" in msg and any(n in msg for n in names), msg
     pg.wait_for_function("document.getElementById('speed').value === '1'", timeout=T)
     assert httpx.get(live_server + "/api/playback", timeout=30).json()["speed"] == 1.0
     assert "×1" in pg.inner_text("#rb-leg .rb-speed")
