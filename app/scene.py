@@ -40,7 +40,8 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import numpy as np
 
@@ -51,6 +52,8 @@ from robot.model import build_model
 from robot.workspace import Workspace
 
 from .viser_scene import Rig, SceneNode, ViserScene
+
+T = TypeVar("T")
 
 __all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix"]
 
@@ -651,6 +654,12 @@ class OrthosisScene(ViserScene):
 
     def current_pose(self) -> tuple[float, float, float] | None:
         return self._pose
+
+    def read_shown(self, read: Callable[["OrthosisScene"], T]) -> T:
+        """``read(self)`` while no pose update is half applied: the pose and the rigs'
+        handles it reads belong to the same update (a frame may be arriving)."""
+        with self._lock:
+            return read(self)
 
     def rig(self, side: str = "right") -> LegRig | None:
         return self._rigs.get(side)

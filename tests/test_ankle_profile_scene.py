@@ -50,9 +50,9 @@ def test_the_foot_keeps_its_angle_to_the_floor_and_flexes_with_the_profile(tmp_p
         seen = []
         t_end = time.monotonic() + 2.0
         while time.monotonic() < t_end:
-            pose = scene.current_pose()
+            pose, ang = scene.read_shown(lambda s: (s.current_pose(), foot_angle_deg(foot.wxyz)))
             if pose is not None:
-                seen.append((pose, foot_angle_deg(foot.wxyz)))
+                seen.append((pose, ang))
             time.sleep(0.1)
         assert len(seen) >= 10
         knees = [p[1] for p, _ in seen]
@@ -75,11 +75,18 @@ def test_the_foot_keeps_its_angle_to_the_floor_and_flexes_with_the_profile(tmp_p
         time.sleep(0.5)
         st = httpx.get(base + "/api/playback").json()
         t = st["t_s"]
-        h, k, a = scene.current_pose()
-        foot = scene.rig("right").nodes["foot"].handle  # a new playback draws a new rig
+        # the pose and the foot's handle of one update (a new playback draws a new rig;
+        # the frame at rest may still be arriving on a loaded machine)
+        (h, k, a), shown = scene.read_shown(
+            lambda s: (s.current_pose(), foot_angle_deg(s.rig("right").nodes["foot"].handle.wxyz)))
         want = -15 * math.cos(2 * math.pi * 2 * t / T)
         assert math.degrees(a) == pytest.approx(want, abs=1e-6)
-        assert foot_angle_deg(foot.wxyz) == pytest.approx(math.degrees(h + k + a) + 90, abs=1e-4)
+        # viser skips a pose update within np.allclose of the node's current value
+        # (|dq_i| <= 1e-8 + 1e-5 |q_i| per component), so the node may hold the
+        # previous frame's quaternion; for a rotation about one axis that is at most
+        # 2 (1e-5 + 1e-8) rad of angle
+        assert shown == pytest.approx(math.degrees(h + k + a) + 90,
+                                      abs=math.degrees(2 * (1e-5 + 1e-8)) + 1e-6)
         # the leg shown is the trajectory's at that time too
         from robot import make_leg
         from robot.motion import TrajectoryMotion
