@@ -6,6 +6,7 @@
 "use strict";
 import { api, live, installRunBar } from "./common.js";
 import { fmt, has, lang, t } from "/static/i18n.js";
+import { labelOf, plainError } from "/static/messages.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -124,6 +125,7 @@ function renderState(st) {
   $("run-start").disabled = moving || !validNow();
   $("run-demo-start").disabled = moving;
   $("run-link").disabled = moving;
+  $("run-ros2").disabled = moving;
   const f = st.fault;
   $("run-fault").textContent = f && f.check !== "estop" ? t("run.fault", { reason: has(`run.fault.reason.${f.check}`) ? t(`run.fault.reason.${f.check}`) : f.reason }) + (f.joint ? ` (${t(`joint.${f.joint}`)}` : "") +
     (f.value !== null && f.value !== undefined ? t("run.fault.value", { value: f2(f.value), unit: f.unit, limit: f2(f.limit) }) : "") +
@@ -148,15 +150,182 @@ function validNow() {
   const S = window.__rc && window.__rc.state;
   return !!(S && S.validation && S.validation.valid && S.validatedTrajectory && S.device);
 }
+// -- the ROS 2 link's settings: the device file's (GET /api/devices/{id}/links), changed
+// here for a run; only what differs is sent (POST /api/runs link overrides), checked first
+// as the server does (robot/links/ros2/settings.py), remembered per device (localStorage)
+const RL = { dev: null, entry: null };
+const TIMES = ["feedback_timeout_s", "watchdog_timeout_s", "command_lead_s", "stream_horizon_s"];
+const JOINTS = ["hip", "knee", "ankle"];
+const DDS_KEYS = ["peers", "interface", "allow_multicast", "config"];
+const RL_KEYS = ["domain_id", "controller", ...JOINTS.map((j) => `joint-${j}`), ...DDS_KEYS, ...TIMES];
+const ROS_NAME = /^[A-Za-z][A-Za-z0-9_]*(\/[A-Za-z][A-Za-z0-9_]*)*$/;
+const ADDR = /^[A-Za-z0-9_.:\-[\]]{1,255}$/;
+const storeKey = (dev) => `rehab-console.run-link.${dev}`;
+const rlLabel = (k) => t(`run.link.field.${k.replace("-", "_")}`);
+const rlEl = (k) => $(`rl-${k}`);
+function rangeOf(allowed) {
+  const m = String(allowed || "").match(/(-?[\d.]+)\s*\.\.\s*(-?[\d.]+)/);
+  return m ? [Number(m[1]), Number(m[2])] : [NaN, NaN];
+}
+// the device file's value of a field, as the form shows it
+function deviceValue(k) {
+  const st = RL.entry.settings, dds = st.dds || {};
+  if (k.startsWith("joint-")) return st.joint_names[k.slice(6)];
+  if (k === "peers") return (dds.peers || []).join(", ");
+  if (k === "interface") return dds.interface || "";
+  if (k === "config") return dds.config || "";
+  if (k === "allow_multicast") return dds.allow_multicast === undefined ? "" : String(dds.allow_multicast);
+  return String(st[k]);
+}
+// what a time may be: its range, never past the device file's value when tighten-only
+// and, checked together (as the server does), a watchdog timeout that the heartbeat and the
+// stream fit in, a horizon that covers it and half a second to decelerate
+function timeRange(k) {
+  let [lo, hi] = rangeOf(RL.entry.allowed && RL.entry.allowed[k]);
+  const st = RL.entry.settings, tight = (RL.entry.tighten_only || TIMES).includes(k);
+  if (k === "watchdog_timeout_s") lo = Math.max(lo, 3 * st.heartbeat_period_s, 2 * st.stream_period_s);
+  if (k === "stream_horizon_s") {
+    const w = Number(rlEl("watchdog_timeout_s").value.trim());
+    lo = Math.max(lo, st.stream_period_s + (Number.isFinite(w) && w > 0 ? w : st.watchdog_timeout_s) + 0.5);
+  }
+  return [+lo.toFixed(6), tight ? Math.min(hi, st[k]) : hi];
+}
+function showRanges() {
+  const [dlo, dhi] = rangeOf(RL.entry.allowed && RL.entry.allowed.domain_id);
+  $("rl-range-domain_id").textContent = t("run.link.range.between", { lo: dlo, hi: dhi, unit: "" });
+  for (const k of ["controller", ...JOINTS.map((j) => `joint-${j}`)]) $(`rl-range-${k}`).textContent = t("run.link.range.name");
+  $("rl-range-peers").textContent = t("run.link.range.peers");
+  $("rl-range-interface").textContent = t("run.link.range.interface");
+  $("rl-range-allow_multicast").textContent = "";
+  $("rl-range-config").textContent = t("run.link.range.config");
+  for (const k of TIMES) {
+    const [lo, hi] = timeRange(k);
+    $(`rl-range-${k}`).textContent = t("run.link.range.time", { lo, hi, device: RL.entry.settings[k] });
+  }
+}
+function fillDevice() { for (const k of RL_KEYS) rlEl(k).value = deviceValue(k); }
+function rlShow(errors) {
+  for (const k of RL_KEYS) {
+    const msg = errors[k] || "";
+    $(`rl-err-${k}`).textContent = msg;
+    rlEl(k).closest(".field").classList.toggle("invalid", !!msg);
+    rlEl(k).setAttribute("aria-invalid", msg ? "true" : "false");
+  }
+}
+const typed = (raw) => t("msg.got_typed", { value: raw });
+// the form's settings: {spec: the link spec to send, errors: {field: sentence}}
+function rlRead() {
+  const errors = {}, spec = { kind: "ros2" }, raw = {};
+  for (const k of RL_KEYS) raw[k] = rlEl(k).value.trim();
+  const changed = (k) => raw[k] !== deviceValue(k);
+  // domain id: an integer
+  const d = Number(raw.domain_id), [dlo, dhi] = rangeOf(RL.entry.allowed && RL.entry.allowed.domain_id);
+  if (!/^\d+$/.test(raw.domain_id) || d < dlo || d > dhi)
+    errors.domain_id = t("msg.between", { label: rlLabel("domain_id"), lo: dlo, hi: dhi, unit: "", got: typed(raw.domain_id) });
+  else if (d !== Number(deviceValue("domain_id"))) spec.domain_id = d;
+  // names
+  for (const k of ["controller", ...JOINTS.map((j) => `joint-${j}`)])
+    if (!ROS_NAME.test(raw[k]) || raw[k].length > 200) errors[k] = t("run.link.err.name", { label: rlLabel(k), got: typed(raw[k]) });
+  if (!errors.controller && changed("controller")) spec.controller = raw.controller;
+  const names = JOINTS.map((j) => raw[`joint-${j}`]);
+  if (JOINTS.every((j) => !errors[`joint-${j}`])) {
+    if (new Set(names).size !== 3) errors["joint-knee"] = t("run.link.err.distinct");
+    else if (JOINTS.some((j) => changed(`joint-${j}`))) spec.joint_names = Object.fromEntries(JOINTS.map((j, i) => [j, names[i]]));
+  }
+  // DDS: a whole configuration, or peers / interface / multicast
+  const peers = raw.peers ? raw.peers.split(/[\s,]+/).filter(Boolean) : [];
+  const badPeer = peers.find((a) => !ADDR.test(a));
+  if (badPeer !== undefined) errors.peers = t("run.link.err.address", { label: rlLabel("peers"), got: typed(badPeer) });
+  else if (peers.length > 64) errors.peers = t("msg.at_most", { label: rlLabel("peers"), value: 64, unit: "", got: "" });
+  if (raw.interface && !ADDR.test(raw.interface)) errors.interface = t("run.link.err.address", { label: rlLabel("interface"), got: typed(raw.interface) });
+  if (raw.config.length > 65536) errors.config = t("run.link.err.config_size");
+  else if (raw.config && (peers.length || raw.interface || raw.allow_multicast)) errors.config = t("run.link.err.config_alone");
+  if (!DDS_KEYS.some((k) => errors[k]) && DDS_KEYS.some(changed)) {
+    const dds = {};
+    if (raw.config) dds.config = raw.config;
+    else {
+      if (raw.allow_multicast) dds.allow_multicast = raw.allow_multicast === "true";
+      if (peers.length) dds.peers = peers;
+      if (raw.interface) dds.interface = raw.interface;
+    }
+    spec.dds = dds;
+  }
+  // timeouts: within their range, never looser than the device file's
+  const v = {};
+  for (const k of TIMES) {
+    const [lo, hi] = timeRange(k), x = Number(raw[k]), label = rlLabel(k);
+    if (raw[k] === "" || !Number.isFinite(x)) errors[k] = t("msg.not_number", { label, got: typed(raw[k]) });
+    else if (x > hi && hi === RL.entry.settings[k]) errors[k] = t("run.link.err.tighten", { label, hi, got: t("msg.got_number", { value: x, unit: " s" }) });
+    else if (x < lo || x > hi) errors[k] = t("msg.between", { label, lo, hi, unit: " s", got: t("msg.got_number", { value: x, unit: " s" }) });
+    else { v[k] = x; if (x !== Number(deviceValue(k))) spec[k] = x; }
+  }
+  // checked together (as the server does): the heartbeat and the stream fit in the watchdog
+  // timeout, each message covers it and half a second to decelerate
+  const st = RL.entry.settings;
+  if (v.watchdog_timeout_s !== undefined) {
+    const need = Math.max(3 * st.heartbeat_period_s, 2 * st.stream_period_s);
+    if (v.watchdog_timeout_s < need - 1e-12)
+      errors.watchdog_timeout_s = t("msg.at_least", { label: rlLabel("watchdog_timeout_s"), value: +need.toFixed(6), unit: " s", got: t("msg.got_number", { value: v.watchdog_timeout_s, unit: " s" }) });
+    else if (v.stream_horizon_s !== undefined) {
+      const h = +(st.stream_period_s + v.watchdog_timeout_s + 0.5).toFixed(6);
+      if (v.stream_horizon_s < h - 1e-12)
+        errors.stream_horizon_s = t("msg.at_least", { label: rlLabel("stream_horizon_s"), value: h, unit: " s", got: t("msg.got_number", { value: v.stream_horizon_s, unit: " s" }) });
+    }
+  }
+  return { spec, errors };
+}
+// the field of the form a refusal names (link.domain_id, link.dds.peers[2], ...)
+function rlKeyOf(field) {
+  const f = String(field || "");
+  if (!f.startsWith("link.")) return null;
+  const g = f.slice(5);
+  let m;
+  if ((m = g.match(/^joint_names(?:\.(hip|knee|ankle))?/))) return `joint-${m[1] || "hip"}`;
+  if ((m = g.match(/^dds(?:\.(\w+))?/))) return DDS_KEYS.includes(m[1]) ? m[1] : "peers";
+  if (RL_KEYS.includes(g)) return g;
+  if (g === "heartbeat_period_s" || g === "stream_period_s") return "watchdog_timeout_s";
+  return null;
+}
+function rlPlace(e) {
+  const d = e && e.data && e.data.detail, errors = {};
+  if (Array.isArray(d)) for (const x of d) {
+    const k = rlKeyOf(x.field);
+    if (k && !errors[k]) errors[k] = plainError(x).replace(labelOf(x.field), rlLabel(k));
+  }
+  if (Object.keys(errors).length) rlShow(errors);
+  return Object.keys(errors).length > 0;
+}
+function rlSave() {
+  if (!RL.dev) return;
+  const changed = {};
+  if (RL.entry) for (const k of RL_KEYS) if (rlEl(k).value.trim() !== deviceValue(k)) changed[k] = rlEl(k).value;
+  try { localStorage.setItem(storeKey(RL.dev), JSON.stringify({ kind: $("run-link").value, changed })); } catch { /* private mode */ }
+}
+function rlSaved(dev) {
+  try { return JSON.parse(localStorage.getItem(storeKey(dev)) || "null"); } catch { return null; }
+}
+function rlVisible() { $("run-ros2").hidden = !(RL.entry && $("run-link").value === "ros2"); }
+
+const formDevice = () => { const S = window.__rc && window.__rc.state; return (S && S.device && S.device.id) || "orthosis-2014"; };
 async function loadLinks() {
   // the links the form's device offers (the simulated orthosis, a ROS 2 robot when its file says so)
-  const S = window.__rc && window.__rc.state;
-  const dev = (S && S.device && S.device.id) || "orthosis-2014";
+  const dev = formDevice();
   try {
     const r = await api(`/api/devices/${encodeURIComponent(dev)}/links`);
-    const keep = $("run-link").value;
+    const fresh = dev !== RL.dev, keep = $("run-link").value;
     $("run-link").replaceChildren(...r.links.map((l) => Object.assign(document.createElement("option"), { value: l.kind, textContent: linkLabel(l) })));
-    if ([...$("run-link").options].some((o) => o.value === keep)) $("run-link").value = keep;
+    const had = RL.dev;
+    RL.dev = dev; RL.entry = r.links.find((l) => l.kind === "ros2") || null;
+    if (RL.entry && fresh) fillDevice();
+    const saved = fresh ? rlSaved(dev) : null;
+    const want = saved ? saved.kind : (had === null ? keep : "sim");
+    if ([...$("run-link").options].some((o) => o.value === want)) $("run-link").value = want;
+    else if ([...$("run-link").options].some((o) => o.value === keep)) $("run-link").value = keep;
+    if (saved && RL.entry) for (const [k, v] of Object.entries(saved.changed || {})) if (rlEl(k)) rlEl(k).value = v;
+    if (RL.entry) showRanges();
+    if (fresh && RL.entry) rlShow({});
+    rlVisible();
+    $("run-link").dataset.ready = dev;
   } catch { /* keep what is shown */ }
 }
 
@@ -173,11 +342,24 @@ function healthText(link) {
 
 async function start(body) {
   $("run-msg").textContent = "";
-  if (!body.link) body.link = { kind: $("run-link").value || "sim" };
+  const kind = $("run-link").value || "sim";
+  if (kind === "ros2" && RL.entry) {
+    const r = rlRead();
+    rlShow(r.errors);
+    if (Object.keys(r.errors).length) { $("run-msg").textContent = "✗ " + t("run.link.err.fix"); return; }
+    body.link = r.spec;
+  } else body.link = { kind };
   try {
     const st = await api("/api/runs", body);
     reset(st.id); renderState(st); draw();
-  } catch (e) { $("run-msg").textContent = "✗ " + e.message; }
+  } catch (e) {
+    const placed = kind === "ros2" && rlPlace(e);
+    // no robot answered: say so plainly, with where the console looked
+    const where = kind === "ros2" && e.status === 409 && RL.entry && /not ready/.test(e.message)
+      ? t("run.link.not_ready", { domain: body.link.domain_id ?? RL.entry.settings.domain_id,
+        controller: body.link.controller || RL.entry.settings.controller }) + " " : "";
+    $("run-msg").textContent = "✗ " + (placed ? t("run.link.err.fix") + " " : "") + where + e.message;
+  }
 }
 function startValidated() {
   const S = window.__rc.state;
@@ -209,6 +391,10 @@ async function init() {
   } catch { /* none */ }
   loadLinks();
   $("run-link").addEventListener("focus", loadLinks);
+  $("run-link").addEventListener("change", () => { rlVisible(); rlSave(); });
+  $("run-ros2").addEventListener("input", rlSave);
+  $("run-ros2").addEventListener("change", () => { rlSave(); if (RL.entry) { showRanges(); rlShow(rlRead().errors); } });
+  $("rl-reset").addEventListener("click", () => { if (RL.entry) { fillDevice(); showRanges(); rlShow({}); rlSave(); } });
   $("run-start").addEventListener("click", startValidated);
   $("run-demo-start").addEventListener("click", () => start({ demo: $("run-demo").value }));
   $("run-stop").addEventListener("click", () => api("/api/runs/current/stop", {}).then(renderState).catch((e) => { $("run-msg").textContent = "✗ " + e.message; }));
@@ -225,6 +411,7 @@ async function init() {
     lastSeen = st.id;
     renderState(st);
   });
+  setInterval(() => { if (RL.dev !== null && formDevice() !== RL.dev) loadLinks(); }, 1000);
   setInterval(() => { if (R.state) $("run-start").disabled = ["ready", "running", "paused", "stopping"].includes(R.state.state) || !validNow(); }, 500);
   draw();
 }

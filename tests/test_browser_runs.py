@@ -39,6 +39,9 @@ def test_a_run_started_from_the_console_plots_live_survives_a_reload_and_stops_f
     r = httpx.post(live_server + "/api/runs/current/pause", timeout=30)
     assert r.status_code == 200, r.text
     pg.wait_for_function("document.querySelector('#run-status').dataset.state === 'paused'", timeout=T)
+    # the status names the link that drives the motion and its state
+    status = pg.inner_text("#run-status")
+    assert "device: simulated orthosis (paused)" in status, status
     pg.locator("#device-run-panel").scroll_into_view_if_needed()
     for w, h in ((1440, 900), (1024, 768), (390, 844)):
         pg.set_viewport_size({"width": w, "height": h})
