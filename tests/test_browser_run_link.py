@@ -31,7 +31,7 @@ def runs_posted(pg) -> list[dict]:
 
 
 def choose_ros2(pg):
-    pg.wait_for_function("document.querySelectorAll('#run-demo option').length === 3", timeout=T)
+    pg.wait_for_function("document.querySelectorAll('#run-demo option').length === 4", timeout=T)
     pg.wait_for_function("document.querySelector('#run-link').dataset.ready", timeout=T)
     pg.select_option("#run-link", "ros2")
     pg.wait_for_selector("#run-ros2:not([hidden])", timeout=T)
