@@ -67,6 +67,8 @@ REASONS: dict[str, str] = {
     "failed_checks": "the motion fails checks (failed)",
     "state": "not allowed in the player's current state (state)",
     "not_taken": "the player cannot take this change within the limits",
+    "device_not_ready": "the device (its link) did not answer or is not ready (link, "
+                        "device_state when it answered)",
     "unavailable": "a service (database, 3D viewer) is unavailable; try again",
     "unauthorized": "not signed in, or a wrong access token",
     "forbidden": "signed in, but not allowed",

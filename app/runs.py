@@ -542,12 +542,14 @@ class RunManager:
         try:
             status = link.connect()
         except (LinkError, OSError, RuntimeError) as e:
-            raise RunStartError(f"the device is not ready: {e}", link=link_spec["kind"]) from None
+            raise RunStartError(f"the device is not ready: {e}", link=link_spec["kind"],
+                                code="device_not_ready") from None
         try:
             if status.state != "ready":
                 why = f": {status.fault.reason}" if status.fault else ""
                 raise RunStartError(f"the device is not ready (it is {status.state}{why})",
-                                    link=link_spec["kind"], device_state=status.state)
+                                    link=link_spec["kind"], device_state=status.state,
+                                    code="device_not_ready")
             st_link = getattr(link, "settings", None)
             if st_link is not None and getattr(st_link, "feedback_timeout_s", None):
                 # a networked link: feedback freshness is the device file's (ros2 block)

@@ -306,10 +306,13 @@ function rlSaved(dev) {
 }
 function rlVisible() { $("run-ros2").hidden = !(RL.entry && $("run-link").value === "ros2"); }
 
-const formDevice = () => { const S = window.__rc && window.__rc.state; return (S && S.device && S.device.id) || "orthosis-2014"; };
+// the console form's device; null until the console has loaded it (guessing one here would
+// show that device's links first and then flip the choice when the real one arrives)
+const formDevice = () => { const S = window.__rc && window.__rc.state; return (S && S.device && S.device.id) || null; };
 async function loadLinks() {
   // the links the form's device offers (the simulated orthosis, a ROS 2 robot when its file says so)
   const dev = formDevice();
+  if (dev === null) return;
   try {
     const r = await api(`/api/devices/${encodeURIComponent(dev)}/links`);
     const fresh = dev !== RL.dev, keep = $("run-link").value;
@@ -318,7 +321,9 @@ async function loadLinks() {
     RL.dev = dev; RL.entry = r.links.find((l) => l.kind === "ros2") || null;
     if (RL.entry && fresh) fillDevice();
     const saved = fresh ? rlSaved(dev) : null;
-    const want = saved ? saved.kind : (had === null ? keep : "sim");
+    // the same device (a refresh on focus, which may answer after the user chose): keep
+    // the choice; another device: its remembered choice, else the simulated orthosis
+    const want = saved ? saved.kind : (fresh && had !== null ? "sim" : keep);
     if ([...$("run-link").options].some((o) => o.value === want)) $("run-link").value = want;
     else if ([...$("run-link").options].some((o) => o.value === keep)) $("run-link").value = keep;
     if (saved && RL.entry) for (const [k, v] of Object.entries(saved.changed || {})) if (rlEl(k)) rlEl(k).value = v;
@@ -354,11 +359,15 @@ async function start(body) {
     reset(st.id); renderState(st); draw();
   } catch (e) {
     const placed = kind === "ros2" && rlPlace(e);
-    // no robot answered: say so plainly, with where the console looked
-    const where = kind === "ros2" && e.status === 409 && RL.entry && /not ready/.test(e.message)
+    // no robot answered: say so plainly, with where the console looked (by the refusal's
+    // reason, not its words)
+    const items = (e.data && e.data.errors) || [];
+    const notReady = e.status === 409 && items.some((it) => it.reason === "device_not_ready");
+    const msg = kind === "ros2" && notReady && RL.entry
       ? t("run.link.not_ready", { domain: body.link.domain_id ?? RL.entry.settings.domain_id,
-        controller: body.link.controller || RL.entry.settings.controller }) + " " : "";
-    $("run-msg").textContent = "✗ " + (placed ? t("run.link.err.fix") + " " : "") + where + e.message;
+        controller: body.link.controller || RL.entry.settings.controller })
+      : e.message;
+    $("run-msg").textContent = "✗ " + (placed ? t("run.link.err.fix") + " " : "") + msg;
   }
 }
 function startValidated() {
@@ -411,7 +420,7 @@ async function init() {
     lastSeen = st.id;
     renderState(st);
   });
-  setInterval(() => { if (RL.dev !== null && formDevice() !== RL.dev) loadLinks(); }, 1000);
+  setInterval(() => { if (formDevice() !== null && formDevice() !== RL.dev) loadLinks(); }, 1000);
   setInterval(() => { if (R.state) $("run-start").disabled = ["ready", "running", "paused", "stopping"].includes(R.state.state) || !validNow(); }, 500);
   draw();
 }

@@ -30,9 +30,17 @@ def runs_posted(pg) -> list[dict]:
     return bodies
 
 
+def page_device(pg) -> str:
+    """The device of the console's form, once the Run view has loaded its links."""
+    pg.wait_for_function("document.querySelector('#run-link').dataset.ready", timeout=T)
+    dev = pg.evaluate("window.__rc.state.device.id")
+    assert pg.get_attribute("#run-link", "data-ready") == dev
+    return dev
+
+
 def choose_ros2(pg):
     pg.wait_for_function("document.querySelectorAll('#run-demo option').length === 4", timeout=T)
-    pg.wait_for_function("document.querySelector('#run-link').dataset.ready", timeout=T)
+    page_device(pg)
     pg.select_option("#run-link", "ros2")
     pg.wait_for_selector("#run-ros2:not([hidden])", timeout=T)
 
@@ -40,13 +48,13 @@ def choose_ros2(pg):
 def test_the_run_view_sends_a_changed_domain_id_as_the_ros2_override_and_says_no_robot_answered(
         open_page, live_server):  # noqa: F811
     httpx.post(live_server + "/api/runs/current/estop", timeout=30)
-    dev = httpx.get(live_server + "/api/devices/orthosis-2014/links", timeout=30).json()
-    ros2 = next(x for x in dev["links"] if x["kind"] == "ros2")
     pg = open_page("/")
     pg.evaluate("localStorage.clear()")
     pg.reload()
     bodies = runs_posted(pg)
     choose_ros2(pg)
+    dev = httpx.get(live_server + f"/api/devices/{page_device(pg)}/links", timeout=30).json()
+    ros2 = next(x for x in dev["links"] if x["kind"] == "ros2")
     # the device file's settings, each with what it allows beside it
     assert pg.input_value("#rl-domain_id") == str(ros2["settings"]["domain_id"])
     assert pg.input_value("#rl-controller") == ros2["settings"]["controller"]
@@ -150,7 +158,8 @@ def test_the_page_refuses_a_watchdog_timeout_the_heartbeat_and_stream_do_not_fit
 @pytest.mark.parametrize("lang", ["en", "zh"])
 def test_the_ros2_link_settings_are_screenshot_at_three_sizes(open_page, live_server, artifacts, lang):  # noqa: F811
     pg = open_page(f"/?lang={lang}")
-    pg.evaluate("localStorage.removeItem('rehab-console.run-link.orthosis-2014')")
+    pg.evaluate("localStorage.clear()")
+    pg.reload()
     choose_ros2(pg)
     pg.fill("#rl-domain_id", "300")
     pg.dispatch_event("#rl-domain_id", "change")

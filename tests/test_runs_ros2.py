@@ -77,6 +77,19 @@ def test_a_rest_link_spec_may_tighten_a_timeout_but_never_loosen_it(api, key):
                                                             "faulted")
 
 
+def test_a_run_on_a_domain_where_no_robot_answers_is_refused_as_device_not_ready(api):
+    """Nothing listens on a fresh domain: a 409 whose error item has the reason
+    ``device_not_ready`` with the link's kind (what the Run view turns into "No ROS 2
+    robot answered on domain N"), and nothing runs."""
+    spec = {"kind": "ros2", **rest_link_overrides(fresh_domain()), "connect_timeout_s": 0.5}
+    r = api.post("/api/runs", json={**_demo_request(), "link": spec})
+    assert r.status_code == 409, r.text
+    items = r.json()["errors"]
+    assert [it["reason"] for it in items] == ["device_not_ready"], items
+    assert items[0]["params"]["link"] == "ros2"
+    assert api.get("/api/runs/current").json()["state"] != "running"
+
+
 def _wait(api, pred, timeout_s):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

@@ -155,9 +155,11 @@ def _runs(request: Request) -> RunManager:
 def _refused(reason: str, status: int = 409, **detail) -> Refused:
     """A run that does not start (raise it): ``detail`` ``{message, ...}``."""
     msg = f"not run: {reason}"
-    code = "stale" if detail.get("stale") else "failed_checks" if "failed" in detail else \
-        "state" if "state" in detail else "conflict"
-    params = {k: detail[k] for k in ("state", "run_id", "failed") if k in detail}
+    code = detail.pop("code", None) or (
+        "stale" if detail.get("stale") else "failed_checks" if "failed" in detail else
+        "state" if "state" in detail else "conflict")
+    params = {k: detail[k] for k in ("state", "run_id", "failed", "link", "device_state")
+              if k in detail}
     return Refused(msg, field="run", reason=code, params=params, status=status,
                    refusal={"message": msg, **detail})
 
