@@ -23,7 +23,7 @@ run: $(STAMP)
 
 test: $(STAMP) lint
 	$(PY) -c "from robot.validation import warm_up; warm_up()"  # compile numba's cache once
-	HYPOTHESIS_PROFILE=$(HYPOTHESIS_PROFILE) $(PY) -m pytest -n 2 --dist loadgroup -q
+	HYPOTHESIS_PROFILE=$(HYPOTHESIS_PROFILE) $(PY) -m pytest -n 2 --dist loadgroup -q --durations=25
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check robot app tests bench

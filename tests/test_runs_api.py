@@ -121,7 +121,7 @@ def test_pause_holds_resume_goes_on_and_an_emergency_stop_ends_the_run_stopped(i
     time.sleep(0.3)
     assert api.get("/api/runs/current").json()["t_s"] > b
     st = api.post("/api/runs/current/estop").json()
-    assert st["state"] == "stopped"
+    assert st["state"] == "stopped", st.get("fault")  # a fault before the stop says which
     assert st["fault"]["check"] == "estop" and st["summary"]["emergency"] is True
     s = api.get(f"/api/sessions/{st['session_id']}").json()
     assert s["ended"] == "stopped" and s["fault"]["reason"] == "emergency stop"
