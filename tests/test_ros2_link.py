@@ -8,6 +8,7 @@ loaded 2-core machine may not run a process for a few hundred ms)."""
 from __future__ import annotations
 
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -194,7 +195,12 @@ def test_emergency_stop_across_the_processes_holds_at_once_and_reset_releases_it
             assert out is not None and out.ended == "stopped" and out.emergency
             assert out.fault.check == "estop"
             assert link.status().state == "fault"
-            robot.wait_line(r"emergency stop: holding", 10 * WATCHDOG_S)
+            line = robot.wait_line(r"emergency stop: holding", 10 * WATCHDOG_S).string
+            # the robot's log says when, to the ms, in local time (read beside the console's)
+            stamp = re.match(r"(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d{3}) sim-robot: ", line)
+            assert stamp, line
+            logged = time.mktime(time.strptime(stamp[1][:19], "%Y-%m-%d %H:%M:%S"))
+            assert abs(time.time() - logged) < 10 * WATCHDOG_S + 1
             time.sleep(1.0)
             held = sub.queue.drain()
             sub.close()

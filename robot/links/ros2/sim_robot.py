@@ -46,6 +46,14 @@ __all__ = ["SimRobot"]
 _WAKE_TICKS = 5
 
 
+
+def _stamped_print(line: str) -> None:
+    """One log line after the local wall-clock time (to the ms), flushed: a robot's log
+    read beside the console's says what happened when."""
+    now = time.time()
+    stamp = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(now)) + f".{int(now % 1 * 1000):03d}"
+    print(f"{stamp} {line}", flush=True)
+
 class SimRobot:
     """The simulated robot node (see the module docstring).
 
@@ -56,7 +64,8 @@ class SimRobot:
         limits: what its controller refuses (default: the leg's).
         initial_q: where the leg rests at the start.
         publish_every: ticks between JointState samples (10: 100 Hz).
-        log: a function taking one line (default: print, flushed).
+        log: a function taking one line (default: print, flushed, after the local time
+            to the millisecond).
     """
 
     def __init__(self, leg: Leg, settings: Ros2Settings, *, params: SimParams | None = None,
@@ -67,7 +76,7 @@ class SimRobot:
         self.settings = settings
         self.jtc = JtcSim(leg, params=params, limits=limits, initial_q=initial_q,
                           publish_every=publish_every)
-        self.log = log or (lambda line: print(line, flush=True))
+        self.log = log or _stamped_print
         self._stop = threading.Event()
         self.owner = ""
         self._owner_heard = 0.0
