@@ -51,11 +51,13 @@ from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
+from .i18n import language, text
 from .viser_scene import Rig, SceneNode, ViserScene
 
 T = TypeVar("T")
 
-__all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix"]
+__all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix",
+           "legend_md"]
 
 log = logging.getLogger("rehab_console.scene")
 
@@ -88,26 +90,16 @@ MECH_OFFSET_M = 0.11      # leg plane -> ESCMs (outermost, nearest the side came
 BASE_OFFSET_M = 0.065     # leg plane -> base brackets (hip links 1 and 2)
 ANKLE_HEIGHT_M = 0.075    # ankle axis above the sole when the device gives none
 
-LEGEND_MD = """
-- **gold rod**: lead screw 1 (A1-B1, hip) and lead screw 2 (D2-E2, knee); the grey
-  rod beyond each blue nut is the retracted part
-- **grey links**: hip links (base), crank B1-C1-D1, thigh links 1-2, crus links 1-2,
-  foot plate; blue discs: hand wheels
-- **translucent**: the patient's trunk, thigh, shank and foot
-- **blue line**: workspace outline; **orange line**: trajectory; **red ball**: current target
-"""
-
-LEGEND_MOTORS_MD = """
-- **grey links**: hip links (base), thigh and crus links, foot plate; this device drives
-  its hip and knee with motors at the joints (no lead screws)
-- **translucent**: the patient's trunk, thigh, shank and foot
-- **blue line**: workspace outline; **orange line**: trajectory; **red ball**: current target
-"""
+# the GUI panel's words: the pages' catalogue (static/i18n/<lang>.json, keys scene3d.*), in
+# the language of the page that opened the view last (GET /viewer/?lang=zh), as the ankle's
+LEGEND_KEYS = ("screws", "links", "patient", "lines", "ghost")        # an ESCM device
+LEGEND_MOTORS_KEYS = ("motors", "patient", "lines", "ghost")          # motors at the joints
 
 
-def legend_md(device: Device | None) -> str:
-    """The legend for ``device``: lead screws only where it has them."""
-    return LEGEND_MD if device is None or device.actuator_kind == "escm" else LEGEND_MOTORS_MD
+def legend_md(device: Device | None, lang: str = "en") -> str:
+    """The legend for ``device`` in ``lang``: lead screws only where it has them."""
+    keys = LEGEND_KEYS if device is None or device.actuator_kind == "escm" else LEGEND_MOTORS_KEYS
+    return "\n" + "".join(f"- {text(lang, f'scene3d.legend.{k}')}\n" for k in keys)
 
 
 _SQ = math.sqrt(0.5)
@@ -517,7 +509,10 @@ class OrthosisScene(ViserScene):
         self._rigs: dict[str, LegRig] = {}
         self._static: list = []
         self._gui_both = None
+        self._gui_side = None
         self._gui_legend = None
+        self._gui_folders: list = []
+        self.lang = "en"
         self.poses_sent = 0
 
     # -- lifecycle (ViserScene) ------------------------------------------------------------
@@ -532,7 +527,32 @@ class OrthosisScene(ViserScene):
         self._rigs.clear()
         self._static.clear()
         self._gui_both = None
+        self._gui_side = None
         self._gui_legend = None
+        self._gui_folders = []
+
+    def set_language(self, lang: str) -> bool:
+        """Draw the GUI panel in ``lang`` ("en" or "zh"; anything else: English) from now
+        on, rebuilding it if it is shown.  The panel is one for every viewer (viser's GUI
+        is the server's), so the last page to open the view sets it (as the ankle's,
+        :meth:`app.ankle_scene.AnkleScene.set_language`).  True if it changed."""
+        lang = language(lang)
+        with self._lock:
+            if lang == self.lang:
+                return False
+            self.lang = lang
+            if self._server is not None:
+                for folder in self._gui_folders:
+                    folder.remove()
+                self._gui_folders = []
+                self._build_gui()
+        return True
+
+    @property
+    def legend_md(self) -> str:
+        """The GUI legend of the shown device, in the panel's language."""
+        leg = self._leg
+        return legend_md(self._device or (None if leg is None else _as_device(None, leg)), self.lang)
 
     # -- public drawing API --------------------------------------------------------------
     def set_leg(self, leg: Leg, device: Device | str | None = None) -> None:
@@ -655,7 +675,7 @@ class OrthosisScene(ViserScene):
     def current_pose(self) -> tuple[float, float, float] | None:
         return self._pose
 
-    def read_shown(self, read: Callable[["OrthosisScene"], T]) -> T:
+    def read_shown(self, read: Callable[[OrthosisScene], T]) -> T:
         """``read(self)`` while no pose update is half applied: the pose and the rigs'
         handles it reads belong to the same update (a frame may be arriving)."""
         with self._lock:
@@ -676,14 +696,16 @@ class OrthosisScene(ViserScene):
         cam.fov = math.radians(SIDE_VIEW["fov_deg"])
 
     def _build_gui(self) -> None:
-        gui = self._server.gui
-        with gui.add_folder("View"):
-            side = gui.add_button("Side view", hint="Look at the right side of the orthosis")
-            both = gui.add_checkbox("Both legs", initial_value=self._bilateral,
-                                    hint="Mirror the orthosis on the left leg, half a period later")
-        with gui.add_folder("Legend", expand_by_default=True):
-            self._gui_legend = gui.add_markdown(legend_md(self._device))
-        self._gui_both = both
+        gui, lang = self._server.gui, self.lang
+        gui.set_panel_label(text(lang, "scene3d.title"))
+        with gui.add_folder(text(lang, "scene3d.view")) as view:
+            side = gui.add_button(text(lang, "scene3d.side"), hint=text(lang, "scene3d.side.hint"))
+            both = gui.add_checkbox(text(lang, "scene3d.both"), initial_value=self._bilateral,
+                                    hint=text(lang, "scene3d.both.hint"))
+        with gui.add_folder(text(lang, "scene3d.legend"), expand_by_default=True) as legend:
+            self._gui_legend = gui.add_markdown(self.legend_md)
+        self._gui_folders = [view, legend]
+        self._gui_side, self._gui_both = side, both
 
         @side.on_click
         def _(event) -> None:
@@ -702,7 +724,7 @@ class OrthosisScene(ViserScene):
         device = self._device or _as_device(None, leg)
         scene = server.scene
         if self._gui_legend is not None:
-            self._gui_legend.content = legend_md(device)
+            self._gui_legend.content = self.legend_md
         with server.atomic():
             for rig in self._rigs.values():
                 rig.remove()
