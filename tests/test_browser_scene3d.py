@@ -63,6 +63,17 @@ def test_the_console_shows_its_3d_panel_in_the_pages_language(browser, live_serv
             pg.evaluate("document.getElementById('viewer').scrollIntoView({ block: 'center' })")
             pg.wait_for_timeout(4000)  # the software renderer and viser's layout settle
             pg.screenshot(path=str(artifacts / f"scene3d-{lang}-{w}x{h}.png"), timeout=120_000)
+        # switching the language in the page's header switches the panel too
+        pg.set_viewport_size({"width": 1440, "height": 900})
+        with pg.expect_navigation(timeout=T):
+            pg.select_option("#lang-select", other)
+        pg.wait_for_selector("#arc-S1", timeout=T)
+        pg.evaluate("document.getElementById('viewer').scrollIntoView({ block: 'center' })")
+        frame = pg.frame_locator("#viewer")
+        for key in ("scene3d.side", "scene3d.both", "scene3d.legend"):
+            frame.get_by_text(text(other, key), exact=True).first.wait_for(state="visible", timeout=T)
+        shown = frame.locator("body").inner_text(timeout=T)
+        assert text(lang, "scene3d.side") not in shown and text(lang, "scene3d.both") not in shown, shown
         assert not errors, errors
     finally:
         ctx.close()
