@@ -24,6 +24,7 @@ from fastapi import APIRouter
 from pydantic import Discriminator, Field, Tag
 
 from robot import InputError, ankle
+from robot.ankle import lift as al
 from robot.ankle import trainer as at
 from robot.design import ankle as ankle_study
 
@@ -119,6 +120,55 @@ AnkleTrajectoryIn = Annotated[
 ]
 
 
+LiftR = Annotated[float, Field(ge=0, le=al.R_MAX, description="lift r, units of a1")]
+
+
+class AnkleLiftConstantIn(In):
+    """The lift held at ``r`` (as ``r`` does, but checked against eq. 9's range too)."""
+
+    kind: Literal["constant"]
+    r: LiftR
+
+
+class AnkleLiftSweepIn(In):
+    """A minimum-jerk lift from ``r_from`` to ``r_to`` over the exercise's whole duration:
+    out and back ``cycles`` times (``back``, the default), or one way."""
+
+    kind: Literal["sweep"]
+    r_from: LiftR
+    r_to: LiftR
+    back: bool = Field(True, description="return to r_from by the end (out and back)")
+    cycles: Cycles = Field(1, description="out-and-backs over the exercise (back only)")
+
+
+class AnkleLiftWaypointsIn(In):
+    """One r per waypoint of a drawn (freeform) path, smoothed on the path's own knots."""
+
+    kind: Literal["waypoints"]
+    r: list[LiftR] = Field(min_length=2, max_length=10_000)
+
+
+class AnkleLiftSamplesIn(In):
+    """One r per given sample (a ``samples`` trajectory)."""
+
+    kind: Literal["samples"]
+    r: list[LiftR] = Field(min_length=2, max_length=at.MAX_SAMPLES)
+
+
+def _lift_kind(v: Any) -> str:
+    if isinstance(v, dict):
+        return v.get("kind") if isinstance(v.get("kind"), str) else "?"
+    return getattr(v, "kind", "?")
+
+
+AnkleLiftIn = Annotated[
+    Annotated[AnkleLiftConstantIn, Tag("constant")] | Annotated[AnkleLiftSweepIn, Tag("sweep")]
+    | Annotated[AnkleLiftWaypointsIn, Tag("waypoints")] | Annotated[AnkleLiftSamplesIn, Tag("samples")],
+    Discriminator(_lift_kind, custom_error_type="lift_kind",
+                  custom_error_message="kind must be 'constant', 'sweep', 'waypoints' or 'samples'"),
+]
+
+
 class AnkleValidateRequest(In):
     lambdas: Lambdas = Field(default_factory=lambda: list(TABLE2),
                              description="lambda1..lambda6 (eq. 23); default Table 2")
@@ -136,6 +186,23 @@ class AnkleValidateRequest(In):
     sample_hz: float = Field(at.DEFAULT_SAMPLE_HZ, ge=1, le=1000)
     include_geometry: bool = Field(False, description="joint centres for drawing the "
                                    "mechanism at every sample")
+    lift: AnkleLiftIn | None = Field(None, description="the lift r along the exercise "
+                                     "(constant, a sweep, per waypoint or per sample; units "
+                                     "of a1), checked at every instant at its own r: within "
+                                     "eq. 9's range, its speed and acceleration within the "
+                                     "limits; instead of r")
+    a1_mm: float = Field(al.DEFAULT_A1_MM, ge=al.A1_MM_RANGE[0], le=al.A1_MM_RANGE[1],
+                         description="the absolute size: a1, the RRR limbs' platform radius "
+                         "(mm). ASSUMED 70 by default: " + al.A1_MM_BASIS)
+    max_lift_speed_mm_s: float = Field(al.DEFAULT_MAX_LIFT_SPEED_MM_S, gt=0,
+                                       le=al.DEFAULT_MAX_LIFT_SPEED_MM_S,
+                                       description="fastest allowed lift (mm/s); the default "
+                                       "is an assumed console limit a request may only tighten")
+    max_lift_accel_mm_s2: float = Field(al.DEFAULT_MAX_LIFT_ACCEL_MM_S2, gt=0,
+                                        le=al.DEFAULT_MAX_LIFT_ACCEL_MM_S2,
+                                        description="largest allowed lift acceleration "
+                                        "(mm/s^2); an assumed console limit a request may "
+                                        "only tighten")
 
 
 class AnkleValidateOut(Out):
@@ -191,6 +258,41 @@ def build_path(req: AnkleValidateRequest) -> at.AnklePath:
     return at.samples_path(tr.theta_deg, tr.psi_deg, tr.t_s, sample_hz=hz)
 
 
+def build_lift(req: AnkleValidateRequest, path: at.AnklePath) -> al.Lift | None:
+    """The request's lift profile on ``path`` (None: no ``lift``, the fixed ``r``)."""
+    lf = req.lift
+    if lf is None:
+        return None
+    if req.r is not None:
+        raise InputError("r", req.r, "absent when lift is given (lift sets r along the exercise)",
+                         "give the lift either as r or as lift, not both")
+    if isinstance(lf, AnkleLiftConstantIn):
+        return al.constant_lift(lf.r)
+    if isinstance(lf, AnkleLiftSweepIn):
+        t0 = float(path.t_s[0])
+        sweep = al.sweep_lift(lf.r_from, lf.r_to, path.duration_s, back=lf.back, cycles=lf.cycles)
+        if path.kind != "samples" or t0 == 0.0:
+            return sweep
+        # given samples keep their own times: the sweep through them, played as they are
+        lift = al.samples_lift(path.t_s, sweep.evaluate(path.t_s - t0)[0])
+        return al.Lift("sweep", sweep.spec, lift.offset, lift.scale, lift.traj)
+    if isinstance(lf, AnkleLiftWaypointsIn):
+        if path.kind != "freeform":
+            raise InputError("lift.kind", "waypoints", "'waypoints' with a freeform trajectory",
+                             "one r per waypoint needs a drawn (freeform) trajectory")
+        return al.waypoints_lift(path.motion[0], lf.r)
+    if path.kind != "samples":
+        raise InputError("lift.kind", "samples", "'samples' with a samples trajectory",
+                         "one r per sample needs a samples trajectory")
+    return al.samples_lift(path.t_s, lf.r)
+
+
+def shows_mm(req: AnkleValidateRequest) -> bool:
+    """Whether the answer gives the absolute size (mm): when the request has ``lift`` or
+    ``a1_mm`` (today's requests keep today's answers)."""
+    return req.lift is not None or "a1_mm" in req.model_fields_set
+
+
 def _deg_or_null(a: np.ndarray) -> np.ndarray:
     return np.degrees(a)  # NaN -> null in FastJSON
 
@@ -201,10 +303,15 @@ def validate_request(req: AnkleValidateRequest, speed: float = 1.0):
     design = ankle.make_design(req.lambdas)
     rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
     path = build_path(req)
+    lift = build_lift(req, path)
+    if lift is not None:
+        path = path.with_lift(lift)
     if speed != 1.0:
         path = path.time_scaled(speed)
     rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
-                           max_speed_dps=req.max_speed_dps, max_accel_dps2=req.max_accel_dps2)
+                           max_speed_dps=req.max_speed_dps, max_accel_dps2=req.max_accel_dps2,
+                           a1_mm=req.a1_mm, max_lift_speed_mm_s=req.max_lift_speed_mm_s,
+                           max_lift_accel_mm_s2=req.max_lift_accel_mm_s2)
     return design, path, rep
 
 
@@ -237,8 +344,39 @@ def create_ankle_validation(req: AnkleValidateRequest):
         "failing": rep.failing_indices, "samples": samples, "trajectory": path.spec,
         "units": {"r": "a1 (the RRR limbs' platform radius, eq. 23)", "q2": "a1", "q4": "a1"},
     }
+    if shows_mm(req):
+        a1 = rep.a1_mm
+        lo, hi = rep.r_range
+        rv = np.asarray(rep.r_a1)
+        out["a1_mm"] = a1
+        out["size"] = {"a1_mm": a1, "assumed": "a1_mm" not in req.model_fields_set,
+                       "basis": al.A1_MM_BASIS if "a1_mm" not in req.model_fields_set
+                       else "given in the request"}
+        out["r_mm"] = rep.r * a1
+        out["r_range_mm"] = [lo * a1, hi * a1]
+        out["units"] = {**out["units"], "r_mm": "mm", "q2_mm": "mm", "q4_mm": "mm"}
+        samples["r"] = rv
+        samples["r_mm"] = rv * a1
+        samples["q2_mm"] = j[:, 1] * a1
+        samples["q4_mm"] = j[:, 3] * a1
+        samples["q2_mm_s"] = rep.joint_rates[:, 1] * a1
+        samples["q4_mm_s"] = rep.joint_rates[:, 3] * a1
+        samples["r_reachable_min_mm"] = samples["r_reachable_min"] * a1
+        samples["r_reachable_max_mm"] = samples["r_reachable_max"] * a1
+        if rep.lifted:
+            lr, la = path.lift_rates()
+            samples["r_mm_s"] = lr * a1
+            samples["r_mm_s2"] = la * a1
+            vmax, amax = rep.lift_limits
+            out["lift"] = dict(path.lift.spec) if path.lift is not None else {"kind": "samples"}
+            out["lift_limits"] = {
+                "max_lift_speed_mm_s": vmax, "max_lift_accel_mm_s2": amax,
+                "assumed": not ({"max_lift_speed_mm_s", "max_lift_accel_mm_s2"}
+                                & req.model_fields_set),
+                "basis": "assumed console limits (seed 003 gives none; a request may only "
+                         "tighten them)"}
     if req.include_geometry:
-        m = at.mechanism_points(design, rep.r, path.psi_rad, path.theta_rad)
+        m = at.mechanism_points(design, rep.r_a1, path.psi_rad, path.theta_rad)
         out["geometry"] = {"B": m["B"], "P": m["P"], "A": m["A"], "O": m["O"],
                            "axes": m["axes"], "lambdas": list(design.lambdas)}
     return FastJSON(out)

@@ -30,7 +30,7 @@ from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.played import check_played_ankle
 
 from ..ankle_scene import AnkleScene
-from ..api_errors import Refused
+from ..api_errors import InvalidInput, Refused
 from ..deps import heavy_work
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
@@ -76,6 +76,13 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
     """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
     (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
     checks and the violations (422 for malformed input)."""
+    if req.lift is not None and req.lift.kind != "constant":
+        raise InvalidInput(
+            "lift: the 3D view plays exercises at a constant lift only (for now); an exercise "
+            "that moves the lift is validated by POST /api/ankle/validate and stepped through "
+            "on the ankle page", field="lift.kind", value=req.lift.kind,
+            allowed="'constant' (or no lift) to play in 3D", reason="not_one_of",
+            params={"choices": ["constant"]})
     with heavy_work():
         design, path, rep = validate_request(req, speed=req.speed)
     if not rep.valid:
@@ -84,8 +91,8 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
         path = build_path(req)  # the path's own time (the check ran it time-scaled)
     motion = AnkleMotion.from_path(path)
     rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
-    checks = {"r": req.r, "k_min": req.k_min, "rom": rom, "max_speed_dps": req.max_speed_dps,
-              "max_accel_dps2": req.max_accel_dps2}
+    checks = {"r": req.r if req.lift is None else req.lift.r, "k_min": req.k_min, "rom": rom,
+              "max_speed_dps": req.max_speed_dps, "max_accel_dps2": req.max_accel_dps2}
 
     def check(played, t0: float, t1: float) -> str | None:
         out = check_played_ankle(design, played, t0, t1, **checks)

@@ -48,6 +48,7 @@ import numpy as np
 from .. import bounds as _bounds
 from ..errors import InputError, format_value
 from . import kinematics
+from . import lift as _lift
 from .design import AnkleDesign
 from .transmission import index_arrays
 
@@ -83,6 +84,10 @@ MAX_SAMPLES = _bounds.ANKLE_MAX_SAMPLES
 MAX_ANGLE_DEG = 90.0
 DEFAULT_SAMPLE_HZ = 50.0
 CHECKS = ("rom", "ik", "k_min", "speed", "acceleration")
+#: the checks an exercise with a lift profile adds: r within eq. 9's range, the lift's
+#: speed and acceleration (mm/s, mm/s^2 at the absolute size a1_mm)
+LIFT_CHECKS = ("lift", "lift_speed", "lift_acceleration")
+ALL_CHECKS = CHECKS + LIFT_CHECKS
 _LIMB_KIND = {1: "RRR", 2: "P-S-S", 3: "RRR", 4: "P-S-S"}
 _LIMB_EQ = {1: "eq. 8", 2: "eq. 5", 3: "eq. 8", 4: "eq. 5"}
 
@@ -167,6 +172,13 @@ class AnklePath:
     #: (2,))`` with ``[theta, psi](t) = offset + A p(t)``, ``p`` the 2-D trajectory of
     #: :mod:`robot.plans.trajectory` (radians); None: no motion known (samples only)
     motion: tuple | None = field(default=None, compare=False)
+    #: the lift r per sample (units of a1), its rate and acceleration (None: no lift
+    #: profile, the validator's fixed ``r``); ``lift`` the continuous profile
+    #: (:mod:`robot.ankle.lift`) they are sampled from, None for given samples only
+    r_a1: np.ndarray | None = field(default=None, compare=False)
+    r_rate: np.ndarray | None = field(default=None, compare=False)
+    r_acc: np.ndarray | None = field(default=None, compare=False)
+    lift: Any = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, dtype=float)
@@ -200,6 +212,32 @@ class AnklePath:
                 if a.shape != (n, 2) or not np.all(np.isfinite(a)):
                     raise ValueError(f"{name} must be finite, shape ({n}, 2)")
                 object.__setattr__(self, name, _ro(a))
+        for name in ("r_a1", "r_rate", "r_acc"):
+            a = getattr(self, name)
+            if a is not None:
+                a = np.asarray(a, dtype=float)
+                if a.shape != (n,) or not np.all(np.isfinite(a)):
+                    raise ValueError(f"{name} must be finite, shape ({n},)")
+                object.__setattr__(self, name, _ro(a))
+
+    def with_lift(self, lift) -> AnklePath:
+        """The same path with the lift profile ``lift`` (:class:`robot.ankle.lift.Lift`),
+        sampled at the path's times."""
+        r, rd, rdd = lift.evaluate(self.t_s)
+        return AnklePath(self.t_s, self.theta_rad, self.psi_rad, self.kind, self.spec,
+                         self.rate_rad_s, self.acc_rad_s2, self.motion, r, rd, rdd, lift)
+
+    def lift_rates(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(r', r'')`` (units of a1 per s, per s^2): the profile's own, else finite
+        differences of ``r_a1``."""
+        if self.r_rate is not None and self.r_acc is not None:
+            return self.r_rate, self.r_acc
+        r, t = np.asarray(self.r_a1), self.t_s
+        if len(t) >= 3:
+            v = np.gradient(r, t, edge_order=1)
+            return v, np.gradient(v, t, edge_order=1)
+        v = np.repeat(np.diff(r) / np.diff(t), len(t))
+        return v, np.zeros_like(v)
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -236,8 +274,13 @@ class AnklePath:
 
             traj, A, off = self.motion
             motion = (time_scaled(traj, s), A, off)
+        lift = rr = rd = rdd = None
+        if self.r_a1 is not None:
+            lv, la = self.lift_rates()
+            rr, rd, rdd = self.r_a1, lv * s, la * (s * s)
+            lift = None if self.lift is None else self.lift.time_scaled(s)
         return AnklePath(self.t_s / s, self.theta_rad, self.psi_rad, self.kind, self.spec,
-                         v * s, a * (s * s), motion)
+                         v * s, a * (s * s), motion, rr, rd, rdd, lift)
 
 
 def _sample_hz(sample_hz: Any) -> float:
@@ -469,12 +512,21 @@ class AnkleViolation:
     value: float | None
     limit: float | None
     message: str
+    #: what is wrong as a code (the pages' catalogue ``ankle.viol.<code>``: ``rom``,
+    #: ``ik``, ``ik_none``, ``k_min``, ``speed``, ``acceleration``, ``lift``,
+    #: ``lift_speed``, ``lift_acceleration``, ``uncertified``) and its numbers: ``t0``,
+    #: ``t1``, ``t`` (the worst instant, s), ``theta_deg``, ``psi_deg``, ``r`` (units of
+    #: a1) there, ``value``, ``limit``, ``unit`` and the check's own (``lo``, ``hi``,
+    #: ``axis``, the ROM's bounds, ``r_mm`` ...)
+    code: str = ""
+    params: dict = field(default_factory=dict, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {"check": self.check, "index": self.index, "end_index": self.end_index,
                 "count": self.end_index - self.index + 1, "worst_index": self.worst_index,
                 "t_s": self.t_s, "end_t_s": self.end_t_s, "value": self.value,
-                "limit": self.limit, "message": self.message}
+                "limit": self.limit, "message": self.message, "code": self.code,
+                "params": dict(self.params)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -507,6 +559,13 @@ class AnkleReport:
     reasons: tuple[str | None, ...]
     checks: tuple[AnkleCheck, ...]
     violations: tuple[AnkleViolation, ...]
+    #: the lift r of every sample (units of a1), the absolute size used for mm, whether
+    #: the path has a lift profile, and the lift's speed and acceleration limits (mm)
+    r_a1: np.ndarray | None = None
+    a1_mm: float = _lift.DEFAULT_A1_MM
+    lifted: bool = False
+    lift_limits: tuple[float, float] = (_lift.DEFAULT_MAX_LIFT_SPEED_MM_S,
+                                        _lift.DEFAULT_MAX_LIFT_ACCEL_MM_S2)
 
     @property
     def failing_indices(self) -> np.ndarray:
@@ -561,24 +620,47 @@ def _samples_text(a: int, b: int, t: np.ndarray) -> str:
 def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = None,
                   k_min: float = DEFAULT_K_MIN, rom: AnkleROM | None = None,
                   max_speed_dps: float = DEFAULT_MAX_SPEED_DPS,
-                  max_accel_dps2: float = DEFAULT_MAX_ACCEL_DPS2) -> AnkleReport:
-    """Check every sample of ``path`` at lift ``r`` (default: the middle of eq. 9's range):
-    the ROM, the inverse kinematics, k >= ``k_min``, and the plate's angular speed and
-    acceleration (each of theta and psi) within ``max_speed_dps`` / ``max_accel_dps2``.
+                  max_accel_dps2: float = DEFAULT_MAX_ACCEL_DPS2,
+                  a1_mm: float = _lift.DEFAULT_A1_MM,
+                  max_lift_speed_mm_s: float = _lift.DEFAULT_MAX_LIFT_SPEED_MM_S,
+                  max_lift_accel_mm_s2: float = _lift.DEFAULT_MAX_LIFT_ACCEL_MM_S2) -> AnkleReport:
+    """Check every sample of ``path`` at lift ``r`` (default: the middle of eq. 9's range),
+    or, for a path with a lift profile (``path.r_a1``, :meth:`AnklePath.with_lift`), at
+    each sample's own r: the ROM, the inverse kinematics, k >= ``k_min``, and the plate's
+    angular speed and acceleration (each of theta and psi) within ``max_speed_dps`` /
+    ``max_accel_dps2``.  A lift profile adds ``lift`` (r within eq. 9's range, every pose
+    of the task workspace assembles there), ``lift_speed`` and ``lift_acceleration``
+    (|r'| a1_mm <= ``max_lift_speed_mm_s``, |r''| a1_mm <= ``max_lift_accel_mm_s2``).
 
     Raises:
-        InputError: ``r`` not a finite number in 0..100 (units of a1), ``k_min`` outside
-            0..1, a speed or acceleration limit outside its range, or a design whose eq. 9
-            range is empty when ``r`` is not given.
+        InputError: ``r`` not a finite number in 0..100 (units of a1), or given with a lift
+            profile; ``k_min`` outside 0..1, a speed or acceleration limit outside its range
+            (the lift's may only tighten the console's), ``a1_mm`` outside its range, or a
+            design whose eq. 9 range is empty when ``r`` is not given.
     """
     rom = DEFAULT_ROM if rom is None else rom
     k_min = _num("k_min", k_min, lo=0.0, hi=1.0)
     vmax = _num("max_speed_dps", max_speed_dps, lo=1e-3, hi=1000.0, unit="deg/s")
     amax = _num("max_accel_dps2", max_accel_dps2, lo=1e-3, hi=100000.0, unit="deg/s^2")
+    a1 = _num("a1_mm", a1_mm, lo=_lift.A1_MM_RANGE[0], hi=_lift.A1_MM_RANGE[1], unit="mm")
+    lvmax = _num("max_lift_speed_mm_s", max_lift_speed_mm_s, lo=1e-3,
+                 hi=_lift.DEFAULT_MAX_LIFT_SPEED_MM_S, unit="mm/s")
+    lamax = _num("max_lift_accel_mm_s2", max_lift_accel_mm_s2, lo=1e-3,
+                 hi=_lift.DEFAULT_MAX_LIFT_ACCEL_MM_S2, unit="mm/s^2")
     r_range = kinematics.feasible_r_range(design)
-    rr = kinematics.mid_r(design) if r is None else _num("r", r, lo=0.0, hi=100.0, unit="(units of a1)")
+    lifted = path.r_a1 is not None
     th, ps, t = path.theta_rad, path.psi_rad, path.t_s
     n = len(path)
+    if lifted:
+        if r is not None:
+            raise InputError("r", r, "absent when the exercise has a lift profile (lift)",
+                             "give the lift either as r or as lift, not both")
+        rv = np.asarray(path.r_a1, dtype=float)
+        rr = float(rv[0])
+    else:
+        rr = kinematics.mid_r(design) if r is None else _num("r", r, lo=0.0, hi=100.0,
+                                                             unit="(units of a1)")
+        rv = np.full(n, rr)
     th_d, ps_d = np.degrees(th), np.degrees(ps)
 
     # -- ROM ---------------------------------------------------------------------------
@@ -588,8 +670,7 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
     tol = 1e-9
     rom_ok = rom_excess <= tol
 
-    # -- inverse kinematics and k, every sample at once -------------------------------
-    rv = np.full(n, rr)
+    # -- inverse kinematics and k, every sample at once, each at its own r --------------
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         g = kinematics.mechanism_geometry(design, rv, ps, th)
         reachable = np.asarray(g["ok"], dtype=bool)
@@ -612,6 +693,14 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
     speed_ok = speed_worst <= vmax * (1 + 1e-9)
     accel_ok = accel_worst <= amax * (1 + 1e-9)
     ok = rom_ok & reachable & k_ok & speed_ok & accel_ok
+    if lifted:  # -- the lift: eq. 9's range, speed and acceleration (mm) -------------
+        lift_excess = np.maximum(r_range[0] - rv, rv - r_range[1])
+        lift_ok = lift_excess <= tol
+        lr, la = path.lift_rates()
+        lspeed, laccel = np.abs(lr) * a1, np.abs(la) * a1
+        lspeed_ok = lspeed <= lvmax * (1 + 1e-9)
+        laccel_ok = laccel <= lamax * (1 + 1e-9)
+        ok = ok & lift_ok & lspeed_ok & laccel_ok
 
     # -- reasons per sample -------------------------------------------------------------
     reasons: list[str | None] = [None] * n
@@ -630,7 +719,7 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
             limbs = ", ".join(f"limb {j + 1} ({_LIMB_KIND[j + 1]}, {_LIMB_EQ[j + 1]})"
                               for j in range(4) if failed[i, j])
             if r_lo[i] < r_hi[i]:
-                where = (f"lift r = {rr:.4g} is outside {r_lo[i]:.4g} < r < {r_hi[i]:.4g} "
+                where = (f"lift r = {rv[i]:.4g} is outside {r_lo[i]:.4g} < r < {r_hi[i]:.4g} "
                          "that reaches this orientation")
             else:
                 where = "no lift r reaches this orientation"
@@ -644,13 +733,27 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
                     if arr[i, j] > lim * (1 + 1e-9)]
             if over:
                 parts_i.append(f"{name}: {' and '.join(over)} beyond {lim:g} {unit}")
+        if lifted:
+            if not lift_ok[i]:
+                parts_i.append(f"lift: r = {rv[i]:.4g} outside eq. 9's range "
+                               f"{r_range[0]:.4g}..{r_range[1]:.4g} (units of a1)")
+            if not lspeed_ok[i]:
+                parts_i.append(f"lift_speed: {lspeed[i]:.1f} mm/s beyond {lvmax:g} mm/s")
+            if not laccel_ok[i]:
+                parts_i.append(f"lift_acceleration: {laccel[i]:.1f} mm/s^2 beyond {lamax:g} mm/s^2")
         reasons[i] = "; ".join(parts_i)
 
     # -- checks and stretches ------------------------------------------------------------
     # r beyond the reachable interval (units of a1; inf where no r reaches)
-    r_excess = np.where(r_lo < r_hi, np.maximum(r_lo - rr, rr - r_hi), np.inf)
+    r_excess = np.where(r_lo < r_hi, np.maximum(r_lo - rv, rv - r_hi), np.inf)
     checks: list[AnkleCheck] = []
     violations: list[AnkleViolation] = []
+
+    def where(a, b, w) -> dict:
+        """The params every violation has: its times and the worst sample's pose."""
+        return {"t0": float(t[a]), "t1": float(t[b]), "t": float(t[w]),
+                "theta_deg": float(th_d[w]), "psi_deg": float(ps_d[w]), "r": float(rv[w]),
+                "r_mm": float(rv[w] * a1)}
 
     def add(name: str, bad: np.ndarray, worst_of: np.ndarray, worst_is_max: bool,
             limit: float | None, unit: str, desc: str, describe) -> None:
@@ -668,33 +771,44 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
             seg = worst_of[a:b + 1]
             seg = np.where(np.isfinite(seg), seg, np.inf if worst_is_max else -np.inf)
             w = a + int(np.argmax(seg) if worst_is_max else np.argmin(seg))
-            value, lim, msg = describe(a, b, w)
-            violations.append(AnkleViolation(name, a, b, w, float(t[a]), float(t[b]), value, lim, msg))
+            value, lim, msg, code, extra = describe(a, b, w)
+            params = {**where(a, b, w), "value": value, "limit": lim, "unit": unit, **extra}
+            violations.append(AnkleViolation(name, a, b, w, float(t[a]), float(t[b]), value, lim,
+                                             msg, code, params))
+
+    rom_params = {"theta_min_deg": rom.theta_min_deg, "theta_max_deg": rom.theta_max_deg,
+                  "psi_min_deg": rom.psi_min_deg, "psi_max_deg": rom.psi_max_deg}
 
     def rom_text(a, b, w):
         return (float(rom_excess[w]), 0.0,
                 f"{_samples_text(a, b, t)} leave the patient's ROM (theta "
                 f"{rom.theta_min_deg:g}..{rom.theta_max_deg:g}, psi {rom.psi_min_deg:g}.."
                 f"{rom.psi_max_deg:g} deg); worst at sample {w}: {_pose(path, w)}, "
-                f"{rom_excess[w]:.2f} deg beyond")
+                f"{rom_excess[w]:.2f} deg beyond", "rom", rom_params)
 
     def ik_text(a, b, w):
-        limbs = ", ".join(f"limb {j + 1} ({_LIMB_KIND[j + 1]})" for j in range(4)
-                          if failed[a:b + 1, j].any())
+        limbs = [j + 1 for j in range(4) if failed[a:b + 1, j].any()]
+        names = ", ".join(f"limb {j} ({_LIMB_KIND[j]})" for j in limbs)
+        extra: dict = {"limbs": limbs}
         if math.isfinite(r_excess[w]):
             tail = (f"at sample {w} ({_pose(path, w)}) the lift would have to be in "
-                    f"{r_lo[w]:.4g}..{r_hi[w]:.4g} (units of a1), it is {rr:.4g}")
+                    f"{r_lo[w]:.4g}..{r_hi[w]:.4g} (units of a1), it is {rv[w]:.4g}")
             value = float(r_excess[w])
+            code = "ik"
+            extra.update(lo=float(r_lo[w]), hi=float(r_hi[w]), lo_mm=float(r_lo[w] * a1),
+                         hi_mm=float(r_hi[w] * a1))
         else:
             tail = f"no lift reaches the orientation of sample {w} ({_pose(path, w)})"
             value = None
-        return (value, 0.0, f"{_samples_text(a, b, t)} are unreachable: {limbs} cannot "
-                f"assemble (inverse kinematics, eq. 8 / eq. 5); {tail}")
+            code = "ik_none"
+        return (value, 0.0, f"{_samples_text(a, b, t)} are unreachable: {names} cannot "
+                f"assemble (inverse kinematics, eq. 8 / eq. 5); {tail}", code, extra)
 
     def k_text(a, b, w):
         return (float(k[w]), k_min,
                 f"{_samples_text(a, b, t)}: transmission index k falls to {k[w]:.3f} at "
-                f"sample {w} ({_pose(path, w)}), below the threshold {k_min:g}")
+                f"sample {w} ({_pose(path, w)}), below the threshold {k_min:g}", "k_min",
+                {"case": int(case[w])})
 
     add("rom", ~rom_ok, rom_excess, True, 0.0, "deg",
         "theta and psi within the patient's range of motion", rom_text)
@@ -711,7 +825,8 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
             return (float(worst[w]), lim,
                     f"{_samples_text(a, b, t)} move the plate too fast: {axis} {name} "
                     f"{worst[w]:.1f} {unit} at sample {w} ({_pose(path, w)}), above {lim:g} "
-                    f"{unit}; a longer period or duration, or a smaller range, lowers it")
+                    f"{unit}; a longer period or duration, or a smaller range, lowers it",
+                    name, {"axis": axis})
         return text
 
     add("speed", ~speed_ok, speed_worst, True, vmax, "deg/s",
@@ -720,12 +835,42 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
     add("acceleration", ~accel_ok, accel_worst, True, amax, "deg/s^2",
         f"plate angular acceleration (theta, psi) <= {amax:g} deg/s^2 at every sample",
         rate_text("acceleration", accel, accel_worst, amax, "deg/s^2"))
-    violations.sort(key=lambda v: (v.index, CHECKS.index(v.check)))
+    if lifted:
+        lo9, hi9 = r_range
+
+        def lift_text(a, b, w):
+            return (float(lift_excess[w]), 0.0,
+                    f"{_samples_text(a, b, t)} put the lift outside eq. 9's range "
+                    f"{lo9:.4g}..{hi9:.4g} (units of a1): r = {rv[w]:.4g} at sample {w}",
+                    "lift", {"lo": lo9, "hi": hi9, "lo_mm": lo9 * a1, "hi_mm": hi9 * a1})
+
+        def lift_rate_text(name, arr, lim, unit):
+            def text(a, b, w):
+                return (float(arr[w]), lim,
+                        f"{_samples_text(a, b, t)} move the lift too fast: {name.replace('_', ' ')} "
+                        f"{arr[w]:.1f} {unit} at sample {w} (r = {rv[w]:.4g}), above {lim:g} {unit}; "
+                        "a smaller or slower sweep lowers it", name, {"a1_mm": a1})
+            return text
+
+        add("lift", ~lift_ok, lift_excess, True, 0.0, "a1",
+            f"lift r within eq. 9's range {lo9:.4g}..{hi9:.4g} (units of a1) at every sample",
+            lift_text)
+        add("lift_speed", ~lspeed_ok, lspeed, True, lvmax, "mm/s",
+            f"lift speed <= {lvmax:g} mm/s at every sample",
+            lift_rate_text("lift_speed", lspeed, lvmax, "mm/s"))
+        add("lift_acceleration", ~laccel_ok, laccel, True, lamax, "mm/s^2",
+            f"lift acceleration <= {lamax:g} mm/s^2 at every sample",
+            lift_rate_text("lift_acceleration", laccel, lamax, "mm/s^2"))
+    violations.sort(key=lambda v: (v.index, ALL_CHECKS.index(v.check)))
 
     if path.motion is not None:
-        cont = _continuous(design, rr, rom, k_min, vmax, amax, path)
+        lift = path.lift if lifted else None
+        if lifted and lift is None:
+            raise ValueError("a path with a continuous motion and a lift needs its lift profile")
+        cont = _continuous(design, rr, rom, k_min, vmax, amax, path, lift=lift,
+                           r_range=r_range, a1=a1, lvmax=lvmax, lamax=lamax)
         checks, violations, ok, reasons = _merge_continuous(checks, violations, cont, t, ok,
-                                                            reasons)
+                                                            reasons, a1=a1, rom_params=rom_params)
     return AnkleReport(
         valid=bool(ok.all()) and all(c.ok for c in checks), design=design, r=float(rr),
         r_range=(float(r_range[0]), float(r_range[1])), k_min=k_min, rom=rom, path=path,
@@ -733,11 +878,14 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
         ok=_ro(ok, bool), k=_ro(k), case=_ro(case, int), joints=_ro(joints),
         joint_rates=_ro(rates), r_lo=_ro(r_lo), r_hi=_ro(r_hi), failed_limbs=_ro(failed, bool),
         reasons=tuple(reasons), checks=tuple(checks), violations=tuple(violations),
+        r_a1=_ro(rv), a1_mm=a1, lifted=lifted,
+        lift_limits=(lvmax, lamax),
     )
 
 
-def mechanism_points(design: AnkleDesign, r: float, psi_rad, theta_rad) -> dict[str, np.ndarray]:
-    """Joint centres for drawing the mechanism, units of a1, base frame K (z up).
+def mechanism_points(design: AnkleDesign, r, psi_rad, theta_rad) -> dict[str, np.ndarray]:
+    """Joint centres for drawing the mechanism, units of a1, base frame K (z up); ``r``
+    one lift for every pose, or one per pose.
 
     Returns ``B`` (4, 3) base joints, ``P`` and ``A`` (N, 4, 3) the middle and platform
     joints of limbs 1..4, ``O`` (N, 3) the platform centre O' and ``axes`` (N, 3, 3) the
@@ -746,7 +894,8 @@ def mechanism_points(design: AnkleDesign, r: float, psi_rad, theta_rad) -> dict[
     ps = np.atleast_1d(np.asarray(psi_rad, dtype=float))
     th = np.atleast_1d(np.asarray(theta_rad, dtype=float))
     with np.errstate(invalid="ignore", divide="ignore"):
-        g = kinematics.mechanism_geometry(design, np.full(ps.shape, float(r)), ps, th)
+        g = kinematics.mechanism_geometry(
+            design, np.broadcast_to(np.asarray(r, dtype=float), ps.shape).copy(), ps, th)
     ok = np.asarray(g["ok"], dtype=bool)
     L = g["limbs"]
     B = np.stack([np.asarray(L[i]["B"])[0] if np.ndim(L[i]["B"]) > 1 else L[i]["B"]
@@ -774,13 +923,13 @@ _SPLIT, _DEPTH = 16, 3
 
 def _node_verdicts(design, rr, rom, k_min, q, qd, qdd):
     """Per check point: ROM excess (deg), reachable, k, |rate| and |acceleration| (the
-    larger of theta and psi; deg/s, deg/s^2)."""
+    larger of theta and psi; deg/s, deg/s^2); ``rr`` the lift, a number or one per point."""
     th, ps = q[:, 0], q[:, 1]
     th_d, ps_d = np.degrees(th), np.degrees(ps)
     rom_ex = np.maximum(np.maximum(th_d - rom.theta_max_deg, rom.theta_min_deg - th_d),
                         np.maximum(ps_d - rom.psi_max_deg, rom.psi_min_deg - ps_d))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        g = kinematics.mechanism_geometry(design, np.full(th.shape, rr), ps, th)
+        g = kinematics.mechanism_geometry(design, np.broadcast_to(rr, th.shape), ps, th)
         reach = np.asarray(g["ok"], dtype=bool)
         k = np.where(reach, index_arrays(g)["k"], np.nan)
     speed = np.degrees(np.abs(qd)).max(axis=1)
@@ -788,7 +937,8 @@ def _node_verdicts(design, rr, rom, k_min, q, qd, qdd):
     return rom_ex, reach, k, speed, accel
 
 
-def _continuous(design, rr, rom, k_min, vmax, amax, path) -> dict:
+def _continuous(design, rr, rom, k_min, vmax, amax, path, *, lift=None, r_range=None,
+                a1=_lift.DEFAULT_A1_MM, lvmax=math.inf, lamax=math.inf) -> dict:
     """Every check over continuous time (the leg validator's argument, :mod:`robot.continuous`,
     on the plate angles ``q = offset + A p(t)``):
 
@@ -796,10 +946,13 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path) -> dict:
       points the angle exceeds the larger by at most ``|A_i| P2 h^2 / 8``;
     * ``speed``: ``+ |A_i| P3 h^2 / 8``; ``acceleration``: mean of the two ``+ |A_i| P3 h / 2``
       (P3 the span's jerk bound);
+    * with a lift profile ``lift`` (:mod:`robot.ankle.lift`, evaluated exactly at every
+      point), the same argument on r with the profile's own bounds over the whole motion
+      (R2 for ``lift``, R3 for ``lift_speed`` and ``lift_acceleration``);
     * a cell whose points pass but whose bound does not is split into 16, up to 3 times,
       then fails as uncertified;
-    * ``ik`` and ``k_min`` are checked at every internal point (no derivative bound on
-      k is known: dense, not proven).
+    * ``ik`` and ``k_min`` are checked at every internal point, each at its own r (no
+      derivative bound on k is known: dense, not proven).
     """
     from ..continuous import iter_chunks
 
@@ -813,14 +966,22 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path) -> dict:
     _, P2, _ = traj.derivative_bounds()
     an = float(np.max(np.linalg.norm(A, axis=1)))
     deg = 180.0 / math.pi
-    acc = {c: {"worst": -math.inf, "t": math.nan, "runs": [], "unc": []} for c in CHECKS}
+    names = CHECKS + (LIFT_CHECKS if lift is not None else ())
+    acc = {c: {"worst": -math.inf, "t": math.nan, "runs": [], "unc": []} for c in names}
     acc["k_min"]["worst"] = math.inf
-    limits = {"rom": 1e-9, "speed": vmax * (1 + 1e-9), "acceleration": amax * (1 + 1e-9)}
+    limits = {"rom": 1e-9, "speed": vmax * (1 + 1e-9), "acceleration": amax * (1 + 1e-9),
+              "lift": 1e-9, "lift_speed": lvmax * (1 + 1e-9),
+              "lift_acceleration": lamax * (1 + 1e-9)}
+    _, R2, R3 = lift.derivative_bounds() if lift is not None else (0.0, 0.0, 0.0)
 
     def block(t, j3, depth):
         p, v, a = traj.evaluate(t)
         q, qd, qdd = off + p @ A.T, v @ A.T, a @ A.T
-        rom_ex, reach, k, speed, accel = _node_verdicts(design, rr, rom, k_min, q, qd, qdd)
+        if lift is not None:
+            r_t, rd_t, rdd_t = lift.evaluate(t)
+        else:
+            r_t = rr
+        rom_ex, reach, k, speed, accel = _node_verdicts(design, r_t, rom, k_min, q, qd, qdd)
         vals = {"rom": rom_ex, "ik": np.where(reach, -1.0, 1.0), "k_min": k,
                 "speed": speed, "acceleration": accel}
         bad = {"rom": ~(rom_ex <= limits["rom"]), "ik": ~reach,
@@ -830,8 +991,17 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path) -> dict:
         h = np.diff(t)
         slack = {"rom": an * P2 * h * h / 8 * deg, "speed": an * j3[:-1] * h * h / 8 * deg,
                  "acceleration": an * j3[:-1] * h / 2 * deg}
+        if lift is not None:
+            vals["lift"] = np.maximum(r_range[0] - r_t, r_t - r_range[1])
+            vals["lift_speed"] = np.abs(rd_t) * a1
+            vals["lift_acceleration"] = np.abs(rdd_t) * a1
+            for c in LIFT_CHECKS:
+                bad[c] = ~(vals[c] <= limits[c])
+            slack["lift"] = R2 * h * h / 8
+            slack["lift_speed"] = R3 * h * h / 8 * a1
+            slack["lift_acceleration"] = R3 * h / 2 * a1
         und = np.zeros(t.shape[0] - 1, dtype=bool)
-        for name in CHECKS:
+        for name in names:
             x, b = vals[name], bad[name]
             st = acc[name]
             if name == "k_min":
@@ -846,10 +1016,12 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path) -> dict:
             for s0, e0 in _stretches(b)[:10]:
                 seg = x[s0:e0 + 1]
                 w = s0 + int(np.argmin(seg) if name == "k_min" else np.argmax(seg))
-                st["runs"].append((float(t[s0]), float(t[e0]), float(t[w]), float(x[w]), w, q[w]))
+                rw = float(np.broadcast_to(r_t, t.shape)[w])
+                st["runs"].append((float(t[s0]), float(t[e0]), float(t[w]), float(x[w]), w, q[w], rw))
             if name in slack and not st["runs"]:
                 xi, xj = x[:-1], x[1:]
-                u = (np.maximum(xi, xj) if name != "acceleration" else 0.5 * (xi + xj)) + slack[name]
+                u = (np.maximum(xi, xj) if not name.endswith("acceleration") else 0.5 * (xi + xj)) \
+                    + slack[name]
                 over = cell & ~b[:-1] & ~b[1:] & ~(u <= limits[name])
                 if over.any():
                     if depth >= _DEPTH:
@@ -867,15 +1039,23 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path) -> dict:
 
     for t, j3 in iter_chunks(segs):
         block(t, j3, 0)
+    acc["_r_range"] = r_range
+    acc["_design"] = design
     return acc
 
 
-def _merge_continuous(checks, violations, cont, t, ok, reasons):
+_UNITS = {"rom": "deg", "ik": "a1", "k_min": "", "speed": "deg/s", "acceleration": "deg/s^2",
+          "lift": "a1", "lift_speed": "mm/s", "lift_acceleration": "mm/s^2"}
+
+
+def _merge_continuous(checks, violations, cont, t, ok, reasons, *, a1=_lift.DEFAULT_A1_MM,
+                      rom_params=None):
     """The checks' verdicts and worst values from continuous time; violations at their
     times (index: the nearest returned sample)."""
     n = t.shape[0]
     ok = np.array(ok, dtype=bool)
     reasons = list(reasons)
+    r_range = cont.get("_r_range")
 
     def index(ts):
         i = int(np.clip(np.searchsorted(t, ts), 0, n - 1))
@@ -888,28 +1068,52 @@ def _merge_continuous(checks, violations, cont, t, ok, reasons):
         return (a, b) if a <= b else (index(tw), index(tw))
 
     out_checks, out_v = [], []
-    units = {"rom": "deg", "ik": "a1", "k_min": "", "speed": "deg/s", "acceleration": "deg/s^2"}
     for c in checks:
         st = cont[c.name]
         runs = sorted(st["runs"])
         vs = []
-        for s0, e0, tw, w, _, q in runs[:20]:
+        for s0, e0, tw, w, _, q, rw in runs[:20]:
             pose = f"theta {math.degrees(q[0]):.1f} deg, psi {math.degrees(q[1]):.1f} deg"
             what = {"rom": f"leaves the patient's ROM by {w:.2f} deg",
                     "ik": "cannot be assembled (inverse kinematics, eq. 8 / eq. 5)",
                     "k_min": f"has transmission index k = {w:.3f} below {c.limit:g}",
                     "speed": f"moves the plate at {w:.1f} deg/s, above {c.limit:g} deg/s",
                     "acceleration": f"accelerates the plate at {w:.1f} deg/s^2, above {c.limit:g} "
-                                    "deg/s^2"}[c.name]
+                                    "deg/s^2",
+                    "lift": f"puts the lift {w:.4g} (units of a1) outside eq. 9's range",
+                    "lift_speed": f"moves the lift at {w:.1f} mm/s, above {c.limit:g} mm/s",
+                    "lift_acceleration": f"accelerates the lift at {w:.1f} mm/s^2, above "
+                                         f"{c.limit:g} mm/s^2"}[c.name]
             msg = f"the motion at t {s0:.2f}..{e0:.2f} s {what} (worst at t {tw:.2f} s: {pose})"
             a, b = span(s0, e0, tw)
+            params = {"t0": s0, "t1": e0, "t": tw, "theta_deg": math.degrees(q[0]),
+                      "psi_deg": math.degrees(q[1]), "r": rw, "r_mm": rw * a1,
+                      "value": None if c.name == "ik" else w, "limit": c.limit,
+                      "unit": _UNITS[c.name]}
+            code = c.name
+            if c.name == "rom":
+                params.update(rom_params or {})
+            elif c.name == "ik":
+                lo, hi = reachable_r_intervals_at(cont, q)
+                if lo < hi:
+                    params.update(lo=lo, hi=hi, lo_mm=lo * a1, hi_mm=hi * a1)
+                else:
+                    code = "ik_none"
+            elif c.name == "lift" and r_range is not None:
+                params.update(lo=r_range[0], hi=r_range[1], lo_mm=r_range[0] * a1,
+                              hi_mm=r_range[1] * a1)
+            elif c.name in ("lift_speed", "lift_acceleration"):
+                params["a1_mm"] = a1
             vs.append(AnkleViolation(c.name, a, b, index(tw), s0, e0,
-                                     None if c.name == "ik" else w, c.limit, msg))
+                                     None if c.name == "ik" else w, c.limit, msg, code, params))
         for a0, b0, u in st["unc"][:10]:
             a, b = span(a0, b0, a0)
             vs.append(AnkleViolation(c.name, a, b, index(a0), a0, b0, u, c.limit,
                                      f"{c.name} could not be certified between check points at t "
-                                     f"{a0:.3f}..{b0:.3f} s (bound {u:.3g} {units[c.name]})"))
+                                     f"{a0:.3f}..{b0:.3f} s (bound {u:.3g} {_UNITS[c.name]})",
+                                     "uncertified",
+                                     {"t0": a0, "t1": b0, "t": a0, "check": c.name, "value": u,
+                                      "limit": c.limit, "unit": _UNITS[c.name]}))
         if not c.ok:  # the samples already fail: their stretches and reasons stand
             worst = st["worst"] if math.isfinite(st["worst"]) and c.name != "ik" else c.worst
             out_checks.append(AnkleCheck(c.name, False, worst, c.limit, c.unit, c.count,
@@ -931,5 +1135,15 @@ def _merge_continuous(checks, violations, cont, t, ok, reasons):
                                      max(c.count, len(vs)), first_i, first, c.description
                                      .replace("at every sample", "at every instant")))
         out_v += vs or [v for v in violations if v.check == c.name]
-    out_v.sort(key=lambda v: (v.t_s, CHECKS.index(v.check)))
+    out_v.sort(key=lambda v: (v.t_s, ALL_CHECKS.index(v.check)))
     return out_checks, out_v, ok, reasons
+
+
+def reachable_r_intervals_at(cont, q) -> tuple[float, float]:
+    """The r interval reaching the pose ``q = (theta, psi)`` (rad) of a continuous-time
+    violation (the design is the one :func:`_continuous` ran with)."""
+    d = cont.get("_design")
+    if d is None:
+        return math.inf, -math.inf
+    lo, hi = reachable_r_intervals(d, np.asarray(q[1]), np.asarray(q[0]))
+    return float(lo), float(hi)
