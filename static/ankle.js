@@ -18,7 +18,9 @@ const LAMBDA_BOUNDS = [[0.5, 1.0], [0.5, 1.5], [2.0, 3.0], [5.0, 6.0], [4.0, 5.0
 // what each ratio sizes (ankle.lambda.1..6): said beside its field
 const lambdaName = (i) => t(`ankle.lambda.${i + 1}`);
 const TASK = { theta: [-40, 40], psi: [-20, 20] };
-const CHECKS = ["rom", "ik", "k_min", "speed", "acceleration"];
+const CHECKS = ["rom", "ik", "k_min", "speed", "acceleration", "lift", "lift_speed", "lift_acceleration"];
+// the codes of the validator's violations (robot/ankle/trainer.py): ankle.viol.<code>
+const VIOL_CODES = [...CHECKS, "ik_none", "uncertified"];
 const checkLabel = (name) => (CHECKS.includes(name) ? t(`ankle.check.${name}`) : name);
 
 const S = {
@@ -52,6 +54,12 @@ function readRom() {
            psi_min_deg: num("rom-psi_min_deg"), psi_max_deg: num("rom-psi_max_deg") };
 }
 function kind() { return document.querySelector('input[name="kind"]:checked').value; }
+function liftKind() { return document.querySelector('input[name="lift-kind"]:checked').value; }
+// the lift of the request: a sweep as `lift`, a constant one as today's `r` (blank: none)
+function readLift() {
+  if (liftKind() !== "sweep") return null;
+  return { kind: "sweep", r_from: num("lift-from"), r_to: num("lift-to"), back: $("lift-back").checked };
+}
 function readTrajectory() {
   const k = kind();
   if (k === "ellipse") return { kind: "ellipse", center_deg: [num("el-ct"), num("el-cp")], radii_deg: [num("el-at"), num("el-ap")],
@@ -88,7 +96,8 @@ function placeErrors(err) {
       const key = m[0].replace(/^rom\./, ""); target = [`err-rom-${key}`, `rom-${key}`];
     } else if (f === "r") target = ["err-r", "lift-r"];
     else if (f === "k_min") target = ["err-k_min", "k_min"];
-    else if (f === "max_speed_dps" || f === "max_accel_dps2") target = [`err-${f}`, f];
+    else if (f === "max_speed_dps" || f === "max_accel_dps2" || f === "a1_mm" || f === "max_lift_speed_mm_s" || f === "max_lift_accel_mm_s2") target = [`err-${f}`, f];
+    else if (f === "lift" || f.startsWith("lift.")) target = ["err-lift", f === "lift.r_from" ? "lift-from" : f === "lift.r_to" ? "lift-to" : null];
     else if (f.startsWith("trajectory") || f === "sample_hz") target = ["err-traj", null];
     if (target && $(target[0])) { $(target[0]).textContent = plainError(x); if (target[1]) $(target[1]).setAttribute("aria-invalid", "true"); }
     else rest.push(plainError(x));
@@ -131,7 +140,13 @@ function checkInputs() {
     if (lo !== null && hi !== null && lo >= hi)
       bad.push([`rom-${a}_min_deg`, `err-rom-${a}_min_deg`, t("ankle.err.order", { min: labelText(`rom-${a}_min_deg`), max: labelText(`rom-${a}_max_deg`), a: fmt(lo, 0), b: fmt(hi, 0) })]);
   }
-  one("lift-r", 0, 100, "a1", false, true, "err-r");
+  if (liftKind() === "sweep") {
+    one("lift-from", 0, 100, "a1", false, false, "err-lift");
+    one("lift-to", 0, 100, "a1", false, false, "err-lift");
+    one("max_lift_speed_mm_s", 0.01, 100, "mm/s", false, false, "err-max_lift_speed_mm_s");
+    one("max_lift_accel_mm_s2", 0.01, 500, "mm/s²", false, false, "err-max_lift_accel_mm_s2");
+  } else one("lift-r", 0, 100, "a1", false, true, "err-r");
+  one("a1_mm", 20, 300, "mm", false, false, "err-a1_mm");
   one("k_min", 0, 1, "", false, true, "err-k_min");
   one("max_speed_dps", 0.01, 1000, "deg/s", false, true, "err-max_speed_dps");
   one("max_accel_dps2", 0.01, 100000, "deg/s²", false, true, "err-max_accel_dps2");
@@ -139,9 +154,11 @@ function checkInputs() {
   const lines = [];
   for (const [id, errId, msg] of bad) {
     $(id).setAttribute("aria-invalid", "true");
-    if (errId === "err-traj") lines.push(msg); else if (!$(errId).textContent) $(errId).textContent = msg;
+    if (errId === "err-traj" || errId === "err-lift") (errId === "err-traj" ? lines : (S.liftLines = S.liftLines || [])).push(msg);
+    else if (!$(errId).textContent) $(errId).textContent = msg;
   }
   if (lines.length) $("err-traj").textContent = lines.join(" ");
+  if (S.liftLines && S.liftLines.length) { $("err-lift").textContent = S.liftLines.join(" "); S.liftLines = []; }
   return bad.length === 0;
 }
 
@@ -181,8 +198,9 @@ function mapBox(rom, tr) {
   return { theta: [r5(t0, false), r5(t1, true)], psi: [r5(p0, false), r5(p1, true)] };
 }
 async function updateMap(box) {
-  const lambdas = readLambdas(), r = num("lift-r");
-  const key = JSON.stringify([lambdas, r, box]);
+  const sweep = liftKind() === "sweep";
+  const lambdas = readLambdas(), r = sweep ? null : num("lift-r"); // a moving lift: the map at the middle r
+  const key = JSON.stringify([lambdas, r, box, sweep]);
   if (key === S.mapKey && S.map) return;
   const isTask = r === null && box.theta[0] === -40 && box.theta[1] === 40 && box.psi[0] === -20 && box.psi[1] === 20;
   const seq = S.mapSeq = (S.mapSeq || 0) + 1; // an older, slower map must not land on a newer one
@@ -207,7 +225,8 @@ async function updateMap(box) {
   m.lo = isFinite(lo) ? Math.floor(lo * 20) / 20 : 0; m.hi = isFinite(hi) ? Math.ceil(hi * 20) / 20 : 1;
   if (m.hi - m.lo < 0.05) m.hi = m.lo + 0.05;
   m.kmin = lo; m.kmax = hi;
-  $("map-sub").textContent = t(isTask ? "ankle.map.sub.task" : "ankle.map.sub.wide", { r: fmt(m.r, 3), lo: fmt(lo, 3), hi: fmt(hi, 3) });
+  $("map-sub").textContent = t(isTask ? "ankle.map.sub.task" : "ankle.map.sub.wide", { r: fmt(m.r, 3), lo: fmt(lo, 3), hi: fmt(hi, 3) }) +
+    (sweep ? t("ankle.map.sub.sweep") : "");
   $("map-sub").dataset.source = m.source; // the REST call that drew it (for engineers and tests)
 }
 
@@ -382,8 +401,13 @@ async function validate() {
     try { await updateMap(mapBox(rom, tr)); } catch (e) { placeErrors(e); }
     drawMap(); window.__ankle.ready = true; return;
   }
-  const body = { lambdas: readLambdas(), trajectory: tr, rom, k_min: kmin === null ? 0.5 : kmin, include_geometry: true };
-  if (r !== null) body.r = r;
+  const body = { lambdas: readLambdas(), trajectory: tr, rom, k_min: kmin === null ? 0.5 : kmin, include_geometry: true,
+                 a1_mm: num("a1_mm") };
+  const lift = readLift();
+  if (lift) {
+    body.lift = lift;
+    for (const f of ["max_lift_speed_mm_s", "max_lift_accel_mm_s2"]) body[f] = num(f);
+  } else if (r !== null) body.r = r;
   for (const f of ["max_speed_dps", "max_accel_dps2"]) { const v = num(f); if (v !== null) body[f] = v; }
   try {
     const box = mapBox(rom, tr);
@@ -413,11 +437,15 @@ function renderResult() {
   const n = res.samples.t_s.length;
   v.className = "verdict " + (res.valid ? "ok" : "bad");
   v.id = "verdict";
-  v.textContent = res.valid ? t("ankle.verdict.ok", { n, r: fmt(res.r, 3), kmin: fmt(res.k_min, 2) })
+  v.textContent = res.valid ? (res.lift && res.lift.kind === "sweep"
+    ? t("ankle.verdict.ok_sweep", { n, r0: fmt(res.lift.r_from, 2), r1: fmt(res.lift.r_to, 2), kmin: fmt(res.k_min, 2) })
+    : t("ankle.verdict.ok", { n, r: fmt(res.r, 3), kmin: fmt(res.k_min, 2) }))
     : t("ankle.verdict.bad", { n: res.failing.length, total: n });
   for (const c of res.checks) {
     const li = document.createElement("li"); li.className = c.ok ? "ok" : "bad"; li.id = `check-${c.name}`;
-    let detail = CHECKS.includes(c.name) ? t(`ankle.check.${c.name}.desc`, { limit: fmt(c.limit, c.name === "k_min" ? 2 : 0) }) : c.name;
+    const rr = res.r_range || [null, null];
+    let detail = CHECKS.includes(c.name) ? t(`ankle.check.${c.name}.desc`, { limit: fmt(c.limit, c.name === "k_min" ? 2 : 0),
+      lo: fmt(rr[0], 3), hi: fmt(rr[1], 3), lo_mm: fmt(rr[0] * res.a1_mm, 0), hi_mm: fmt(rr[1] * res.a1_mm, 0) }) : c.name;
     if (c.name === "k_min" && c.worst !== null) detail += t("ankle.check.lowest_k", { k: fmt(c.worst, 3) });
     if (!c.ok) detail += t("ankle.check.failed", { n: c.count, t: fmt(c.first_violation_s, 2) });
     const icon = Object.assign(document.createElement("span"), { className: "icon", textContent: c.ok ? "✓" : "✗" });
@@ -437,22 +465,21 @@ function renderResult() {
   }
   if (res.violations.length > 50) { const li = document.createElement("li"); li.textContent = t("ankle.more", { n: res.violations.length - 50 }); vl.appendChild(li); }
 }
-// one failing stretch in words, from its numbers (the server's English sentence is not shown)
+// one failing stretch in words, from the validator's code and params (the server's English
+// sentence is shown only for a code this page does not know)
 function violationText(x, res) {
-  const s = res.samples, w = Math.min(Math.max(0, x.worst_index), s.t_s.length - 1);
-  const when = Math.abs(x.end_t_s - x.t_s) < 5e-3 ? t("ankle.when.at", { t: fmt(x.t_s, 2) })
-    : t("ankle.when.span", { t0: fmt(x.t_s, 2), t1: fmt(x.end_t_s, 2) });
-  const at = t("ankle.when.worst", { t: fmt(s.t_s[w], 2), theta: fmt(s.theta_deg[w], 1), psi: fmt(s.psi_deg[w], 1) });
-  const rom = res.rom || {};
-  const p = { when, at, value: fmt(x.value, x.check === "k_min" ? 3 : x.check === "rom" ? 2 : 1),
-    limit: fmt(x.limit, x.check === "k_min" ? 2 : 0), r: fmt(res.r, 3),
-    tmin: fmt(rom.theta_min_deg, 0), tmax: fmt(rom.theta_max_deg, 0), pmin: fmt(rom.psi_min_deg, 0), pmax: fmt(rom.psi_max_deg, 0) };
-  if (x.check === "ik") {
-    const lo = s.r_reachable_min ? s.r_reachable_min[w] : null, hi = s.r_reachable_max ? s.r_reachable_max[w] : null;
-    return lo !== null && hi !== null && isFinite(lo) && isFinite(hi)
-      ? t("ankle.viol.ik", { ...p, lo: fmt(lo, 3), hi: fmt(hi, 3) }) : t("ankle.viol.ik_none", p);
-  }
-  return CHECKS.includes(x.check) ? t(`ankle.viol.${x.check}`, p) : `${x.check}: ${when}`;
+  const p = x.params || {};
+  if (!x.code || !VIOL_CODES.includes(x.code)) return x.message || x.check;
+  const when = Math.abs(p.t1 - p.t0) < 5e-3 ? t("ankle.when.at", { t: fmt(p.t0, 2) })
+    : t("ankle.when.span", { t0: fmt(p.t0, 2), t1: fmt(p.t1, 2) });
+  const at = p.theta_deg === undefined ? "" : t("ankle.when.worst", { t: fmt(p.t, 2), theta: fmt(p.theta_deg, 1), psi: fmt(p.psi_deg, 1) });
+  const a1 = res.a1_mm || 70;
+  const dec = x.code === "k_min" ? 3 : x.code === "rom" ? 2 : x.code === "lift" ? 3 : 1;
+  return t(`ankle.viol.${x.code}`, { when, at, value: fmt(p.value, dec),
+    limit: fmt(p.limit, x.code === "k_min" ? 2 : 0), r: fmt(p.r, 3), r_mm: fmt(p.r * a1, 0),
+    lo: fmt(p.lo, 3), hi: fmt(p.hi, 3), lo_mm: fmt(p.lo * a1, 0), hi_mm: fmt(p.hi * a1, 0),
+    tmin: fmt(p.theta_min_deg, 0), tmax: fmt(p.theta_max_deg, 0), pmin: fmt(p.psi_min_deg, 0), pmax: fmt(p.psi_max_deg, 0),
+    check: checkLabel(p.check), unit: p.unit || "" });
 }
 // why one sample fails, in words: its own flags and the stretches that hold it
 function reasonAt(i) {
@@ -497,6 +524,15 @@ function renderPlots() {
              { label: "q2 (a1)", stroke: "#6b4ea2", width: 2, scale: "a1" }, { label: "q4 (a1)", stroke: "#b39ddb", width: 2, scale: "a1" }],
     axes: [tAxis, ax("deg", { scale: "deg" }), ax("a1", { scale: "a1", side: 1, grid: { show: false } })],
   }, [s.alpha1_deg, s.alpha3_deg, s.q2, s.q4]);
+  if (s.r_mm) { // the lift r(t) in mm between eq. 9's limits
+    const res = S.result, [lo, hi] = res.r_range_mm;
+    mk(tr("ankle.plot.lift", { a1: fmt(res.a1_mm, 0) }), {
+      series: [{ label: tr("ankle.plot.lift.r"), stroke: "#0f6b4a", width: 2 },
+               { label: tr("ankle.plot.lift.lo"), stroke: "#c62828", dash: [5, 4] },
+               { label: tr("ankle.plot.lift.hi"), stroke: "#c62828", dash: [2, 3] }],
+      axes: [tAxis, ax("mm")],
+    }, [s.r_mm, t.map(() => lo), t.map(() => hi)]);
+  }
 }
 
 // the decimals a row of axis ticks needs (uPlot's own tick spacing, formatted for the language)
@@ -629,7 +665,8 @@ function drawViews(rebound) {
     }
   }
   const s = res.samples;
-  $("pose").textContent = `t ${fmt(s.t_s[i], 2)} s · θ ${fmt(s.theta_deg[i])}° · ψ ${fmt(s.psi_deg[i])}° · k ${fmt(s.k[i], 3)}` +
+  const rNow = s.r ? ` · r ${fmt(s.r[i], 3)} a1 = ${fmt(s.r_mm[i], 0)} mm` : "";
+  $("pose").textContent = `t ${fmt(s.t_s[i], 2)} s · θ ${fmt(s.theta_deg[i])}° · ψ ${fmt(s.psi_deg[i])}°${rNow} · k ${fmt(s.k[i], 3)}` +
     ` · α1 ${fmt(s.alpha1_deg[i])}° q2 ${fmt(s.q2[i], 3)} α3 ${fmt(s.alpha3_deg[i])}° q4 ${fmt(s.q4[i], 3)}` + (s.ok[i] ? "" : " · ");
   if (!s.ok[i]) $("pose").appendChild(Object.assign(document.createElement("span"), { className: "bad-mark", textContent: reasonAt(i) }));
 }
@@ -708,7 +745,9 @@ async function play() {
     return;
   }
   if (S.playing) { stop(); return; }
-  if (res.valid && S.body) {
+  const moving = !!(S.body && S.body.lift);
+  $("play-note").textContent = tr(moving ? "ankle.play.note.lift" : "ankle.play.note");
+  if (res.valid && S.body && !moving) {
     $("play-note").classList.remove("warn");
     if (isActive(st)) { status(tr("ankle.status.busy"), "bad"); return; }
     try {
@@ -738,6 +777,17 @@ function stop() { S.playing = false; if (S.raf) cancelAnimationFrame(S.raf); S.r
 // ---------------------------------------------------------------- wiring
 function showKindTools() {
   for (const k of ["ellipse", "line", "freeform"]) $(`tools-${k}`).hidden = k !== kind();
+  const sweep = liftKind() === "sweep";
+  $("lift-constant").hidden = sweep; $("lift-sweep").hidden = !sweep;
+  showLiftMm();
+}
+// the sweep's ends in mm at the page's a1, beside them
+function showLiftMm() {
+  const a1 = num("a1_mm");
+  for (const id of ["lift-from", "lift-to"]) {
+    const v = num(id);
+    $(`${id}-mm`).textContent = v !== null && a1 !== null && isFinite(v * a1) ? t("ankle.lift.mm", { mm: fmt(v * a1, 0) }) : "";
+  }
 }
 function start() {
   buildLambdaFields();
@@ -749,6 +799,8 @@ function start() {
   for (let i = 0; i < 6; i++) $(`lambda-${i}`).addEventListener("input", () => { clearTimeout(S.dTimer); S.dTimer = setTimeout(onDesign, 250); });
   document.querySelectorAll("#exercise-form input").forEach((e) => e.addEventListener("input", scheduleValidate));
   document.querySelectorAll('input[name="kind"]').forEach((e) => e.addEventListener("change", () => { showKindTools(); scheduleValidate(); }));
+  document.querySelectorAll('input[name="lift-kind"]').forEach((e) => e.addEventListener("change", () => { showKindTools(); scheduleValidate(); }));
+  for (const id of ["lift-from", "lift-to", "a1_mm"]) $(id).addEventListener("input", showLiftMm);
   const count = () => { $("ff-count").textContent = t("ankle.ff.count", { n: S.waypoints.length }); };
   count();
   $("ff-undo").onclick = () => { S.waypoints.pop(); count(); scheduleValidate(); drawMap(); };

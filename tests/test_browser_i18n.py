@@ -199,7 +199,7 @@ def test_the_ankle_trainer_in_chinese_shows_no_english_word_after_checking_faili
     pg.wait_for_function("document.getElementById('verdict').textContent !== ''", timeout=T)
     assert pg.get_attribute("html", "lang") == "zh-CN"
     assert "合格" in pg.inner_text("#verdict") and "平均传动指标" in pg.inner_text("#mean-index")
-    assert pg.locator("#ankle-plots .uplot").count() == 3
+    assert pg.locator("#ankle-plots .uplot").count() == 4  # k, angles, joints, the lift r(t)
     assert english_words(pg) == []
     # a failing exercise: the verdict, the checklist, the failing stretches and one sample's reason
     n = pg.evaluate("window.__ankle.state.validations")

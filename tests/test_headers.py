@@ -187,7 +187,7 @@ def test_the_ankle_trainer_and_its_3d_view_pass_their_policies(browser, live_ser
     ctx, pg, seen = _open(browser, live_server, "/static/ankle.html")
     try:
         pg.wait_for_function("window.__ankle && window.__ankle.state.validations >= 1", timeout=60_000)
-        assert pg.locator("#ankle-plots .uplot").count() == 3
+        assert pg.locator("#ankle-plots .uplot").count() == 4  # k, angles, joints, the lift r(t)
         # the failing-sample legend takes its colours from the style sheet, not style=""
         colours = pg.evaluate("""() => ['mark-unreachable', 'mark-k-low', 'mark-too-fast'].map(
             c => getComputedStyle(document.querySelector('.' + c)).color)""")

@@ -359,7 +359,7 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
     assert colours["centre"] != colours["top"]  # k varies with psi
     assert pg.locator("#view-side polygon.plate").count() == 1
     assert pg.locator("#view-front line.limb").count() == 8
-    assert pg.locator("#ankle-plots .uplot").count() == 3
+    assert pg.locator("#ankle-plots .uplot").count() == 4  # k, angles, joints, the lift r(t)
     for name in ("rom", "ik", "k_min"):
         assert pg.get_attribute(f"#check-{name}", "class") == "ok"
 

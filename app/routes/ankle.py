@@ -349,9 +349,9 @@ def create_ankle_validation(req: AnkleValidateRequest):
         lo, hi = rep.r_range
         rv = np.asarray(rep.r_a1)
         out["a1_mm"] = a1
-        out["size"] = {"a1_mm": a1, "assumed": "a1_mm" not in req.model_fields_set,
-                       "basis": al.A1_MM_BASIS if "a1_mm" not in req.model_fields_set
-                       else "given in the request"}
+        assumed = a1 == al.DEFAULT_A1_MM  # the assumed value, whoever sends it
+        out["size"] = {"a1_mm": a1, "assumed": assumed,
+                       "basis": al.A1_MM_BASIS if assumed else "given in the request"}
         out["r_mm"] = rep.r * a1
         out["r_range_mm"] = [lo * a1, hi * a1]
         out["units"] = {**out["units"], "r_mm": "mm", "q2_mm": "mm", "q4_mm": "mm"}
