@@ -142,10 +142,14 @@ def sweep_lift(r_from: float, r_to: float, duration_s: float, *, back: bool = Tr
                          "a one-way sweep runs once over the exercise")
     T = float(duration_s)
     spec = {"kind": "sweep", "r_from": a, "r_to": b, "back": bool(back), "cycles": int(cycles)}
-    if back:
-        traj = LineTrajectory((0.0, 0.0), (1.0, 0.0), T / cycles, cycles=int(cycles))
-    else:
-        traj = FreeformTrajectory(np.array([[0.0, 0.0], [1.0, 0.0]]), T)
+    try:
+        if back:
+            traj = LineTrajectory((0.0, 0.0), (1.0, 0.0), T / cycles, cycles=int(cycles))
+        else:
+            traj = FreeformTrajectory(np.array([[0.0, 0.0], [1.0, 0.0]]), T)
+    except InputError as e:  # the exercise's duration per sweep, out of the profile's range
+        raise InputError("lift", spec, f"a sweep of {e.allowed} each (the exercise's duration "
+                         "divided by lift.cycles)", f"the lift sweep cannot run: {e.reason}") from None
     return Lift("sweep", spec, a, b - a, traj)
 
 
