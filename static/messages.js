@@ -76,7 +76,9 @@ export function plainError(item) {
 }
 // the failed checks' plain names ("Joint speed, Range of motion")
 function checkList(names) {
-  return (names || []).map((n) => (has(`check.${n}`) ? t(`check.${n}`) : n)).join(t("common.comma"));
+  // the leg's checks, else the ankle trainer's (its lift checks have no leg namesake)
+  return (names || []).map((n) => (has(`check.${n}`) ? t(`check.${n}`) : has(`ankle.check.${n}`) ? t(`ankle.check.${n}`) : n))
+    .join(t("common.comma"));
 }
 
 // every sentence of an error answer: its `errors` items (the error family), else its
