@@ -24,13 +24,14 @@ import numpy as np
 from fastapi import APIRouter, FastAPI, Request
 from pydantic import Field
 
+from robot import InputError
 from robot.ankle import trainer as at
 from robot.ankle.motion import AnkleMotion
 from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.played import check_played_ankle
 
 from ..ankle_scene import AnkleScene
-from ..api_errors import InvalidInput, Refused
+from ..api_errors import Refused
 from ..deps import heavy_work
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
@@ -77,12 +78,11 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
     (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
     checks and the violations (422 for malformed input)."""
     if req.lift is not None and req.lift.kind != "constant":
-        raise InvalidInput(
-            "lift: the 3D view plays exercises at a constant lift only (for now); an exercise "
-            "that moves the lift is validated by POST /api/ankle/validate and stepped through "
-            "on the ankle page", field="lift.kind", value=req.lift.kind,
-            allowed="'constant' (or no lift) to play in 3D", reason="not_one_of",
-            params={"choices": ["constant"]})
+        raise InputError(
+            "lift.kind", req.lift.kind, "'constant' (or no lift) to play in 3D",
+            "the 3D view plays exercises at a constant lift only (for now); an exercise that "
+            "moves the lift is validated by POST /api/ankle/validate and stepped through on "
+            "the ankle page")
     with heavy_work():
         design, path, rep = validate_request(req, speed=req.speed)
     if not rep.valid:
