@@ -24,6 +24,7 @@ import numpy as np
 from fastapi import APIRouter, FastAPI, Request
 from pydantic import Field
 
+from robot import InputError
 from robot.ankle import trainer as at
 from robot.ankle.motion import AnkleMotion
 from robot.bounds import MAX_SPEED, MIN_SPEED
@@ -76,6 +77,12 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
     """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
     (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
     checks and the violations (422 for malformed input)."""
+    if req.lift is not None and req.lift.kind != "constant":
+        raise InputError(
+            "lift.kind", req.lift.kind, "'constant' (or no lift) to play in 3D",
+            "the 3D view plays exercises at a constant lift only (for now); an exercise that "
+            "moves the lift is validated by POST /api/ankle/validate and stepped through on "
+            "the ankle page")
     with heavy_work():
         design, path, rep = validate_request(req, speed=req.speed)
     if not rep.valid:
@@ -84,8 +91,8 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
         path = build_path(req)  # the path's own time (the check ran it time-scaled)
     motion = AnkleMotion.from_path(path)
     rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
-    checks = {"r": req.r, "k_min": req.k_min, "rom": rom, "max_speed_dps": req.max_speed_dps,
-              "max_accel_dps2": req.max_accel_dps2}
+    checks = {"r": req.r if req.lift is None else req.lift.r, "k_min": req.k_min, "rom": rom,
+              "max_speed_dps": req.max_speed_dps, "max_accel_dps2": req.max_accel_dps2}
 
     def check(played, t0: float, t1: float) -> str | None:
         out = check_played_ankle(design, played, t0, t1, **checks)
