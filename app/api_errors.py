@@ -65,6 +65,8 @@ REASONS: dict[str, str] = {
     "in_use": "the resource is in use",
     "stale": "the plan must be validated again (the patient's profile changed)",
     "failed_checks": "the motion fails checks (failed)",
+    "speed_refused": "the playing motion fails checks at the speed asked (speed, failed); "
+                     "the speed in force is kept",
     "state": "not allowed in the player's current state (state)",
     "not_taken": "the player cannot take this change within the limits",
     "unavailable": "a service (database, 3D viewer) is unavailable; try again",

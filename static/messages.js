@@ -67,9 +67,8 @@ export function plainError(item) {
     return t(`err.${reason}`, { ...words, n: p.max_length ?? p.min_length });
   if (reason === "not_found") return t("err.not_found", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label, id: p.id ?? "" });
   if (reason === "too_large") return t("err.too_large", { ...words, n: p.max_bytes });
-  if (reason === "failed_checks" && field === "speed" && typeof item.value === "number")
-    return t("err.failed_checks.speed", { ...words, speed: num(item.value), checks: checkList(p.failed) });
-  if (reason === "failed_checks") return t("err.failed_checks", { ...words, checks: checkList(p.failed) });
+  if (reason === "failed_checks" || reason === "speed_refused")
+    return t(`err.${reason}`, { ...words, speed: num(p.speed), checks: checkList(p.failed) });
   if (reason === "state") return t("err.state", { ...words, state: has(`runbar.state.${p.state}`) ? t(`runbar.state.${p.state}`) : (p.state || "") });
   if (reason && has(`err.${reason}`)) return t(`err.${reason}`, { ...words, ...p });
   return t("msg.server_words", { label, text: String(item.msg || t("common.refused")).replace(/\.$/, "") });

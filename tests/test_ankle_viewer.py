@@ -287,6 +287,11 @@ def test_the_ankle_speed_factor_is_validated_as_played(aclient):
     try:
         r = c.post("/api/ankle/playback/speed", json={"speed": 2.0})
         assert r.status_code == 409 and r.json()["detail"]["failed"] == ["speed"]
+        [item] = r.json()["errors"]
+        assert (item["reason"], item["field"], item["value"]) == ("speed_refused", "speed", 2.0)
+        assert item["params"] == {"speed": 2.0, "failed": ["speed"]}
+        assert r.json()["detail"]["message"] == item["msg"] == \
+            "speed x2 refused: the exercise fails speed"
         assert c.get("/api/ankle/playback").json()["speed"] == 1.0
         r = c.post("/api/ankle/playback/speed", json={"speed": 1.2})
         assert r.status_code == 200 and r.json()["speed"] == 1.2

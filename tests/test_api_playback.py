@@ -144,6 +144,12 @@ def test_the_speed_factor_is_validated_as_played(live_server):
         r = httpx.post(live_server + "/api/playback/speed", json={"speed": 2.0}, timeout=20)
         assert r.status_code == 409 and "joint_speed" in r.json()["detail"]["failed"]
         assert r.json()["detail"]["message"].startswith("speed x2 refused: the trajectory fails")
+        # the refusal carries its own reason, made where the speed is checked: the field
+        # and value asked, the failed checks as params (the same ones as the detail's)
+        [item] = r.json()["errors"]
+        assert (item["reason"], item["field"], item["value"]) == ("speed_refused", "speed", 2.0)
+        assert item["params"] == {"speed": 2.0, "failed": r.json()["detail"]["failed"]}
+        assert item["msg"] == r.json()["detail"]["message"]
         assert httpx.get(live_server + "/api/playback", timeout=5).json()["speed"] == 1.0
         r = httpx.post(live_server + "/api/playback/speed", json={"speed": 0.5}, timeout=20)
         assert r.status_code == 200 and r.json()["speed"] == 0.5

@@ -670,6 +670,14 @@ def test_a_stored_plan_plays_with_its_options_in_the_body(api):
         halt(api)
         r = api.post(url, json={})
         assert r.status_code == 200 and r.json()["speed"] == 1.0 and r.json()["loop"] is False
+        # x10 (a 2 s lap) fails the plan's checks: refused with its own reason, the speed kept
+        r = api.post("/api/playback/speed", json={"speed": 10})
+        assert r.status_code == 409, r.text
+        [item] = r.json()["errors"]
+        assert (item["reason"], item["field"], item["value"]) == ("speed_refused", "speed", 10)
+        assert item["params"]["failed"] == r.json()["detail"]["failed"] and item["params"]["failed"]
+        assert item["msg"].startswith("speed x10 refused: the plan fails ")
+        assert api.get("/api/playback").json()["speed"] == 1.0
         halt(api)
         assert api.post(url + "?speed=2").json()["speed"] == 2.0
         halt(api)

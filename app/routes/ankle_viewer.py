@@ -137,21 +137,34 @@ def describe_exercise(spec: dict, duration_s: float) -> str:
     return f"given samples over {duration_s:g} s"
 
 
+def _refusal_of(rep: at.AnkleReport) -> dict:
+    """The refusal object's failed checks, checks and violations."""
+    return {"failed": [c.name for c in rep.checks if not c.ok],
+            "checks": [c.to_dict() for c in rep.checks],
+            "violations": [v.to_dict() for v in rep.violations[:20]]}
+
+
 def _refused(rep: at.AnkleReport, speed: float) -> Refused:
-    failed = [c.name for c in rep.checks if not c.ok]
+    body = _refusal_of(rep)
     at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
-    msg = f"not played: the exercise fails {', '.join(failed)}{at_speed}"
+    msg = f"not played: the exercise fails {', '.join(body['failed'])}{at_speed}"
     return Refused(msg, field="trajectory", reason="failed_checks",
-                   params={"failed": failed, "speed": speed},
-                   refusal={"message": msg, "failed": failed,
-                            "checks": [c.to_dict() for c in rep.checks],
-                            "violations": [v.to_dict() for v in rep.violations[:20]]})
+                   params={"failed": body["failed"], "speed": speed},
+                   refusal={"message": msg, **body})
 
 
 def _failed_at(req: AnklePlaybackRequest, speed: float) -> Refused | None:
-    """The 409 of the playing exercise at another speed factor, or None if it passes."""
+    """The 409 of the playing exercise at another speed factor (reason ``speed_refused``,
+    the failed checks as params), or None if it passes."""
     _, _, rep = validate_request(req, speed=speed)
-    return None if rep.valid else _refused(rep, speed)
+    if rep.valid:
+        return None
+    body = _refusal_of(rep)
+    msg = f"speed x{speed:g} refused: the exercise fails {', '.join(body['failed'])}"
+    return Refused(msg, field="speed", value=speed, reason="speed_refused",
+                   allowed="a speed the exercise passes every check at",
+                   params={"speed": speed, "failed": body["failed"]},
+                   refusal={"message": msg, **body})
 
 
 add_playback_controls(router, "/api/ankle/playback", "ankle_player", "ankle_scene", "ankle trainer",

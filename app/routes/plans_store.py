@@ -21,7 +21,7 @@ from ..responses import FastJSON
 from ..schemas import In
 from ..store_schemas import PlanIn, PlanOut
 from .patients import _NOT_FOUND, PatientId, StoreDep, plan_payload, profile_leg, save_plan
-from .validation import limits_of, refusal, report_payload, trajectory_of, validate_trajectory
+from .validation import limits_of, refusal, report_payload, speed_refusal, trajectory_of, validate_trajectory
 from .viewer import format_state, redact, refusal_409, start_playback
 
 router = APIRouter(tags=["patients"])
@@ -133,14 +133,18 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     lim = limits_of(leg, limits)
 
     def at_speed(factor: float):
-        """None if the plan passes played at ``factor``, else the 409 (device files and
-        the speed factor can change what passes)."""
-        rep = validate_trajectory(leg, traj, lim, speed=factor)
-        return rep, (None if rep.valid else refusal(rep, traj.total_duration_s, factor, "the plan"))
+        """The plan's validation played at ``factor`` (device files and the speed factor
+        can change what passes)."""
+        return validate_trajectory(leg, traj, lim, speed=factor)
 
-    rep, refused = at_speed(speed)
-    if refused is not None:
-        raise refused
+    def speed_check(factor: float) -> Refused | None:
+        """None if the playing plan passes at the new speed ``factor``, else its 409."""
+        at = at_speed(factor)
+        return None if at.valid else speed_refusal(at, traj.total_duration_s, factor, "the plan")
+
+    rep = at_speed(speed)
+    if not rep.valid:
+        raise refusal(rep, traj.total_duration_s, speed, "the plan")
     from robot.motion import TrajectoryMotion
 
     from .playback import play_info
@@ -151,7 +155,7 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     try:
         state = start_playback(request.app.state, TrajectoryMotion(leg, traj), speed=speed, loop=loop,
                                leg=leg, device=leg.device, points_m=rep.p_m,
-                               check_speed=lambda factor: at_speed(factor)[1], limits=lim, info=info)
+                               check_speed=speed_check, limits=lim, info=info)
     except (PlaybackStateError, PlaybackRefused) as e:
         raise refusal_409(e) from None
     record_session_start(request.app, plan_id, audit=audit_event(request))

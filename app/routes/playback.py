@@ -10,7 +10,7 @@ from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
 from ..schemas import PlaybackRequest
 from ..store_schemas import NotFoundOut
-from .validation import ankle_of, limits_of, refusal, run_validation
+from .validation import ankle_of, limits_of, refusal, run_validation, speed_refusal
 from .viewer import redact, refusal_409, start_playback
 
 router = APIRouter(prefix="/api", tags=["playback"])
@@ -149,4 +149,4 @@ def _same(a, b) -> bool:
 
 def _refused_at(req: PlaybackRequest, speed: float):
     _, traj, rep = run_validation(req, speed=speed)
-    return None if rep.valid else refusal(rep, traj.total_duration_s, speed)
+    return None if rep.valid else speed_refusal(rep, traj.total_duration_s, speed)

@@ -145,6 +145,20 @@ def refusal(rep: Report, duration_s: float, speed: float = 1.0, what: str = "the
                             "violations": payload["violations"][:20]})
 
 
+def speed_refusal(rep: Report, duration_s: float, speed: float,
+                  what: str = "the trajectory") -> Refused:
+    """The 409 of a speed change the playing motion fails (``POST .../speed``; raise it):
+    reason ``speed_refused`` on the field ``speed``, with the speed asked and the failed
+    checks as params; ``detail`` keeps the refusal object (failed, checks, violations)."""
+    payload = report_payload(rep, duration_s, include_samples=False)
+    msg = f"speed x{speed:g} refused: {what} fails {', '.join(rep.failed)}"
+    return Refused(msg, field="speed", value=speed, reason="speed_refused",
+                   allowed="a speed the motion passes every check at",
+                   params={"speed": speed, "failed": rep.failed},
+                   refusal={"message": msg, "failed": rep.failed, "checks": payload["checks"],
+                            "violations": payload["violations"][:20]})
+
+
 @router.post("/validate", response_model=ValidationOut)
 def create_validation(req: ValidateRequest):
     """Validate a trajectory against every patient and device limit: a checklist

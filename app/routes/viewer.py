@@ -112,11 +112,12 @@ class SpeedIn(BaseModel):
                          description="playback speed factor (1 = real time)")
 
 
-#: POST .../speed: the trajectory fails at that speed (an object), or no ramp to it passes
-#: (a list naming ``speed``).
+#: POST .../speed: the trajectory fails at that speed (an object; its item's reason is
+#: ``speed_refused``), or no ramp to it passes (a list naming ``speed``, ``not_taken``).
 SPEED_REFUSED = {409: {"model": PlaybackRefusedOut | FieldErrorsOut,
-                       "description": "the trajectory fails at that speed, or no ramp to it "
-                                      "passes within the limits"}}
+                       "description": "the trajectory fails at that speed (reason speed_refused, "
+                                      "params speed and failed), or no ramp to it passes within "
+                                      "the limits (not_taken)"}}
 
 
 # -- wiring --------------------------------------------------------------------------------
@@ -229,7 +230,7 @@ def start_playback(app_state: Any, motion: Any, speed: float = 1.0, loop: bool =
             ``motion.leg``).
         points_m: the trajectory ``(N, 2)`` to draw (default: sampled from the motion).
         check_speed: ``speed -> None`` if the trajectory passes validation played at that
-            speed factor, else the 409 response to give; ``POST /api/playback/speed``
+            speed factor, else the 409 to raise (reason ``speed_refused``, field ``speed``); ``POST /api/playback/speed``
             asks it before changing the speed (None: any speed in range is accepted).
         limits: the :class:`robot.validation.Limits` it was validated against: the ramps
             (start, speed, pause, stop, seek) are bounded by its accelerations and checked
@@ -550,16 +551,8 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
         now = player.state()
         if check is not None and now["state"] != "idle" and body.speed != now["speed"]:
             no = check(body.speed)
-            if no is not None:
-                why = no.msg.removeprefix("not played: ")
-                msg = f"speed x{body.speed:g} refused: {why}" if why else f"speed x{body.speed:g} refused"
-                if no.refusal is not None:
-                    no.refusal["message"] = msg
-                no.args = (msg,)
-                for item in no.items:
-                    item["msg"] = msg
-                    item["field"], item["value"] = "speed", body.speed
-                refused(request, "speed", no, msg)
+            if no is not None:  # the speed_refused 409 the check made
+                refused(request, "speed", no, no.msg)
         try:
             return state(request, player.set_speed(body.speed))
         except PlaybackRefused as e:
