@@ -62,7 +62,8 @@ REASONS: dict[str, str] = {
     "not_found": "no such resource (what, id)",
     "conflict": "the resource is in a state that does not allow this",
     "exists": "the resource exists already",
-    "in_use": "the resource is in use",
+    "in_use": "the resource is in use (what, id, patients: how many records, codes: the "
+              "first five patient codes)",
     "stale": "the plan must be validated again (the patient's profile changed)",
     "failed_checks": "the motion fails checks (failed)",
     "speed_refused": "the playing motion fails checks at the speed asked (speed, failed); "

@@ -84,6 +84,14 @@ class LegRequest(In):
 
 # -- health and devices ------------------------------------------------------------------
 
+class NoteOut(Out):
+    """A note in words (``message``, English) and as a ``code`` with its numbers."""
+
+    code: str
+    params: dict[str, Any]
+    message: str
+
+
 class HealthOut(Out):
     status: Literal["ok"]
     version: str
@@ -92,6 +100,10 @@ class HealthOut(Out):
     warnings: list[str] = Field(default_factory=list,
                                 description="problems the console works around, e.g. a user "
                                 "device file that was skipped")
+    warning_items: list[NoteOut] = Field(default_factory=list, description=(
+        "the warnings as codes (device_file_unreadable: file; device_file_invalid: file, "
+        "field; device_file_not_a_device: file): a page says them from its catalogue's "
+        "note.<code>"))
 
 
 class ViewerAccessOut(Out):
@@ -151,14 +163,6 @@ class EffectiveLimitsOut(Out):
     knee_min_deg: float
     knee_max_deg: float
     hip_capped_by_posture: bool
-
-
-class NoteOut(Out):
-    """A note in words (``message``, English) and as a ``code`` with its numbers."""
-
-    code: str
-    params: dict[str, Any]
-    message: str
 
 
 class WorkspaceOut(Out):

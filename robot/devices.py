@@ -41,6 +41,8 @@ __all__ = [
     "drive_value",
     "load_devices",
     "device_file_problems",
+    "skipped_device_files",
+    "SkippedDeviceFile",
     "get_device",
     "list_devices",
     "DEFAULT_DEVICE_ID",
@@ -330,14 +332,27 @@ def use_devices_dir(folder: Path | str | None) -> Iterator[None]:
         _DIR.reset(token)
 
 
+@dataclass(frozen=True)
+class SkippedDeviceFile:
+    """A user device file the registry skipped: its ``file`` name, whether it could be
+    ``read`` as JSON at all, the ``field`` of the device that is not valid (None when not
+    known) and the whole ``text`` (English, as logged)."""
+
+    file: str
+    read: bool
+    field: str | None
+    text: str
+
+
 def load_devices(extra_dir: Path | str | None = None,
-                 problems: list[str] | None = None) -> dict[str, Device]:
+                 problems: list[str] | None = None,
+                 skipped: list[SkippedDeviceFile] | None = None) -> dict[str, Device]:
     """All presets plus the user's files (``*.json`` in ``extra_dir``), keyed by id.
 
     A user file with the id of a preset replaces that preset.  A user file that cannot be
-    read or is not a valid device is skipped (logged, and described in ``problems`` when
-    given): one bad file must not take every other device down.  A bad preset raises: it
-    ships with the code.
+    read or is not a valid device is skipped (logged, and described in ``problems`` and
+    ``skipped`` when given): one bad file must not take every other device down.  A bad
+    preset raises: it ships with the code.
     """
     devices: dict[str, Device] = {}
     for path in sorted(PRESET_DIR.glob("*.json")):
@@ -348,36 +363,48 @@ def load_devices(extra_dir: Path | str | None = None,
     if user is None or not user.is_dir():
         return devices
     for path in sorted(user.glob("*.json")):
+        read, where = False, f"device file {path.name}"
         try:
             with path.open(encoding="utf-8") as f:
                 raw = json.load(f)
-            dev = parse_device(raw, where=f"device file {path.name}")
+            read = True
+            dev = parse_device(raw, where=where)
         except (OSError, UnicodeDecodeError, json.JSONDecodeError, InputError, TypeError,
                 ValueError, KeyError, AttributeError) as e:
             text = f"device file {path} skipped: {e}"
             log.warning(text)
             if problems is not None:
                 problems.append(text)
+            if skipped is not None:
+                skipped.append(SkippedDeviceFile(
+                    file=path.name, read=read,
+                    field=e.field.removeprefix(where + ".") if isinstance(e, InputError) else None,
+                    text=text))
             continue
         devices[dev.id] = dev
     return devices
 
 
 _CACHE: dict[str | None, dict[str, Device]] = {}
-_PROBLEMS: dict[str | None, list[str]] = {}
+_PROBLEMS: dict[str | None, list[SkippedDeviceFile]] = {}
 
 
 def _devices() -> dict[str, Device]:
     key = _user_key()
     if key not in _CACHE:
-        problems: list[str] = []
-        _CACHE[key] = load_devices(problems=problems)
-        _PROBLEMS[key] = problems
+        skipped: list[SkippedDeviceFile] = []
+        _CACHE[key] = load_devices(skipped=skipped)
+        _PROBLEMS[key] = skipped
     return _CACHE[key]
 
 
 def device_file_problems() -> list[str]:
     """Why user device files were skipped at the last load (empty when none were)."""
+    return [s.text for s in skipped_device_files()]
+
+
+def skipped_device_files() -> list[SkippedDeviceFile]:
+    """The user device files skipped at the last load (empty when none were)."""
     _devices()
     return list(_PROBLEMS.get(_user_key(), []))
 

@@ -715,7 +715,7 @@ async function play() {
       const r = await api("/api/ankle/playback", { ...S.body, include_geometry: false, speed: 1, loop: false });
       S.myRun = r.run_id; S.frame = 0;
       status(tr("ankle.status.playing"), "ok");
-    } catch (e) { status(tr("ankle.status.play_failed", { why: e.data && e.data.detail && typeof e.data.detail === "object" && !Array.isArray(e.data.detail) ? plainError(e.data.detail) : e.message }), "bad"); }
+    } catch (e) { status(tr("ankle.status.play_failed", { why: e.message }), "bad"); } // e.message: the refusal's items from the catalogue
     return;
   }
   $("play-note").classList.add("warn"); // not valid: stepped through here only
@@ -776,7 +776,7 @@ function start() {
     if (!was || !S.result) return;
     const ts = S.result.samples.t_s[S.frame] - S.result.samples.t_s[0];
     try { await control("ankle", "seek", { t_s: ts }); $("seek-msg").textContent = ""; }
-    catch (e) { $("seek-msg").textContent = "✗ " + (e.data && e.data.detail && typeof e.data.detail === "object" && !Array.isArray(e.data.detail) ? plainError(e.data.detail) : e.message); }
+    catch (e) { $("seek-msg").textContent = "✗ " + e.message; }
   });
   live.on(onLive);
   let rt = null;

@@ -1,6 +1,6 @@
 // Rehab Console: what every page shares: REST calls, the access token, the 3D viewers.
 "use strict";
-import { plainError, plainErrors } from "/static/messages.js";
+import { noteText, plainError, plainErrors } from "/static/messages.js";
 import { fmt, lang, t } from "/static/i18n.js";
 import { installAccount } from "/static/account.js";
 
@@ -128,7 +128,8 @@ export async function showServerWarnings() {
   const h = await readHealth();
   if (!h || !h.warnings || !h.warnings.length) return;
   const div = Object.assign(document.createElement("div"), { id: "server-warnings", className: "banner warn", role: "alert" });
-  div.textContent = t("common.server_reports", { warnings: h.warnings.join(" · ") });
+  const words = h.warning_items && h.warning_items.length ? h.warning_items.map((n) => noteText(n)) : h.warnings;
+  div.textContent = t("common.server_reports", { warnings: words.join(" · ") });
   document.querySelector("main").before(div);
 }
 

@@ -1,6 +1,7 @@
 // The sign-in page of a console with accounts: POST /api/auth/login sets the session
 // cookie (HttpOnly: this script never sees it), then the console opens.
-import { has, lang, t } from "/static/i18n.js";
+import { has, t } from "/static/i18n.js";
+import { plainErrors } from "/static/messages.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -34,9 +35,12 @@ $("login-form").addEventListener("submit", async (ev) => {
     location.assign(next && next.startsWith("/") && !next.startsWith("//") ? next : "/");
     return;
   }
-  let msg = t("login.failed", { status: r.status });
-  try { const body = await r.json(); if (typeof body.detail === "string" && r.status !== 401) msg = body.detail; } catch { /* keep */ }
-  if (r.status === 401 && lang !== "en") msg = t("login.wrong"); // the server words it in English
+  // said from the catalogue by the answer's reason (locked, cross_site, ...), never the
+  // server's English; a wrong name or password (401) is one sentence whatever the cause
+  let msg = t(r.status === 401 ? "login.wrong" : "login.failed", { status: r.status });
+  if (r.status !== 401) {
+    try { const body = await r.json(); if (body && (body.errors || body.detail)) msg = plainErrors(body).join(" "); } catch { /* keep */ }
+  }
   err.textContent = msg;
   err.hidden = false;
 });

@@ -3,7 +3,7 @@
 // convergence curves, and saving a design as a custom device profile.
 "use strict";
 import { api, ask, installRunBar, showServerWarnings } from "/static/common.js";
-import { plainError } from "/static/messages.js";
+import { noteText, plainError } from "/static/messages.js";
 import { fmt as fmtN, has, t as tr } from "/static/i18n.js";
 
 const $ = (id) => document.getElementById(id);
@@ -411,8 +411,8 @@ async function saveDevice(ev) {
     const res = await api("/api/devices", body);
     const box = $("save-result");
     sentence(box, "mech.save.done", { mark: "{ok}", file: res.file }, { id: { id: "saved-id", textContent: res.device.id } });
-    // the server's warnings (English; they name the checks and fields an engineer looks up)
-    for (const w of res.warnings) box.append(document.createElement("br"), `⚠ ${w}`);
+    // the server's warnings, from the catalogue by their codes (note.<code>)
+    for (const w of res.warning_items || []) box.append(document.createElement("br"), `⚠ ${noteText(w, { missed_mm: 2 })}`);
     await loadDevices(res.device.id);
     S.device = S.devices[res.device.id];
     await loadCustom();
@@ -432,7 +432,7 @@ async function deleteDevice(id) {
   try {
     await api(`/api/devices/${encodeURIComponent(id)}`, undefined, "DELETE");
   } catch (e) {
-    if (e.status === 409 && await ask({ title: tr("mech.delete.title", { id }), text: errText(e), ok: tr("mech.delete.anyway"), danger: true })) {
+    if (e.status === 409 && await ask({ title: tr("mech.delete.title", { id }), text: `${errText(e)} ${tr("mech.delete.consequence")}`, ok: tr("mech.delete.anyway"), danger: true })) {
       await api(`/api/devices/${encodeURIComponent(id)}?force=true`, undefined, "DELETE");
     } else { status(errText(e), "bad"); return; }
   }

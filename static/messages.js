@@ -65,7 +65,10 @@ export function plainError(item) {
   if (reason === "not_one_of") return t("err.not_one_of", { ...words, choices: (p.choices || []).join(t("common.comma")) });
   if (reason === "too_long" || reason === "too_short" || reason === "too_many_items" || reason === "too_few_items")
     return t(`err.${reason}`, { ...words, n: p.max_length ?? p.min_length });
+  if (reason === "in_use") return t("err.in_use", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label,
+    id: p.id ?? "", patients: p.patients ?? "", codes: (p.codes || []).join(t("common.comma")) });
   if (reason === "not_found") return t("err.not_found", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label, id: p.id ?? "" });
+  if (reason === "locked") return t("err.locked", { ...words, wait: fmt(p.retry_after_s, 0) });
   if (reason === "too_large") return t("err.too_large", { ...words, n: p.max_bytes });
   if (reason === "failed_checks" || reason === "speed_refused")
     return t(`err.${reason}`, { ...words, speed: num(p.speed), checks: checkList(p.failed) });
@@ -101,13 +104,16 @@ export function violationText(v) {
   return t(key, { ...vals, joint, check: p.check && has(`check.${p.check}`) ? t(`check.${p.check}`) : (p.check || "") });
 }
 
-// a workspace note ({code, params, message}) in the page's language (note.<code>)
-export function noteText(n) {
+// a note ({code, params, message}: a workspace's note_items, a saved device's
+// warning_items) in the page's language (note.<code>); numbers with no decimals unless
+// `digits` says otherwise ({missed_mm: 2})
+export function noteText(n, digits = {}) {
   if (!n) return "";
   const key = `note.${n.code}`;
   if (!n.code || !has(key)) return n.message || "";
   const p = n.params || {};
   const vals = {};
-  for (const [k, x] of Object.entries(p)) vals[k] = typeof x === "number" ? fmt(x, 0) : x;
-  return t(key, { ...vals, posture: has(`posture.${p.posture}`) ? t(`posture.${p.posture}`) : p.posture });
+  for (const [k, x] of Object.entries(p)) vals[k] = typeof x === "number" ? fmt(x, digits[k] || 0) : x;
+  return t(key, { ...vals, posture: has(`posture.${p.posture}`) ? t(`posture.${p.posture}`) : p.posture,
+    limit: has(`note.limit.${p.limit}`) ? t(`note.limit.${p.limit}`) : p.limit });
 }

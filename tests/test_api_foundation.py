@@ -225,6 +225,15 @@ def test_a_malformed_user_device_file_is_skipped_and_reported(tmp_path):
             assert {"orthosis-2014", "clinic-copy"} <= ids and "broken" not in ids
             warnings = c.get("/api/health").json()["warnings"]
             assert len(warnings) == 3 and any("broken.json" in w for w in warnings)
+            # the same three as codes a page says in its language: the two files that are
+            # not JSON (cut short, not UTF-8) and the one without joints, naming the field
+            items = c.get("/api/health").json()["warning_items"]
+            assert [i["message"] for i in items] == warnings
+            by_file = {i["params"]["file"]: i for i in items}
+            assert {f: by_file[f]["code"] for f in by_file} == {
+                "broken.json": "device_file_unreadable", "latin1.json": "device_file_unreadable",
+                "no-joints.json": "device_file_invalid"}
+            assert by_file["no-joints.json"]["params"]["field"].startswith("joints")
             r = c.post("/api/workspace", json={"leg": ORTHOSIS_LEG, "device": "clinic-copy"})
             assert r.status_code == 200, r.text
     finally:

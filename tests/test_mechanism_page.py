@@ -104,9 +104,19 @@ def test_an_existing_id_is_a_409_unless_overwrite(dclient):
     assert d["field"] == "id" and "overwrite" in d["allowed"]
     r = dclient.post("/api/devices", json={**body, "knee_escm": KNEE_UNOPT, "overwrite": True})
     assert r.status_code == 200 and r.json()["created"] is False
-    # the unoptimised knee misses the d2 and screw limits: saved, and said so
-    w = r.json()["warnings"]
+    # the unoptimised knee misses the d2 and screw limits: saved, and said so, in English
+    # and as codes with their numbers (the same ones, one item per sentence)
+    w, items = r.json()["warnings"], r.json()["warning_items"]
     assert any("d2 min" in x for x in w) and any("screw" in x for x in w)
+    assert [i["message"] for i in items] == w
+    assert {i["code"] for i in items} == {"knee_stroke_short"}
+    missed = {i["params"]["limit"]: i["params"]["missed_mm"] for i in items}
+    assert "d2_min" in missed and any(k.startswith("screw") for k in missed)
+    margins = r.json()["mechanism"]["knee"]["margins_mm"]
+    assert all(missed[k] == pytest.approx(-margins[k]) and missed[k] > 0 for k in missed)
+    for i in items:
+        assert f"{i['params']['missed_mm']:.2f} mm" in i["message"]
+        assert (i["params"]["knee_min_deg"], i["params"]["knee_max_deg"]) == (-130, -10)
     dev = [x for x in dclient.get("/api/devices").json() if x["id"] == "studio-twice"][0]
     assert dev["actuators"]["knee"]["a2_mm"] == 80.0
     assert dclient.delete("/api/devices/studio-twice").status_code == 200
@@ -153,9 +163,19 @@ def test_a_device_patient_records_use_is_kept_unless_forced(dclient):
     assert p.status_code == 201, p.text
     d = _detail(dclient.delete("/api/devices/studio-used"), 409)
     assert "STUDIO-1" in d["msg"] and "force" in d["allowed"]
+    # the refusal carries what a page needs to say it in its own language
+    assert d["reason"] == "in_use" and d["params"] == {
+        "what": "device", "id": "studio-used", "patients": 1, "codes": ["STUDIO-1"]}
     r = dclient.delete("/api/devices/studio-used?force=true")
     assert r.status_code == 200 and r.json()["patients_using"] == ["STUDIO-1"]
-    dclient.delete(f"/api/patients/{p.json()['id']}")
+    # what the page says before a forced delete: the records keep naming the device, and
+    # their exercises are refused until another device is chosen
+    pid = p.json()["id"]
+    assert dclient.get(f"/api/patients/{pid}").json()["device"] == "studio-used"
+    traj = {"kind": "line", "start_mm": [300, -500], "end_mm": [350, -500], "duration_s": 10}
+    r = dclient.post(f"/api/patients/{pid}/plans", json={"name": "x", "trajectory": traj})
+    assert r.status_code == 422 and "studio-used" in r.text, r.text
+    dclient.delete(f"/api/patients/{pid}")
 
 
 def test_two_apps_in_one_process_each_see_their_own_devices(tmp_path):

@@ -54,7 +54,7 @@ from robot.mechanism import HipESCM, KneeESCM, KneeLimits
 
 from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
 from ..responses import FastJSON
-from ..schemas import In, Out
+from ..schemas import In, NoteOut, Out
 
 __all__ = ["router", "install_custom_devices", "custom_devices_dir", "preset_ids"]
 
@@ -108,7 +108,10 @@ class CustomDeviceOut(Out):
     file: str
     created: bool
     mechanism: dict[str, Any]
-    warnings: list[str]
+    warnings: list[str] = Field(description="the warnings in English (for logs and curl users)")
+    warning_items: list[NoteOut] = Field(default_factory=list, description=(
+        "the warnings as codes (knee_stroke_short: limit, missed_mm, knee_min_deg, "
+        "knee_max_deg): a page says them from its catalogue's note.<code>"))
 
 
 # --------------------------------------------------------------------------------------
@@ -234,15 +237,16 @@ def _knee_mech(spec: dict[str, Any]) -> tuple[KneeESCM, KneeLimits]:
     return mech, limits
 
 
-def _mechanism_report(device, raw: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
-    """Margins of the device's ESCM over its joint ranges; raises 422 for a dead point."""
+def _mechanism_report(device, raw: dict[str, Any]) -> tuple[dict[str, Any], list[dict]]:
+    """Margins of the device's ESCM over its joint ranges, and its warnings as notes
+    (``{code, params, message}``); raises 422 for a dead point."""
     from robot.design.escm import evaluate_hip, evaluate_knee
 
     act = raw.get("actuators", {})
     if act.get("kind") != "escm":
         return {}, []
     report: dict[str, Any] = {}
-    warnings: list[str] = []
+    warnings: list[dict] = []
     hip_j, knee_j = device.joint("hip"), device.joint("knee")
     hip = _hip_mech(act["hip"])
     try:
@@ -273,9 +277,13 @@ def _mechanism_report(device, raw: dict[str, Any]) -> tuple[dict[str, Any], list
                       "range_deg": [knee_j.min_deg, knee_j.max_deg]}
     for k, v in kmargins.items():
         if k != "lever_min" and v < -1e-9:  # the validator's actuator tolerance (1 nm)
-            warnings.append(f"knee {k.replace('_', ' ')} limit missed by {-v * 1e3:.2f} mm over "
-                            f"the device's knee range {knee_j.min_deg:g}..{knee_j.max_deg:g} deg: "
-                            "trajectories that need that stroke will fail actuator_stroke")
+            text = (f"knee {k.replace('_', ' ')} limit missed by {-v * 1e3:.2f} mm over "
+                    f"the device's knee range {knee_j.min_deg:g}..{knee_j.max_deg:g} deg: "
+                    "trajectories that need that stroke will fail actuator_stroke")
+            warnings.append({"code": "knee_stroke_short", "message": text,
+                             "params": {"limit": k, "missed_mm": -v * 1e3,
+                                        "knee_min_deg": knee_j.min_deg,
+                                        "knee_max_deg": knee_j.max_deg}})
     return report, warnings
 
 
@@ -381,7 +389,8 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
                   {"file": path.name, "base": req.base})
     return FastJSON({"device": saved.to_dict(), "custom": True, "file": path.name,
                      "created": existing is None, "mechanism": mechanism,
-                     "warnings": warnings}, status_code=201 if existing is None else 200)
+                     "warnings": [w["message"] for w in warnings], "warning_items": warnings},
+                    status_code=201 if existing is None else 200)
 
 
 @router.delete("/{device_id}", status_code=200,
@@ -410,7 +419,8 @@ def delete_custom_device(
             raise _conflict("device_id", device_id, "a device no patient record uses, or force=true",
                             f"{len(users)} patient record(s) use {device_id!r} "
                             f"({', '.join(users[:5])}{'...' if len(users) > 5 else ''})",
-                            code="in_use", patients=len(users))
+                            code="in_use", what="device", id=device_id, patients=len(users),
+                            codes=users[:5])
         try:
             path.unlink()
         except FileNotFoundError:

@@ -3,7 +3,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 
 from robot import list_devices
-from robot.devices import device_file_problems
+from robot.devices import skipped_device_files
 
 from .. import __version__
 from ..responses import FastJSON
@@ -21,10 +21,25 @@ def _token(request: Request) -> str | None:
 def read_health(request: Request):
     """``token_required``: whether changes need ``Authorization: Bearer <token>`` (remote
     mode); the pages ask for the token once when it is.  ``warnings``: what the console
-    works around (a user device file it skipped, and why)."""
+    works around (a user device file it skipped, and why), in English; ``warning_items``
+    the same as codes with their params."""
+    skipped = skipped_device_files()
     return FastJSON({"status": "ok", "version": __version__,
                      "token_required": _token(request) is not None,
-                     "warnings": device_file_problems()})
+                     "warnings": [s.text for s in skipped],
+                     "warning_items": [_skipped_note(s) for s in skipped]})
+
+
+def _skipped_note(s) -> dict:
+    """A skipped device file as a note: ``device_file_unreadable`` (not JSON),
+    ``device_file_invalid`` (with the device ``field`` at fault) or
+    ``device_file_not_a_device`` (not a device, no one field to name)."""
+    if not s.read:
+        return {"code": "device_file_unreadable", "params": {"file": s.file}, "message": s.text}
+    if not s.field:
+        return {"code": "device_file_not_a_device", "params": {"file": s.file}, "message": s.text}
+    return {"code": "device_file_invalid", "params": {"file": s.file, "field": s.field},
+            "message": s.text}
 
 
 @router.post("/viewer-access", response_model=ViewerAccessOut)

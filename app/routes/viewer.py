@@ -230,8 +230,9 @@ def start_playback(app_state: Any, motion: Any, speed: float = 1.0, loop: bool =
             ``motion.leg``).
         points_m: the trajectory ``(N, 2)`` to draw (default: sampled from the motion).
         check_speed: ``speed -> None`` if the trajectory passes validation played at that
-            speed factor, else the 409 to raise (reason ``speed_refused``, field ``speed``); ``POST /api/playback/speed``
-            asks it before changing the speed (None: any speed in range is accepted).
+            speed factor, else the 409 to raise (reason ``speed_refused``, field ``speed``);
+            ``POST /api/playback/speed`` asks it before changing the speed (None: any speed
+            in range is accepted).
         limits: the :class:`robot.validation.Limits` it was validated against: the ramps
             (start, speed, pause, stop, seek) are bounded by its accelerations and checked
             against all of it (default: the device's).
