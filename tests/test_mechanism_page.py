@@ -362,6 +362,49 @@ def test_the_mechanism_studio_plots_optimises_and_saves_a_device(open_page, page
 
 @pytest.mark.browser
 @pytest.mark.xdist_group("browser")
+def test_the_studio_says_a_saved_devices_warnings_and_a_refused_delete_in_chinese(
+        open_page, pages_server, artifacts):
+    """The unoptimised knee misses its d2 and screw limits: saved, and said from the
+    catalogue with the server's numbers; deleting a device a patient record uses asks first,
+    saying which records and what happens, in the page's language."""
+    pg, _ = open_page("/static/mechanism.html?lang=zh")
+    pg.wait_for_function("window.__mech && window.__mech.ready && window.__mech.state.refreshes >= 1",
+                         timeout=20_000)
+    for k, v in KNEE_UNOPT.items():
+        pg.fill(f"#knee-{k}", str(v))
+    pg.fill("#save-id", "studio-zh")
+    pg.check("#save-overwrite")
+    with pg.expect_response(lambda r: r.url.endswith("/api/devices") and r.request.method == "POST") as got:
+        pg.click("#save-device")
+    items = got.value.json()["warning_items"]
+    pg.wait_for_selector("#saved-id")
+    said = pg.inner_text("#save-result")
+    assert len(items) >= 2 and said.count("⚠") == len(items), said
+    for i in items:  # each warning with its own number, in Chinese, no English sentence left
+        assert f"{i['params']['missed_mm']:.2f} mm" in said
+    assert "丝杠行程检查" in said and "d2 最小值" in said and "missed" not in said, said
+    p = pg.request.post(pages_server + "/api/patients",
+                        data={"code": "STUDIO-ZH", "leg": ORTHOSIS_LEG, "device": "studio-zh"})
+    assert p.status == 201, p.text()
+    try:
+        pg.click('#custom-list li[data-id="studio-zh"] button.danger')
+        pg.wait_for_selector("#rc-dialog[open]")
+        text = pg.inner_text("#rc-dialog-text")
+        assert "设备 studio-zh 正被 1 份患者记录使用：STUDIO-ZH" in text and "仍指向该设备" in text, text
+        pg.screenshot(path=str(artifacts / "mechanism-delete-in-use-zh.png"))
+        pg.click("#rc-dialog-cancel")
+        assert "studio-zh" in [d["id"] for d in pg.request.get(pages_server + "/api/devices").json()]
+        pg.click('#custom-list li[data-id="studio-zh"] button.danger')
+        pg.wait_for_selector("#rc-dialog[open]")
+        pg.click("#rc-dialog-ok")
+        pg.wait_for_selector('#custom-list li[data-id="studio-zh"]', state="detached")
+    finally:
+        pg.request.delete(pages_server + f"/api/patients/{p.json()['id']}")
+        pg.request.delete(pages_server + "/api/devices/studio-zh?force=true")
+
+
+@pytest.mark.browser
+@pytest.mark.xdist_group("browser")
 def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
     pg, _ = open_page("/static/ankle.html", without_3d=True)
     pg.wait_for_function("window.__ankle && window.__ankle.state.validations >= 1", timeout=30_000)
