@@ -47,7 +47,8 @@ async function showFigures(d) {
   const g = f.ranges, amax = (r) => fmt(Math.max(Math.abs(r[0]), Math.abs(r[1])), 1);
   $("figs-ranges").textContent = t("figs.ranges", { h0: fmt(g.hip_deg[0], 1), h1: fmt(g.hip_deg[1], 1), k0: fmt(g.knee_deg[0], 1), k1: fmt(g.knee_deg[1], 1),
     s0: fmt(g.hip_screw_mm[0], 1), s1: fmt(g.hip_screw_mm[1], 1), q0: fmt(g.knee_screw_mm[0], 1), q1: fmt(g.knee_screw_mm[1], 1),
-    hd: amax(g.hip_dps), kd: amax(g.knee_dps), sv: amax(g.hip_screw_mm_s), qv: amax(g.knee_screw_mm_s) });
+    hd: amax(g.hip_dps), kd: amax(g.knee_dps), sv: amax(g.hip_screw_mm_s), qv: amax(g.knee_screw_mm_s),
+    ql0: fmt(f.limits.knee_screw_mm[0], 0), ql1: fmt(f.limits.knee_screw_mm[1], 0) });
   const box = $("figs"), ts = f.t_s, flat = (x) => ts.map(() => x), L = f.limits;
   const HIP = "#2f6fb5", KNEE = "#6b4ea2", S1 = "#0f8a5f", S2 = "#a86200";
   const dash = (label, stroke) => ({ label, stroke, dash: [4, 4] });

@@ -53,6 +53,9 @@ def test_the_cycling_demo_loads_validates_and_shows_figs_11_and_12(open_page, li
     assert max(hip) == pytest.approx(figs["ranges"]["hip_deg"][1], abs=1e-9)
     ranges = pg.inner_text("#figs-ranges")
     assert "24.3" in ranges and "69.3" in ranges and "-105.3" in ranges
+    # the knee screw's limits are the device's, as the figures give them
+    lo, hi = figs["limits"]["knee_screw_mm"]
+    assert f"(limits {lo:g}…{hi:g})" in ranges, ranges
     assert "144.8" in pg.inner_text("#figs-note")
     for w, h in ((1440, 900), (1024, 768), (390, 844)):
         pg.set_viewport_size({"width": w, "height": h})

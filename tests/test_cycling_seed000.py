@@ -230,3 +230,43 @@ def test_the_cycling_demo_runs_on_the_simulated_orthosis(client, demo):
 def test_figures_exist_only_for_the_cycling_demo(client):
     assert client.get("/api/demos/seed001-subject-1/figures").status_code == 404
     assert client.get("/api/demos/nope/figures").status_code == 404
+
+
+def test_the_figures_limits_are_seed_000_table_2_as_the_device_data_holds_them(figs):
+    # the published values (Table 2 and the knee optimisation's bounds), typed here
+    assert figs["limits"] == {"hip_deg": list(HIP_LIM), "knee_deg": list(KNEE_LIM),
+                              "knee_screw_mm": list(SCREW2_LIM), "knee_d2_mm": list(D2_LIM)}
+    assert figs["limits_device"] == "orthosis-2014"
+
+
+def test_the_figures_limits_follow_the_device_file_when_it_changes(tmp_path):
+    """A user file replacing orthosis-2014 with wider joint ranges (the demo's leg keeps
+    Table 2's, inside them) and another knee screw stroke and d2 bound: the figures say
+    those limits (read from the device, not typed in)."""
+    import json
+
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+    from robot.devices import PRESET_DIR, reload_devices
+
+    raw = json.loads((PRESET_DIR / "orthosis-2014.json").read_text(encoding="utf-8"))
+    raw["joints"]["hip"]["max_deg"] = 75
+    raw["joints"]["knee"]["min_deg"] = -135
+    raw["actuators"]["knee"]["screw_max_mm"] = 220
+    raw["actuators"]["knee"]["d2_min_mm"] = 20
+    folder = tmp_path / "devices"
+    folder.mkdir()
+    (folder / "orthosis-2014.json").write_text(json.dumps(raw), encoding="utf-8")
+    app = create_app(Settings(data_dir=tmp_path / "data", devices_dir=folder, enable_viewer=False))
+    try:
+        with TestClient(app) as c:
+            assert c.get("/api/health").json()["warnings"] == []
+            r = c.get("/api/demos/seed000-cycling/figures")
+            assert r.status_code == 200, r.text
+            lim = r.json()["limits"]
+    finally:
+        reload_devices()
+    assert lim == {"hip_deg": [0.0, 75.0], "knee_deg": [-135.0, -10.0],
+                   "knee_screw_mm": [60.0, 220.0], "knee_d2_mm": [20.0, 80.0]}

@@ -235,17 +235,32 @@ def list_demos():
     return FastJSON([demo_payload(i) for i in DEMO_IDS])
 
 
-@cache
 def _figures_payload() -> dict:
+    """The figures with the limits of the device as it is now (its file may be edited or
+    replaced by a user file of the same id: the cache is keyed on the device's value)."""
+    from robot.cycling import DEVICE_ID
+    from robot.devices import get_device
+
+    return _figures_for(get_device(DEVICE_ID))
+
+
+@cache
+def _figures_for(device) -> dict:
     from robot.cycling import CENTER_M, DURATION_S, OMEGA_RAD_S, RADIUS_M, figures
+    from robot.mechanism import KneeLimits
 
     f = figures()
+    hip_j, knee_j, knee_lim = device.joint("hip"), device.joint("knee"), KneeLimits.from_device(device)
     deg, mm = (lambda a: np.degrees(a).tolist()), (lambda a: (a * 1e3).tolist())
 
     def rng(a, scale):
         return [float(a.min() * scale), float(a.max() * scale)]
 
     d, m = 180.0 / math.pi, 1e3
+
+    def mm_of(x_m: float) -> float:  # the file's millimetres back, without 60.00000000000001
+        return round(x_m * 1e3, 9)
+
     return {
         "id": "seed000-cycling",
         "source": "seed 000 eq. 49-50 at 0.5 pi rad/s from t = 0 (as published, no ramps), "
@@ -266,8 +281,11 @@ def _figures_payload() -> dict:
                    "knee_d2_mm": rng(f.knee_d2_m, m),
                    "hip_screw_mm_s": rng(f.hip_screw_m_s, m),
                    "knee_screw_mm_s": rng(f.knee_screw_m_s, m)},
-        "limits": {"hip_deg": [0.0, 70.0], "knee_deg": [-130.0, -10.0],
-                   "knee_screw_mm": [60.0, 230.0], "knee_d2_mm": [15.0, 80.0]},
+        "limits": {"hip_deg": [float(hip_j.min_deg), float(hip_j.max_deg)],
+                   "knee_deg": [float(knee_j.min_deg), float(knee_j.max_deg)],
+                   "knee_screw_mm": [mm_of(knee_lim.screw_min_m), mm_of(knee_lim.screw_max_m)],
+                   "knee_d2_mm": [mm_of(knee_lim.d2_min_m), mm_of(knee_lim.d2_max_m)]},
+        "limits_device": device.id,
     }
 
 
@@ -277,7 +295,8 @@ def demo_figures(demo_id: str):
     """Seed 000 Figs. 11-12 for ``seed000-cycling``: hip and knee angles and rates, the
     lead-screw displacements (hip d_LS1, knee d_LS2, the knee's d2) and velocities over
     the published 8 s (eq. 49-50 at constant speed, 100 samples a second), with their
-    ranges and Table 2's limits.  404 for any other id."""
+    ranges and the limits of the ``orthosis-2014`` device data (seed 000 Table 2 as shipped;
+    ``limits_device`` names it).  404 for any other id."""
     if demo_id != "seed000-cycling":
         raise NotFound("figures exist for seed000-cycling only", field="demo_id",
                        value=demo_id[:64], allowed="seed000-cycling",
