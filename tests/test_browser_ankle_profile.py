@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from .test_browser import halt_all
+from .test_browser import halt_all, page  # noqa: F401 (page: the console page fixture, reused)
 
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
@@ -16,26 +16,13 @@ def open_ankle_box(pg) -> None:
         pg.click("#ankle-box > summary")
 
 
-@pytest.fixture()
-def page(browser, live_server):
-    ctx = browser.new_context(viewport={"width": 1440, "height": 900})
-    pg = ctx.new_page()
-    pg.set_default_timeout(120_000)  # a loaded machine (software WebGL, several test runs)
-    errors: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(live_server + "/")
-    pg.wait_for_selector("#arc-S1", timeout=60_000)
-    yield pg
-    ctx.close()
-    halt_all(live_server)
-    assert not errors, errors
-
-
 def checks(pg, cls=""):
     return pg.eval_on_selector_all(f"#checklist li{cls}", "els => els.map(e => e.dataset.check)")
 
 
-def test_a_flexion_past_the_ankle_range_fails_in_words_and_a_level_foot_passes(page, artifacts):
+def test_a_flexion_past_the_ankle_range_fails_in_words_and_a_level_foot_passes(page, artifacts):  # noqa: F811
+    page.set_default_timeout(120_000)  # a loaded machine (software WebGL, several test runs)
+    page.set_viewport_size({"width": 1440, "height": 900})
     page.click("#mode-circle")
     page.click("#use-largest")
     page.fill("#time-value", "20")
