@@ -248,6 +248,45 @@ def test_the_stop_button_is_inside_the_viewport_on_every_page_while_something_pl
 
 # -- what is in force ------------------------------------------------------------------------------
 
+@pytest.mark.parametrize(("lang", "said"), [
+    ("en", "Speed ×2 refused: not safe to play at that speed ("),
+    ("zh", "速度 ×2 被拒绝：以该速度播放不安全（")])
+def test_a_refused_speed_is_said_from_its_own_reason_in_the_pages_language(
+        open_page, live_server, artifacts, lang, said):
+    """The 409 of a speed change carries its reason (speed_refused) and the failed checks;
+    the page says it from its catalogue in its language, naming those checks, at a wide
+    and a phone screen (screenshots: artifacts/speed-refused-<lang>-<w>x<h>.png)."""
+    cat = json.loads((Path(__file__).parents[1] / "static" / "i18n" / f"{lang}.json").read_text("utf-8"))
+    pg = open_page(f"/?lang={lang}")
+    pg.wait_for_selector("#arc-S1", timeout=T)
+    pg.click("#use-largest")
+    pg.fill("#time-value", "1")
+    pg.click("#fastest")  # the shortest safe period: speed x2 must fail
+    pg.wait_for_function("window.__rc.state.validation && window.__rc.state.validation.valid === true"
+                         " && !document.getElementById('fastest').disabled", timeout=T)
+    pg.check("#loop")
+    pg.click("#play")
+    bar_shows(pg, "leg", "playing")
+    for w, h in ((1440, 900), (390, 844)):
+        pg.set_viewport_size({"width": w, "height": h})
+        pg.wait_for_function("document.getElementById('speed').value === '1'", timeout=T)
+        with pg.expect_response(lambda r: r.url.endswith("/api/playback/speed")) as got:
+            pg.select_option("#speed", "2")
+        assert got.value.status == 409
+        [item] = got.value.json()["errors"]
+        assert item["reason"] == "speed_refused" and item["params"]["speed"] == 2
+        pg.wait_for_function(f"document.getElementById('speed-msg').textContent.includes({said!r})",
+                             timeout=T)
+        msg = pg.inner_text("#speed-msg")
+        failed = item["params"]["failed"]
+        assert failed and all(cat[f"check.{n}"] in msg for n in failed), msg
+        # not the server's English (item["msg"]: "speed x2 refused: the trajectory fails ...")
+        assert "trajectory fails" not in msg and not any(n in msg for n in failed if "_" in n), msg
+        pg.locator("#speed-msg").scroll_into_view_if_needed()
+        pg.screenshot(path=str(artifacts / f"speed-refused-{lang}-{w}x{h}.png"))
+    assert httpx.get(live_server + "/api/playback", timeout=30).json()["speed"] == 1.0
+
+
 def test_a_refused_speed_change_is_said_and_the_selector_shows_the_speed_in_force(open_page, live_server):
     pg = open_page("/")
     pg.wait_for_selector("#arc-S1", timeout=T)
