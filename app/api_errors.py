@@ -69,6 +69,12 @@ REASONS: dict[str, str] = {
     "speed_refused": "the playing motion fails checks at the speed asked (speed, failed); "
                      "the speed in force is kept",
     "state": "not allowed in the player's current state (state)",
+    "away_from_start": "a run refused: the device is away from the exercise's start and no "
+                       "valid move there was found (measured_deg, failed when a check failed)",
+    "playback_active": "a run refused: a playback moves the leg (playback, state): stop it first",
+    "device_not_ready": "a run refused: the device link is not ready (link, device_state)",
+    "device_refused": "a run refused by the device itself (joint, value, limit, unit when "
+                      "it names one)",
     "not_taken": "the player cannot take this change within the limits",
     "unavailable": "a service (database, 3D viewer) is unavailable; try again",
     "unauthorized": "not signed in, or a wrong access token",

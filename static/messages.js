@@ -68,6 +68,18 @@ export function plainError(item) {
   if (reason === "in_use") return t("err.in_use", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label,
     id: p.id ?? "", patients: p.patients ?? "", codes: (p.codes || []).join(t("common.comma")) });
   if (reason === "not_found") return t("err.not_found", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label, id: p.id ?? "" });
+  // a run that does not start: why, in the page's words
+  const word = (prefix, x) => (x && has(`${prefix}.${x}`) ? t(`${prefix}.${x}`) : (x ?? ""));
+  if (reason === "away_from_start")
+    return t("err.away_from_start", { ...words, at: (p.measured_deg || []).map((x) => fmt(x, 1)).join(t("common.comma")) });
+  if (reason === "playback_active")
+    return t("err.playback_active", { ...words, playback: word("runbar.source", p.playback), state: word("runbar.state", p.state) });
+  if (reason === "device_not_ready")
+    return t(p.device_state ? "err.device_not_ready.state" : "err.device_not_ready",
+      { ...words, link: word("run.link", p.link), state: word("run.link.state", p.device_state) });
+  if (reason === "device_refused")
+    return t(p.joint ? "err.device_refused.joint" : "err.device_refused", { ...words, joint: word("joint", p.joint),
+      value: fmt(p.value, 1), limit: fmt(p.limit, 1), unit: p.unit || "" });
   if (reason === "locked") return t("err.locked", { ...words, wait: fmt(p.retry_after_s, 0) });
   if (reason === "too_large") return t("err.too_large", { ...words, n: p.max_bytes });
   if (reason === "failed_checks" || reason === "speed_refused")

@@ -136,6 +136,9 @@ def test_nothing_else_moves_during_a_run(idle):
     assert api.post("/api/runs", json={"demo": DEMO}).status_code == 201
     r = api.post("/api/runs", json={"demo": "seed001-subject-2"})
     assert r.status_code == 409 and "another run" in r.json()["detail"]["message"]
+    [item] = r.json()["errors"]  # said by its code: the run's state and id
+    assert item["reason"] == "state" and item["params"]["state"] in ("ready", "running")
+    assert item["params"]["run_id"] == api.get("/api/runs/current").json()["id"]
     demo = next(d for d in api.get("/api/demos").json() if d["id"] == DEMO)
     r = api.post("/api/playback", json={"leg": demo["leg"], "device": demo["device"],
                                         "trajectory": demo["trajectory"]})
@@ -150,6 +153,9 @@ def test_nothing_else_moves_during_a_run(idle):
     try:
         r = api.post("/api/runs", json={"demo": DEMO})
         assert r.status_code == 409 and "playback" in r.json()["detail"]["message"]
+        [item] = r.json()["errors"]  # said by its code: which playback, in which state
+        assert item["reason"] == "playback_active" and item["params"]["playback"] == "leg"
+        assert item["params"]["state"] in ("playing", "pausing", "paused", "stopping", "seeking")
     finally:
         api.post("/api/playback/stop")
 
@@ -319,3 +325,31 @@ def test_the_run_is_on_the_live_channel_state_events_and_samples(idle):
     err = np.abs(np.concatenate([m["knee_planned_deg"] for m in s])
                  - np.concatenate([m["knee_measured_deg"] for m in s]))
     assert err.max() < 2.0
+
+
+@pytest.mark.parametrize(("detail", "reason", "params"), [
+    # the details app/runs.py raises RunStartError with, and the codes a page says them by
+    ({"link": "ros2"}, "device_not_ready", {"link": "ros2", "device_state": None}),
+    ({"link": "sim", "device_state": "faulted"}, "device_not_ready",
+     {"link": "sim", "device_state": "faulted"}),
+    ({"playback": "ankle", "playback_state": "paused"}, "playback_active",
+     {"playback": "ankle", "state": "paused"}),
+    ({"measured_deg": [10.0, -40.0, 0.0], "fault": None}, "away_from_start",
+     {"measured_deg": [10.0, -40.0, 0.0]}),
+    ({"measured_deg": [10.0, -40.0, 0.0], "failed": ["joint_speed"]}, "away_from_start",
+     {"measured_deg": [10.0, -40.0, 0.0], "failed": ["joint_speed"]}),
+    ({"fault": {"joint": "knee", "value": 95.0, "limit": 90.0, "unit": "deg/s", "t_s": 0.1,
+                "reason": "too fast"}}, "device_refused",
+     {"joint": "knee", "value": 95.0, "limit": 90.0, "unit": "deg/s"}),
+    ({"fault": None}, "device_refused", {"joint": None, "value": None, "limit": None, "unit": None}),
+    ({"state": "paused", "run_id": 3}, "state", {"state": "paused", "run_id": 3}),
+    ({"stale": True, "failed": ["stale"]}, "stale", {"failed": ["stale"]}),
+    ({"stale": False, "failed": ["valid"]}, "failed_checks", {"failed": ["valid"]}),
+])
+def test_a_refused_run_carries_a_reason_code_and_its_numbers(detail, reason, params):
+    from app.routes.runs import _refused
+
+    err = _refused("why, in English", **detail)
+    [item] = err.items
+    assert (err.status, item["field"], item["reason"], item["params"]) == (409, "run", reason, params)
+    assert err.body()["detail"] == {"message": "not run: why, in English", **detail}

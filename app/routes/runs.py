@@ -153,13 +153,34 @@ def _runs(request: Request) -> RunManager:
 
 
 def _refused(reason: str, status: int = 409, **detail) -> Refused:
-    """A run that does not start (raise it): ``detail`` ``{message, ...}``."""
+    """A run that does not start (raise it): ``detail`` ``{message, ...}``; the item's
+    reason and params say why in codes (a page says it from its catalogue)."""
     msg = f"not run: {reason}"
-    code = "stale" if detail.get("stale") else "failed_checks" if "failed" in detail else \
-        "state" if "state" in detail else "conflict"
     params = {k: detail[k] for k in ("state", "run_id", "failed") if k in detail}
-    return Refused(msg, field="run", reason=code, params=params, status=status,
-                   refusal={"message": msg, **detail})
+    return Refused(msg, field="run", reason=_run_reason(detail, params), params=params,
+                   status=status, refusal={"message": msg, **detail})
+
+
+def _run_reason(detail: dict, params: dict) -> str:
+    """The reason code of a refused run from its ``detail`` (adds its numbers to ``params``)."""
+    if detail.get("stale"):
+        return "stale"
+    if "measured_deg" in detail:  # the device is elsewhere and no valid move to the start
+        params["measured_deg"] = detail["measured_deg"]
+        return "away_from_start"
+    if "failed" in detail:
+        return "failed_checks"
+    if "playback" in detail:
+        params |= {"playback": detail["playback"], "state": detail.get("playback_state")}
+        return "playback_active"
+    if "link" in detail:
+        params |= {"link": detail["link"], "device_state": detail.get("device_state")}
+        return "device_not_ready"
+    if "fault" in detail:
+        f = detail["fault"] or {}
+        params |= {k: f.get(k) for k in ("joint", "value", "limit", "unit")}
+        return "device_refused"
+    return "state" if "state" in detail else "conflict"
 
 
 # -- demonstrations ------------------------------------------------------------------------
