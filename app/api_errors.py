@@ -72,10 +72,11 @@ REASONS: dict[str, str] = {
     "away_from_start": "a run refused: the device is away from the exercise's start and no "
                        "valid move there was found (measured_deg, failed when a check failed)",
     "playback_active": "a run refused: a playback moves the leg (playback, state): stop it first",
-    "device_not_ready": "a run refused: the device link is not ready (link, device_state)",
     "device_refused": "a run refused by the device itself (joint, value, limit, unit when "
                       "it names one)",
     "not_taken": "the player cannot take this change within the limits",
+    "device_not_ready": "the device (its link) did not answer or is not ready (link, "
+                        "device_state when it answered)",
     "unavailable": "a service (database, 3D viewer) is unavailable; try again",
     "unauthorized": "not signed in, or a wrong access token",
     "forbidden": "signed in, but not allowed",

@@ -74,9 +74,6 @@ export function plainError(item) {
     return t("err.away_from_start", { ...words, at: (p.measured_deg || []).map((x) => fmt(x, 1)).join(t("common.comma")) });
   if (reason === "playback_active")
     return t("err.playback_active", { ...words, playback: word("runbar.source", p.playback), state: word("runbar.state", p.state) });
-  if (reason === "device_not_ready")
-    return t(p.device_state ? "err.device_not_ready.state" : "err.device_not_ready",
-      { ...words, link: word("run.link", p.link), state: word("run.link.state", p.device_state) });
   if (reason === "device_refused")
     return t(p.joint ? "err.device_refused.joint" : "err.device_refused", { ...words, joint: word("joint", p.joint),
       value: fmt(p.value, 1), limit: fmt(p.limit, 1), unit: p.unit || "" });

@@ -329,7 +329,7 @@ def test_the_run_is_on_the_live_channel_state_events_and_samples(idle):
 
 @pytest.mark.parametrize(("detail", "reason", "params"), [
     # the details app/runs.py raises RunStartError with, and the codes a page says them by
-    ({"link": "ros2"}, "device_not_ready", {"link": "ros2", "device_state": None}),
+    ({"link": "ros2", "code": "device_not_ready"}, "device_not_ready", {"link": "ros2"}),
     ({"link": "sim", "device_state": "faulted"}, "device_not_ready",
      {"link": "sim", "device_state": "faulted"}),
     ({"playback": "ankle", "playback_state": "paused"}, "playback_active",
@@ -352,4 +352,5 @@ def test_a_refused_run_carries_a_reason_code_and_its_numbers(detail, reason, par
     err = _refused("why, in English", **detail)
     [item] = err.items
     assert (err.status, item["field"], item["reason"], item["params"]) == (409, "run", reason, params)
-    assert err.body()["detail"] == {"message": "not run: why, in English", **detail}
+    kept = {k: v for k, v in detail.items() if k != "code"}  # a named code is not detail
+    assert err.body()["detail"] == {"message": "not run: why, in English", **kept}

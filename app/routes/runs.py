@@ -156,8 +156,10 @@ def _refused(reason: str, status: int = 409, **detail) -> Refused:
     """A run that does not start (raise it): ``detail`` ``{message, ...}``; the item's
     reason and params say why in codes (a page says it from its catalogue)."""
     msg = f"not run: {reason}"
+    code = detail.pop("code", None)  # a raiser that names its reason (device_not_ready)
     params = {k: detail[k] for k in ("state", "run_id", "failed") if k in detail}
-    return Refused(msg, field="run", reason=_run_reason(detail, params), params=params,
+    reason_code = _run_reason(detail, params)
+    return Refused(msg, field="run", reason=code or reason_code, params=params,
                    status=status, refusal={"message": msg, **detail})
 
 
@@ -173,8 +175,8 @@ def _run_reason(detail: dict, params: dict) -> str:
     if "playback" in detail:
         params |= {"playback": detail["playback"], "state": detail.get("playback_state")}
         return "playback_active"
-    if "link" in detail:
-        params |= {"link": detail["link"], "device_state": detail.get("device_state")}
+    if "link" in detail:  # device_state only when the device answered
+        params |= {k: detail[k] for k in ("link", "device_state") if k in detail}
         return "device_not_ready"
     if "fault" in detail:
         f = detail["fault"] or {}
