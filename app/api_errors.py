@@ -62,10 +62,18 @@ REASONS: dict[str, str] = {
     "not_found": "no such resource (what, id)",
     "conflict": "the resource is in a state that does not allow this",
     "exists": "the resource exists already",
-    "in_use": "the resource is in use",
+    "in_use": "the resource is in use (what, id, patients: how many records, codes: the "
+              "first five patient codes)",
     "stale": "the plan must be validated again (the patient's profile changed)",
     "failed_checks": "the motion fails checks (failed)",
+    "speed_refused": "the playing motion fails checks at the speed asked (speed, failed); "
+                     "the speed in force is kept",
     "state": "not allowed in the player's current state (state)",
+    "away_from_start": "a run refused: the device is away from the exercise's start and no "
+                       "valid move there was found (measured_deg, failed when a check failed)",
+    "playback_active": "a run refused: a playback moves the leg (playback, state): stop it first",
+    "device_refused": "a run refused by the device itself (joint, value, limit, unit when "
+                      "it names one)",
     "not_taken": "the player cannot take this change within the limits",
     "device_not_ready": "the device (its link) did not answer or is not ready (link, "
                         "device_state when it answered)",

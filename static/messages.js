@@ -65,11 +65,22 @@ export function plainError(item) {
   if (reason === "not_one_of") return t("err.not_one_of", { ...words, choices: (p.choices || []).join(t("common.comma")) });
   if (reason === "too_long" || reason === "too_short" || reason === "too_many_items" || reason === "too_few_items")
     return t(`err.${reason}`, { ...words, n: p.max_length ?? p.min_length });
+  if (reason === "in_use") return t("err.in_use", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label,
+    id: p.id ?? "", patients: p.patients ?? "", codes: (p.codes || []).join(t("common.comma")) });
   if (reason === "not_found") return t("err.not_found", { ...words, what: has(`err.what.${p.what}`) ? t(`err.what.${p.what}`) : label, id: p.id ?? "" });
+  // a run that does not start: why, in the page's words
+  const word = (prefix, x) => (x && has(`${prefix}.${x}`) ? t(`${prefix}.${x}`) : (x ?? ""));
+  if (reason === "away_from_start")
+    return t("err.away_from_start", { ...words, at: (p.measured_deg || []).map((x) => fmt(x, 1)).join(t("common.comma")) });
+  if (reason === "playback_active")
+    return t("err.playback_active", { ...words, playback: word("runbar.source", p.playback), state: word("runbar.state", p.state) });
+  if (reason === "device_refused")
+    return t(p.joint ? "err.device_refused.joint" : "err.device_refused", { ...words, joint: word("joint", p.joint),
+      value: fmt(p.value, 1), limit: fmt(p.limit, 1), unit: p.unit || "" });
+  if (reason === "locked") return t("err.locked", { ...words, wait: fmt(p.retry_after_s, 0) });
   if (reason === "too_large") return t("err.too_large", { ...words, n: p.max_bytes });
-  if (reason === "failed_checks" && field === "speed" && typeof item.value === "number")
-    return t("err.failed_checks.speed", { ...words, speed: num(item.value), checks: checkList(p.failed) });
-  if (reason === "failed_checks") return t("err.failed_checks", { ...words, checks: checkList(p.failed) });
+  if (reason === "failed_checks" || reason === "speed_refused")
+    return t(`err.${reason}`, { ...words, speed: num(p.speed), checks: checkList(p.failed) });
   if (reason === "state") return t("err.state", { ...words, state: has(`runbar.state.${p.state}`) ? t(`runbar.state.${p.state}`) : (p.state || "") });
   if (reason && has(`err.${reason}`)) return t(`err.${reason}`, { ...words, ...p });
   return t("msg.server_words", { label, text: String(item.msg || t("common.refused")).replace(/\.$/, "") });
@@ -104,13 +115,16 @@ export function violationText(v) {
   return t(key, { ...vals, joint, check: p.check && has(`check.${p.check}`) ? t(`check.${p.check}`) : (p.check || "") });
 }
 
-// a workspace note ({code, params, message}) in the page's language (note.<code>)
-export function noteText(n) {
+// a note ({code, params, message}: a workspace's note_items, a saved device's
+// warning_items) in the page's language (note.<code>); numbers with no decimals unless
+// `digits` says otherwise ({missed_mm: 2})
+export function noteText(n, digits = {}) {
   if (!n) return "";
   const key = `note.${n.code}`;
   if (!n.code || !has(key)) return n.message || "";
   const p = n.params || {};
   const vals = {};
-  for (const [k, x] of Object.entries(p)) vals[k] = typeof x === "number" ? fmt(x, 0) : x;
-  return t(key, { ...vals, posture: has(`posture.${p.posture}`) ? t(`posture.${p.posture}`) : p.posture });
+  for (const [k, x] of Object.entries(p)) vals[k] = typeof x === "number" ? fmt(x, digits[k] || 0) : x;
+  return t(key, { ...vals, posture: has(`posture.${p.posture}`) ? t(`posture.${p.posture}`) : p.posture,
+    limit: has(`note.limit.${p.limit}`) ? t(`note.limit.${p.limit}`) : p.limit });
 }

@@ -104,9 +104,19 @@ def test_an_existing_id_is_a_409_unless_overwrite(dclient):
     assert d["field"] == "id" and "overwrite" in d["allowed"]
     r = dclient.post("/api/devices", json={**body, "knee_escm": KNEE_UNOPT, "overwrite": True})
     assert r.status_code == 200 and r.json()["created"] is False
-    # the unoptimised knee misses the d2 and screw limits: saved, and said so
-    w = r.json()["warnings"]
+    # the unoptimised knee misses the d2 and screw limits: saved, and said so, in English
+    # and as codes with their numbers (the same ones, one item per sentence)
+    w, items = r.json()["warnings"], r.json()["warning_items"]
     assert any("d2 min" in x for x in w) and any("screw" in x for x in w)
+    assert [i["message"] for i in items] == w
+    assert {i["code"] for i in items} == {"knee_stroke_short"}
+    missed = {i["params"]["limit"]: i["params"]["missed_mm"] for i in items}
+    assert "d2_min" in missed and any(k.startswith("screw") for k in missed)
+    margins = r.json()["mechanism"]["knee"]["margins_mm"]
+    assert all(missed[k] == pytest.approx(-margins[k]) and missed[k] > 0 for k in missed)
+    for i in items:
+        assert f"{i['params']['missed_mm']:.2f} mm" in i["message"]
+        assert (i["params"]["knee_min_deg"], i["params"]["knee_max_deg"]) == (-130, -10)
     dev = [x for x in dclient.get("/api/devices").json() if x["id"] == "studio-twice"][0]
     assert dev["actuators"]["knee"]["a2_mm"] == 80.0
     assert dclient.delete("/api/devices/studio-twice").status_code == 200
@@ -153,9 +163,19 @@ def test_a_device_patient_records_use_is_kept_unless_forced(dclient):
     assert p.status_code == 201, p.text
     d = _detail(dclient.delete("/api/devices/studio-used"), 409)
     assert "STUDIO-1" in d["msg"] and "force" in d["allowed"]
+    # the refusal carries what a page needs to say it in its own language
+    assert d["reason"] == "in_use" and d["params"] == {
+        "what": "device", "id": "studio-used", "patients": 1, "codes": ["STUDIO-1"]}
     r = dclient.delete("/api/devices/studio-used?force=true")
     assert r.status_code == 200 and r.json()["patients_using"] == ["STUDIO-1"]
-    dclient.delete(f"/api/patients/{p.json()['id']}")
+    # what the page says before a forced delete: the records keep naming the device, and
+    # their exercises are refused until another device is chosen
+    pid = p.json()["id"]
+    assert dclient.get(f"/api/patients/{pid}").json()["device"] == "studio-used"
+    traj = {"kind": "line", "start_mm": [300, -500], "end_mm": [350, -500], "duration_s": 10}
+    r = dclient.post(f"/api/patients/{pid}/plans", json={"name": "x", "trajectory": traj})
+    assert r.status_code == 422 and "studio-used" in r.text, r.text
+    dclient.delete(f"/api/patients/{pid}")
 
 
 def test_two_apps_in_one_process_each_see_their_own_devices(tmp_path):
@@ -338,6 +358,49 @@ def test_the_mechanism_studio_plots_optimises_and_saves_a_device(open_page, page
     pg.click('#custom-list li[data-id="studio-browser"] button.danger')
     pg.wait_for_selector('#custom-list li[data-id="studio-browser"]', state="detached")
     assert "studio-browser" not in [d["id"] for d in pg.request.get(pages_server + "/api/devices").json()]
+
+
+@pytest.mark.browser
+@pytest.mark.xdist_group("browser")
+def test_the_studio_says_a_saved_devices_warnings_and_a_refused_delete_in_chinese(
+        open_page, pages_server, artifacts):
+    """The unoptimised knee misses its d2 and screw limits: saved, and said from the
+    catalogue with the server's numbers; deleting a device a patient record uses asks first,
+    saying which records and what happens, in the page's language."""
+    pg, _ = open_page("/static/mechanism.html?lang=zh")
+    pg.wait_for_function("window.__mech && window.__mech.ready && window.__mech.state.refreshes >= 1",
+                         timeout=20_000)
+    for k, v in KNEE_UNOPT.items():
+        pg.fill(f"#knee-{k}", str(v))
+    pg.fill("#save-id", "studio-zh")
+    pg.check("#save-overwrite")
+    with pg.expect_response(lambda r: r.url.endswith("/api/devices") and r.request.method == "POST") as got:
+        pg.click("#save-device")
+    items = got.value.json()["warning_items"]
+    pg.wait_for_selector("#saved-id")
+    said = pg.inner_text("#save-result")
+    assert len(items) >= 2 and said.count("⚠") == len(items), said
+    for i in items:  # each warning with its own number, in Chinese, no English sentence left
+        assert f"{i['params']['missed_mm']:.2f} mm" in said
+    assert "丝杠行程检查" in said and "d2 最小值" in said and "missed" not in said, said
+    p = pg.request.post(pages_server + "/api/patients",
+                        data={"code": "STUDIO-ZH", "leg": ORTHOSIS_LEG, "device": "studio-zh"})
+    assert p.status == 201, p.text()
+    try:
+        pg.click('#custom-list li[data-id="studio-zh"] button.danger')
+        pg.wait_for_selector("#rc-dialog[open]")
+        text = pg.inner_text("#rc-dialog-text")
+        assert "设备 studio-zh 正被 1 份患者记录使用：STUDIO-ZH" in text and "仍指向该设备" in text, text
+        pg.screenshot(path=str(artifacts / "mechanism-delete-in-use-zh.png"))
+        pg.click("#rc-dialog-cancel")
+        assert "studio-zh" in [d["id"] for d in pg.request.get(pages_server + "/api/devices").json()]
+        pg.click('#custom-list li[data-id="studio-zh"] button.danger')
+        pg.wait_for_selector("#rc-dialog[open]")
+        pg.click("#rc-dialog-ok")
+        pg.wait_for_selector('#custom-list li[data-id="studio-zh"]', state="detached")
+    finally:
+        pg.request.delete(pages_server + f"/api/patients/{p.json()['id']}")
+        pg.request.delete(pages_server + "/api/devices/studio-zh?force=true")
 
 
 @pytest.mark.browser

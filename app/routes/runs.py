@@ -153,15 +153,36 @@ def _runs(request: Request) -> RunManager:
 
 
 def _refused(reason: str, status: int = 409, **detail) -> Refused:
-    """A run that does not start (raise it): ``detail`` ``{message, ...}``."""
+    """A run that does not start (raise it): ``detail`` ``{message, ...}``; the item's
+    reason and params say why in codes (a page says it from its catalogue)."""
     msg = f"not run: {reason}"
-    code = detail.pop("code", None) or (
-        "stale" if detail.get("stale") else "failed_checks" if "failed" in detail else
-        "state" if "state" in detail else "conflict")
-    params = {k: detail[k] for k in ("state", "run_id", "failed", "link", "device_state")
-              if k in detail}
-    return Refused(msg, field="run", reason=code, params=params, status=status,
-                   refusal={"message": msg, **detail})
+    code = detail.pop("code", None)  # a raiser that names its reason (device_not_ready)
+    params = {k: detail[k] for k in ("state", "run_id", "failed") if k in detail}
+    reason_code = _run_reason(detail, params)
+    return Refused(msg, field="run", reason=code or reason_code, params=params,
+                   status=status, refusal={"message": msg, **detail})
+
+
+def _run_reason(detail: dict, params: dict) -> str:
+    """The reason code of a refused run from its ``detail`` (adds its numbers to ``params``)."""
+    if detail.get("stale"):
+        return "stale"
+    if "measured_deg" in detail:  # the device is elsewhere and no valid move to the start
+        params["measured_deg"] = detail["measured_deg"]
+        return "away_from_start"
+    if "failed" in detail:
+        return "failed_checks"
+    if "playback" in detail:
+        params |= {"playback": detail["playback"], "state": detail.get("playback_state")}
+        return "playback_active"
+    if "link" in detail:  # device_state only when the device answered
+        params |= {k: detail[k] for k in ("link", "device_state") if k in detail}
+        return "device_not_ready"
+    if "fault" in detail:
+        f = detail["fault"] or {}
+        params |= {k: f.get(k) for k in ("joint", "value", "limit", "unit")}
+        return "device_refused"
+    return "state" if "state" in detail else "conflict"
 
 
 # -- demonstrations ------------------------------------------------------------------------
@@ -237,17 +258,32 @@ def list_demos():
     return FastJSON([demo_payload(i) for i in DEMO_IDS])
 
 
-@cache
 def _figures_payload() -> dict:
+    """The figures with the limits of the device as it is now (its file may be edited or
+    replaced by a user file of the same id: the cache is keyed on the device's value)."""
+    from robot.cycling import DEVICE_ID
+    from robot.devices import get_device
+
+    return _figures_for(get_device(DEVICE_ID))
+
+
+@cache
+def _figures_for(device) -> dict:
     from robot.cycling import CENTER_M, DURATION_S, OMEGA_RAD_S, RADIUS_M, figures
+    from robot.mechanism import KneeLimits
 
     f = figures()
+    hip_j, knee_j, knee_lim = device.joint("hip"), device.joint("knee"), KneeLimits.from_device(device)
     deg, mm = (lambda a: np.degrees(a).tolist()), (lambda a: (a * 1e3).tolist())
 
     def rng(a, scale):
         return [float(a.min() * scale), float(a.max() * scale)]
 
     d, m = 180.0 / math.pi, 1e3
+
+    def mm_of(x_m: float) -> float:  # the file's millimetres back, without 60.00000000000001
+        return round(x_m * 1e3, 9)
+
     return {
         "id": "seed000-cycling",
         "source": "seed 000 eq. 49-50 at 0.5 pi rad/s from t = 0 (as published, no ramps), "
@@ -268,8 +304,11 @@ def _figures_payload() -> dict:
                    "knee_d2_mm": rng(f.knee_d2_m, m),
                    "hip_screw_mm_s": rng(f.hip_screw_m_s, m),
                    "knee_screw_mm_s": rng(f.knee_screw_m_s, m)},
-        "limits": {"hip_deg": [0.0, 70.0], "knee_deg": [-130.0, -10.0],
-                   "knee_screw_mm": [60.0, 230.0], "knee_d2_mm": [15.0, 80.0]},
+        "limits": {"hip_deg": [float(hip_j.min_deg), float(hip_j.max_deg)],
+                   "knee_deg": [float(knee_j.min_deg), float(knee_j.max_deg)],
+                   "knee_screw_mm": [mm_of(knee_lim.screw_min_m), mm_of(knee_lim.screw_max_m)],
+                   "knee_d2_mm": [mm_of(knee_lim.d2_min_m), mm_of(knee_lim.d2_max_m)]},
+        "limits_device": device.id,
     }
 
 
@@ -279,7 +318,8 @@ def demo_figures(demo_id: str):
     """Seed 000 Figs. 11-12 for ``seed000-cycling``: hip and knee angles and rates, the
     lead-screw displacements (hip d_LS1, knee d_LS2, the knee's d2) and velocities over
     the published 8 s (eq. 49-50 at constant speed, 100 samples a second), with their
-    ranges and Table 2's limits.  404 for any other id."""
+    ranges and the limits of the ``orthosis-2014`` device data (seed 000 Table 2 as shipped;
+    ``limits_device`` names it).  404 for any other id."""
     if demo_id != "seed000-cycling":
         raise NotFound("figures exist for seed000-cycling only", field="demo_id",
                        value=demo_id[:64], allowed="seed000-cycling",
@@ -311,14 +351,8 @@ def device_links(device_id: str):
         from robot.links.ros2.settings import device_ros2_settings
 
         st = device_ros2_settings(dev)
-        from robot.links.factory import TIGHTEN_ONLY
-        from robot.links.ros2.settings import ROS2_FIELDS
-
-        # what each setting allows (for a page to show and check before sending), and
-        # the timeouts a run may only lower below the device's values
         out.append({"kind": "ros2", "label": f"ROS 2 robot (domain {st.domain_id}, {st.controller})",
-                    "settings": st.to_dict(), "allowed": dict(ROS2_FIELDS),
-                    "tighten_only": list(TIGHTEN_ONLY)})
+                    "settings": st.to_dict()})
     return FastJSON({"device": dev.id, "links": out})
 
 
