@@ -351,8 +351,14 @@ def device_links(device_id: str):
         from robot.links.ros2.settings import device_ros2_settings
 
         st = device_ros2_settings(dev)
+        from robot.links.factory import TIGHTEN_ONLY
+        from robot.links.ros2.settings import ROS2_FIELDS
+
+        # what each setting allows (for a page to show and check before sending), and
+        # the timeouts a run may only lower below the device's values
         out.append({"kind": "ros2", "label": f"ROS 2 robot (domain {st.domain_id}, {st.controller})",
-                    "settings": st.to_dict()})
+                    "settings": st.to_dict(), "allowed": dict(ROS2_FIELDS),
+                    "tighten_only": list(TIGHTEN_ONLY)})
     return FastJSON({"device": dev.id, "links": out})
 
 
