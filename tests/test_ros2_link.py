@@ -94,7 +94,7 @@ def test_a_plan_runs_to_completion_on_the_sim_robot_and_its_trace_equals_the_in_
         assert h["out_of_order"] == 0 and h["foreign"] == 0
         # it says what it listens on, and SIGTERM ends it cleanly
         assert any("listens   /joint_trajectory_controller/joint_trajectory" in x for x in robot.lines)
-        assert robot.close() == 0 and robot.lines[-1] == "sim-robot: stopped"
+        assert robot.close() == 0 and robot.lines[-1].endswith(" sim-robot: stopped")  # after its time stamp
     tr = rec.trace()
     ref = simulate(demo.leg, jt).trace
     # the same samples: the run starts on the robot's 100 Hz sample grid, so every
