@@ -260,12 +260,16 @@ def test_playing_streams_the_platform_and_the_scene_shows_the_players_pose(ankle
                 assert app.state.ankle_player.wait_for_state("paused", 20.0)
                 deadline = time.monotonic() + 10
                 want = (np.interp(t, ts - ts[0], psi_ref), np.interp(t, ts - ts[0], theta_ref))
+                # the seek's time law lands on t in float64 after its ramp, to about 1e-11 s
+                # (CI saw 1.1e-9 deg off); 1e-6 deg is 1e-8 s at 100 deg/s, while a frame
+                # 1 ms off would be ~0.1 deg
+                tol = 1e-6
                 while time.monotonic() < deadline and \
-                        abs(math.degrees(scene.current_pose()[0]) - want[0]) > 1e-9:
+                        abs(math.degrees(scene.current_pose()[0]) - want[0]) > tol:
                     time.sleep(0.02)
                 psi, theta = scene.current_pose()
-                assert math.degrees(psi) == pytest.approx(np.interp(t, ts - ts[0], psi_ref), abs=1e-9)
-                assert math.degrees(theta) == pytest.approx(np.interp(t, ts - ts[0], theta_ref), abs=1e-9)
+                assert math.degrees(psi) == pytest.approx(np.interp(t, ts - ts[0], psi_ref), abs=tol)
+                assert math.degrees(theta) == pytest.approx(np.interp(t, ts - ts[0], theta_ref), abs=tol)
         finally:
             c.post("/api/ankle/playback/stop")
             app.state.ankle_player.wait_for_state("idle", 10.0)
