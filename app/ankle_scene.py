@@ -486,23 +486,6 @@ class AnkleScene(ViserScene):
         self._gui_folders = []
         self._drawn = False
 
-    def set_language(self, lang: str) -> bool:
-        """Draw the GUI panel in ``lang`` ("en" or "zh"; anything else: English) from now
-        on, rebuilding it if it is shown.  The panel is one for every viewer (viser's GUI
-        is the server's), so the last page to open the view sets it.  True if it changed."""
-        from .i18n import language
-
-        lang = language(lang)
-        with self._lock:
-            if lang == self.lang:
-                return False
-            self.lang = lang
-            if self._server is not None:
-                for folder in self._gui_folders:
-                    folder.remove()
-                self._gui_folders = []
-                self._build_gui()
-        return True
 
     # -- public drawing API --------------------------------------------------------------
     @property

@@ -51,7 +51,7 @@ from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
-from .i18n import language, text
+from .i18n import text
 from .viser_scene import Rig, SceneNode, ViserScene
 
 T = TypeVar("T")
@@ -530,23 +530,6 @@ class OrthosisScene(ViserScene):
         self._gui_side = None
         self._gui_legend = None
         self._gui_folders = []
-
-    def set_language(self, lang: str) -> bool:
-        """Draw the GUI panel in ``lang`` ("en" or "zh"; anything else: English) from now
-        on, rebuilding it if it is shown.  The panel is one for every viewer (viser's GUI
-        is the server's), so the last page to open the view sets it (as the ankle's,
-        :meth:`app.ankle_scene.AnkleScene.set_language`).  True if it changed."""
-        lang = language(lang)
-        with self._lock:
-            if lang == self.lang:
-                return False
-            self.lang = lang
-            if self._server is not None:
-                for folder in self._gui_folders:
-                    folder.remove()
-                self._gui_folders = []
-                self._build_gui()
-        return True
 
     @property
     def legend_md(self) -> str:

@@ -195,6 +195,25 @@ class ViserScene:
     def server(self):
         return self._server
 
+    def set_language(self, lang: str) -> bool:
+        """Draw the GUI panel in ``lang`` ("en" or "zh"; anything else: English) from now
+        on, rebuilding it if it is shown (a subclass keeps ``lang`` and ``_gui_folders``
+        and draws them in ``_build_gui``).  The panel is one for every viewer (viser's GUI
+        is the server's), so the last page to open the view sets it.  True if it changed."""
+        from .i18n import language
+
+        lang = language(lang)
+        with self._lock:
+            if lang == self.lang:
+                return False
+            self.lang = lang
+            if self._server is not None:
+                for folder in self._gui_folders:
+                    folder.remove()
+                self._gui_folders = []
+                self._build_gui()
+        return True
+
     def start(self) -> int:
         """Start viser (idempotent) and draw the current state; returns its port."""
         with self._lock:
