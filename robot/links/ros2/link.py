@@ -225,18 +225,23 @@ class Ros2Link(DeviceLink):
             self._state = "connected"
             self._shutdown.clear()
             self._claiming = False
-        rx = threading.Thread(target=self._rx_loop, name="ros2-link-rx", daemon=True)
-        rx.start()
-        self._threads = [rx]
+        # the receiver and the sender from the start: the sender heartbeats from the
+        # claim on (the robot's watchdog counts from the first heartbeat, and waiting for
+        # the grant or releasing an e-stop may take longer than it) and keeps the
+        # discovery counts current before the link says ready
+        self._threads = []
+        for target, name in ((self._rx_loop, "ros2-link-rx"), (self._tx_loop, "ros2-link-tx")):
+            th = threading.Thread(target=target, name=name, daemon=True)
+            th.start()
+            self._threads.append(th)
         try:
             self._await_robot()
         except LinkError:
             self._close()
             raise
-        for target, name in ((self._tx_loop, "ros2-link-tx"), (self._watchdog_loop, "ros2-link-watchdog")):
-            th = threading.Thread(target=target, name=name, daemon=True)
-            th.start()
-            self._threads.append(th)
+        th = threading.Thread(target=self._watchdog_loop, name="ros2-link-watchdog", daemon=True)
+        th.start()
+        self._threads.append(th)
         return self.status()
 
     def _await_robot(self) -> None:
@@ -269,6 +274,7 @@ class Ros2Link(DeviceLink):
                 return self._owner == self.console_id
             until(granted, f"the robot did not name this console on {s.owner_topic}")
         self._release_own_estop(deadline)
+        self._discovery()  # what the status says from now on is what DDS matched now
         with self._lock:
             self._state = "ready"
             self._hold_q = self._last_q.copy()
@@ -589,7 +595,9 @@ class Ros2Link(DeviceLink):
         while not self._shutdown.is_set():
             now = time.monotonic()
             if now >= next_hb:
-                self._heartbeat()
+                with self._lock:  # never after _close's release (it holds the lock)
+                    if self._claiming and not self._shutdown.is_set():
+                        self._heartbeat()
                 next_hb = now + s.heartbeat_period_s
             with self._lock:
                 if self._run is not None and now >= next_stream:

@@ -44,6 +44,8 @@ from .settings import Ros2Settings
 __all__ = ["SimRobot"]
 
 _WAKE_TICKS = 5
+#: a turn of the loop this much later than the last one defers the watchdog by a turn
+_STALL_S = 0.1
 
 
 
@@ -80,6 +82,8 @@ class SimRobot:
         self._stop = threading.Event()
         self.owner = ""
         self._owner_heard = 0.0
+        self._loop_at = math.inf  # when the watchdog last looked; the first turn judges
+        self._deferred = False
         self._last_traj = 0.0
         self.estopped = False
         self._refused_from: dict[str, float] = {}
@@ -240,6 +244,16 @@ class SimRobot:
     # -- the watchdog ------------------------------------------------------------------
     def _watchdog(self, now: float) -> None:
         to = self.settings.watchdog_timeout_s
+        # After a turn of the loop that came late (this process did not run for a while,
+        # on a loaded machine), what the console sent meanwhile may still be in the
+        # socket, not yet in the readers: judge silence on the next turn (a millisecond
+        # on), after taking it.  Never two turns running: a loop that is always late
+        # still judges every other turn.
+        stalled = now - self._loop_at > _STALL_S and not self._deferred
+        self._loop_at = now
+        self._deferred = stalled
+        if stalled:
+            return
         if self.owner and now - self._owner_heard > to:
             self._release(f"heartbeat silent for {now - self._owner_heard:.3f} s")
         elif self.owner and self.jtc.moving_expected() and now - self._last_traj > to:
