@@ -77,11 +77,3 @@ def test_a_bad_profile_gets_a_422_naming_the_field_and_the_range(client, ankle, 
     hit = [d for d in detail if d["field"].startswith(field)]
     assert hit, detail
     assert needle in hit[0]["msg"] + str(hit[0].get("allowed")), hit[0]
-
-
-def test_calls_that_do_not_move_the_ankle_refuse_a_profile_rather_than_ignore_it(client):
-    body = {"leg": ORTHOSIS_LEG, "trajectory": {**CIRCLE, "ankle": FLEX}}
-    for path in ("/api/plans/fastest", "/api/simulate"):
-        r = client.post(path, json=body)
-        assert r.status_code == 422, (path, r.text)
-        assert r.json()["detail"][0]["field"] == "trajectory.ankle", (path, r.text)

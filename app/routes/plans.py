@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from fastapi import APIRouter
@@ -31,7 +32,7 @@ from ..schemas import (
     LinesOut,
     LinesRequest,
 )
-from .validation import limits_of, report_payload, trajectory_of
+from .validation import ankle_of, ankle_rest, limits_of, report_payload, trajectory_of
 
 router = APIRouter(prefix="/api/plans", tags=["plans"])
 
@@ -139,15 +140,24 @@ def create_fastest(req: FastestRequest):
     short, its answer is returned, `method: "uniform"`)."""
     leg = to_leg(req.leg, req.device)
     lim = limits_of(leg, req.limits)
-    traj = trajectory_of(req.trajectory)
+    traj, ankle = trajectory_of(req.trajectory), ankle_of(req.trajectory)
     with heavy_work():
         if req.timing == "time-optimal":
-            return _time_optimal(req, leg, lim, traj)
-        res = fastest_safe(leg, traj, lim, sample_hz=req.sample_hz, max_value_s=req.max_duration_s)
-    return FastJSON(_uniform_payload(req, res) | {"timing": "uniform", "method": "uniform"})
+            return _time_optimal(req, leg, lim, traj, ankle)
+        res = fastest_safe(leg, traj, lim, sample_hz=req.sample_hz, max_value_s=req.max_duration_s,
+                           ankle=ankle)
+    return FastJSON(_uniform_payload(req, res, ankle) | {"timing": "uniform", "method": "uniform"})
 
 
-def _uniform_payload(req: FastestRequest, res) -> dict:
+def _with_ankle(d: dict | None, ankle) -> dict | None:
+    """The answered trajectory (REST) with the request's ankle profile kept: the profile
+    is on the trajectory's time base, so it goes with the new timing as it is."""
+    if d is None or ankle is None:
+        return d
+    return {**d, "ankle": ankle_rest(ankle)}
+
+
+def _uniform_payload(req: FastestRequest, res, ankle=None) -> dict:
     validation = None
     dur = res.trajectory.total_duration_s if res.trajectory is not None else None
     if res.report is not None:
@@ -156,24 +166,38 @@ def _uniform_payload(req: FastestRequest, res) -> dict:
     if res.trajectory is not None and hasattr(res.trajectory, "derivative_bounds"):
         jerk = res.trajectory.derivative_bounds()[2] * 1e3
     return {"feasible": res.feasible, "field": res.field, "value_s": res.value_s,
-            "trajectory": res.request, "reason": res.reason, "validation": validation,
+            "trajectory": _with_ankle(res.request, ankle), "reason": res.reason,
+            "validation": validation,
             "duration_s": dur, "uniform_duration_s": dur, "max_jerk_mm_s3": jerk}
 
 
-def _time_optimal(req: FastestRequest, leg, lim, traj):
+def _time_optimal(req: FastestRequest, leg, lim, traj, ankle=None):
     res = time_optimal(leg, traj, lim, headroom=req.headroom, window_s=req.jerk_window_s,
                        sample_hz=req.sample_hz, max_value_s=req.max_duration_s)
     out = {"timing": "time-optimal", "field": "t_s", "jerk_window_s": res.window_s}
+    ankle_why = None
+    if res.feasible and ankle is not None:
+        # toppra plans hip and knee; the ankle profile goes with the motion it answered,
+        # so that motion is validated again with the ankle (and the moving foot's torques)
+        rep = validate_motion(leg, res.trajectory, lim, sample_hz=req.sample_hz, ankle=ankle)
+        if rep.valid:
+            res = replace(res, report=rep)
+        else:
+            ankle_why = (f"the time-optimal timing ({res.duration_s:.2f} s) fails "
+                         f"{', '.join(rep.failed)} with the ankle profile")
+            res = replace(res, feasible=False, reason=ankle_why)
     if res.feasible:
         # Never longer than uniform scaling: validity is monotone in the uniform timing,
         # so uniform is shorter only if it already passes at the time-optimal duration.
         s = traj.total_duration_s / res.duration_s
-        if not validate_motion(leg, time_scaled(traj, s), lim, sample_hz=1.0, max_samples=2).valid:
-            return _time_optimal_payload(req, res, out)
-    uni = fastest_safe(leg, traj, lim, sample_hz=req.sample_hz, max_value_s=req.max_duration_s)
+        if not validate_motion(leg, time_scaled(traj, s), lim, sample_hz=1.0, max_samples=2,
+                               ankle=ankle).valid:
+            return _time_optimal_payload(req, res, out, ankle)
+    uni = fastest_safe(leg, traj, lim, sample_hz=req.sample_hz, max_value_s=req.max_duration_s,
+                       ankle=ankle)
     if res.feasible and not (uni.feasible and uni.trajectory.total_duration_s < res.duration_s):
-        return _time_optimal_payload(req, res, out)
-    body = _uniform_payload(req, uni)
+        return _time_optimal_payload(req, res, out, ankle)
+    body = _uniform_payload(req, uni, ankle)
     if res.feasible and uni.feasible:
         body["reason"] = (f"uniform scaling is as short ({body['duration_s']:.2f} s) as the "
                           f"time-optimal timing ({res.duration_s:.2f} s): " + uni.reason)
@@ -182,10 +206,10 @@ def _time_optimal(req: FastestRequest, leg, lim, traj):
     return FastJSON(body | out | {"field": uni.field, "method": "uniform"})
 
 
-def _time_optimal_payload(req: FastestRequest, res, out: dict):
+def _time_optimal_payload(req: FastestRequest, res, out: dict, ankle=None):
     dur = res.duration_s
     validation = report_payload(res.report, dur, include_samples=req.include_samples)
     return FastJSON(out | {
-        "feasible": True, "value_s": dur, "trajectory": res.trajectory.to_request(),
+        "feasible": True, "value_s": dur, "trajectory": _with_ankle(res.trajectory.to_request(), ankle),
         "reason": res.reason, "validation": validation, "method": "time-optimal",
         "duration_s": dur, "uniform_duration_s": None, "max_jerk_mm_s3": res.max_jerk_m_s3 * 1e3})

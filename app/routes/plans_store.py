@@ -11,7 +11,6 @@ from pydantic import Field
 
 from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
-from robot.plans.trajectory import from_request
 
 from ..api_errors import Refused
 from ..audit import audit_event
@@ -21,15 +20,24 @@ from ..responses import FastJSON
 from ..schemas import In
 from ..store_schemas import PlanIn, PlanOut
 from .patients import _NOT_FOUND, PatientId, StoreDep, plan_payload, profile_leg, save_plan
-from .validation import limits_of, refusal, report_payload, speed_refusal, trajectory_of, validate_trajectory
+from .validation import (
+    ankle_of,
+    limits_of,
+    refusal,
+    report_payload,
+    speed_refusal,
+    stored_trajectory,
+    trajectory_of,
+    validate_trajectory,
+)
 from .viewer import format_state, redact, refusal_409, start_playback
 
 router = APIRouter(tags=["patients"])
 
 
-def _check(traj, limits):
+def _check(traj, limits, ankle=None):
     def run(leg):
-        rep = validate_trajectory(leg, traj, limits_of(leg, limits))
+        rep = validate_trajectory(leg, traj, limits_of(leg, limits), ankle=ankle)
         return report_payload(rep, traj.total_duration_s, include_samples=False)
     return run
 
@@ -38,11 +46,11 @@ def _check(traj, limits):
              operation_id="create_plan", responses=_NOT_FOUND)
 def create_plan(patient_id: PatientId, req: PlanIn, store: StoreDep, request: Request):
     """Validate the plan against the patient's stored profile and keep it with its result."""
-    traj = trajectory_of(req.trajectory)
+    traj, ankle = trajectory_of(req.trajectory), ankle_of(req.trajectory)
     return FastJSON(save_plan(store, patient_id, name=req.name,
                               trajectory=req.trajectory.model_dump(exclude_none=True),
                               limits=req.limits.model_dump(exclude_none=True) if req.limits else None,
-                              validate=_check(traj, req.limits), audit=audit_event(request)),
+                              validate=_check(traj, req.limits, ankle), audit=audit_event(request)),
                     status_code=201)
 
 
@@ -73,11 +81,11 @@ def revalidate_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, 
     """Validate a stored plan again against the patient's current profile (clears stale)."""
     plan = store.get_plan(plan_id, patient_id=patient_id)
     profile = store.patient_profile(patient_id)
-    traj = from_request(plan.trajectory)
+    traj, ankle = stored_trajectory(plan.trajectory)
     from ..schemas import LimitsIn
 
     limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
-    report = _check(traj, limits)(profile_leg(profile))
+    report = _check(traj, limits, ankle)(profile_leg(profile))
     return FastJSON(plan_payload(store.revalidate_plan(
         plan_id, valid=bool(report["valid"]), validation=report, profile=profile,
         patient_id=patient_id, audit=audit_event(request))))
@@ -126,7 +134,7 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
         raise Refused(msg, field="plan_id", value=plan_id, reason="failed_checks",
                       refusal={"message": msg, "stale": False})
     leg = profile_leg(store.patient_profile(patient_id))
-    traj = from_request(plan.trajectory)
+    traj, ankle = stored_trajectory(plan.trajectory)
     from ..schemas import LimitsIn
 
     limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
@@ -135,7 +143,7 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     def at_speed(factor: float):
         """The plan's validation played at ``factor`` (device files and the speed factor
         can change what passes)."""
-        return validate_trajectory(leg, traj, lim, speed=factor)
+        return validate_trajectory(leg, traj, lim, speed=factor, ankle=ankle)
 
     def speed_check(factor: float) -> Refused | None:
         """None if the playing plan passes at the new speed ``factor``, else its 409."""
@@ -153,7 +161,7 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     info = play_info(request, traj, profile["leg"], profile["device"], limits=plan.limits,
                      patient_id=patient_id, plan=plan)
     try:
-        state = start_playback(request.app.state, TrajectoryMotion(leg, traj), speed=speed, loop=loop,
+        state = start_playback(request.app.state, TrajectoryMotion(leg, traj, ankle), speed=speed, loop=loop,
                                leg=leg, device=leg.device, points_m=rep.p_m,
                                check_speed=speed_check, limits=lim, info=info)
     except (PlaybackStateError, PlaybackRefused) as e:

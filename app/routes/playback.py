@@ -10,7 +10,7 @@ from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
 from ..schemas import PlaybackRequest
 from ..store_schemas import NotFoundOut
-from .validation import ankle_of, limits_of, refusal, run_validation, speed_refusal
+from .validation import ankle_of, limits_of, refusal, run_validation, speed_refusal, stored_trajectory
 from .viewer import redact, refusal_409, start_playback
 
 router = APIRouter(prefix="/api", tags=["playback"])
@@ -109,8 +109,6 @@ def _not_the_plan(req: PlaybackRequest, leg, traj, request: Request) -> FastJSON
     """With ``plan_id`` the playback is recorded as a session of that plan: it must be
     that plan (its trajectory and limits, on its patient's current profile), current and
     valid.  A 409 saying what differs, else None (404 for an unknown plan or patient)."""
-    from robot.plans.trajectory import from_request
-
     from .patients import profile_leg
 
     store = request.app.state.store
@@ -120,9 +118,9 @@ def _not_the_plan(req: PlaybackRequest, leg, traj, request: Request) -> FastJSON
         why, reason = "the patient's profile changed since this plan was validated: revalidate it", "stale"
     elif not plan.valid:
         why, reason = "this plan did not pass validation", "failed_checks"
-    elif req.trajectory.ankle is not None and "ankle" not in plan.trajectory:
-        why, reason = "the plan has no ankle profile (stored plans keep none yet)", "conflict"
-    elif not _same(from_request(plan.trajectory).to_request(), traj.to_request()):
+    elif ankle_of(plan.trajectory) != ankle_of(req.trajectory):
+        why = "the ankle profile is not the plan's"
+    elif not _same(stored_trajectory(plan.trajectory)[0].to_request(), traj.to_request()):
         why = ("the trajectory is not the plan's (to play a stored plan: "
                "POST /api/patients/{id}/plans/{plan_id}/play)")
     elif profile_leg(store.patient_profile(plan.patient_id)) != leg:

@@ -29,7 +29,7 @@ from pydantic import Field
 
 from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
-from robot.plans.trajectory import from_request, time_scaled
+from robot.plans.trajectory import time_scaled
 
 from ..api_errors import NotFound, Refused
 from ..audit import audit_event
@@ -40,7 +40,15 @@ from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
 from ..store_schemas import MAX_ID, ConflictOut
-from .validation import limits_of, refusal, trajectory_of, validate_trajectory
+from .validation import (
+    ankle_of,
+    ankle_rest,
+    limits_of,
+    refusal,
+    stored_trajectory,
+    trajectory_of,
+    validate_trajectory,
+)
 
 __all__ = ["router", "install_runs", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
 
@@ -365,7 +373,8 @@ def device_links(device_id: str):
 # -- what to run ---------------------------------------------------------------------------
 
 def _what(req, request: Request):
-    """(leg, trajectory, limits, info, plan) of a run or simulate request; raises
+    """(leg, trajectory, limits, info, plan, ankle) of a run or simulate request (``ankle``
+    the trajectory's ankle profile, or None: the ankle held at 0); raises
     InputError (422) for a missing or contradictory source, RunStartError for a plan that
     may not run."""
     plan_id = getattr(req, "plan_id", None)
@@ -397,27 +406,31 @@ def _what(req, request: Request):
                                 failed=list((plan.validation or {}).get("failed", [])) or ["valid"])
         profile = store.patient_profile(plan.patient_id)
         leg = profile_leg(profile)
-        traj = from_request(plan.trajectory)
+        traj, ankle = stored_trajectory(plan.trajectory)
         limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
         info = {"source": "plan", "plan": {"id": plan.id, "name": plan.name},
                 "leg": profile["leg"], "device": profile["device"]}
     elif req.demo is not None:
         dm = _demo_of(req.demo)
-        leg, traj, limits = dm.leg, dm.trajectory, None
+        leg, traj, limits, ankle = dm.leg, dm.trajectory, None, None
         info = {"source": "demo", "demo": dm.id, "leg": _leg_rest(leg), "device": dm.device_id}
     else:
         leg = to_leg(req.leg, req.device)
-        traj = trajectory_of(req.trajectory)
+        traj, ankle = trajectory_of(req.trajectory), ankle_of(req.trajectory)
         limits = req.limits
         info = {"source": "trajectory", "leg": req.leg.model_dump(exclude_none=True),
                 "device": leg.device.id}
     info["trajectory"] = traj.to_request() if traj.kind != "samples" else {"kind": "samples"}
+    if ankle is not None:
+        info["trajectory"]["ankle"] = ankle_rest(ankle)
     info["limits"] = limits.model_dump(exclude_none=True) if limits is not None else None
-    return leg, traj, limits, info, plan
+    return leg, traj, limits, info, plan, ankle
 
 
-def _prepared(leg, traj, limits, speed: float, cap_s: float, field: str):
-    """Validate at ``speed`` over continuous time; the joint trajectory, or the 409."""
+def _prepared(leg, traj, limits, speed: float, cap_s: float, field: str, ankle=None):
+    """Validate at ``speed`` over continuous time (with the ``ankle`` profile: it is then
+    one of the joint trajectory's three joints, driven along the profile); the joint
+    trajectory, or the 409."""
     from robot.links.trajectory import make_joint_trajectory, repetition_ends
     from robot.motion import TrajectoryMotion
 
@@ -426,13 +439,13 @@ def _prepared(leg, traj, limits, speed: float, cap_s: float, field: str):
         raise InputError(field, round(d, 3), f"at most {cap_s:g} s (the trajectory at its speed)",
                          f"the motion lasts {d:g} s, longer than {cap_s:g} s")
     lim = limits_of(leg, limits)
-    rep = validate_trajectory(leg, traj, lim, speed=speed, sample_hz=1.0)
+    rep = validate_trajectory(leg, traj, lim, speed=speed, sample_hz=1.0, ankle=ankle)
     if not rep.valid:
         return None, lim, refusal(rep, d, speed, "the trajectory")
     played = time_scaled(traj, speed)
     ends = tuple(e / speed for e in repetition_ends(traj))
     with heavy_work():
-        jt = make_joint_trajectory(TrajectoryMotion(leg, played), repetition_ends_s=ends)
+        jt = make_joint_trajectory(TrajectoryMotion(leg, played, ankle), repetition_ends_s=ends)
     return jt, lim, None
 
 
@@ -447,7 +460,7 @@ def create_run(req: RunIn, request: Request):
 
     link_spec = check_link_spec(req.link)
     try:
-        leg, traj, limits, info, plan = _what(req, request)
+        leg, traj, limits, info, plan, ankle = _what(req, request)
     except RunStartError as e:
         raise _refused(e.reason, **e.detail) from None
     runs = _runs(request)
@@ -455,7 +468,7 @@ def create_run(req: RunIn, request: Request):
         st = runs.snapshot()
         raise _refused("another run is on the device: stop it first", state=st["state"],
                        run_id=st["id"])
-    jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_RUN_S, "speed")
+    jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_RUN_S, "speed", ankle)
     if refused is not None:
         raise refused
     patient_id = plan.patient_id if plan is not None else req.patient_id
@@ -550,10 +563,10 @@ def simulate(req: SimulateIn, request: Request):
     from robot.sim import SimParams
 
     try:
-        leg, traj, limits, info, _ = _what(req, request)
+        leg, traj, limits, info, _, ankle = _what(req, request)
     except RunStartError as e:
         raise _refused(e.reason, **e.detail) from None
-    jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_SIMULATE_S, "speed")
+    jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_SIMULATE_S, "speed", ankle)
     if refused is not None:
         raise refused
     params = SimParams()

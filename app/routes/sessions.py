@@ -151,7 +151,8 @@ def _report_html(session_id: int, request: Request) -> str:
         traj = rec.trajectory or (plan or {}).get("trajectory")
         if traj:
             try:
-                planned = np.asarray(from_request(traj).sample(50.0).points_mm(), float)
+                planned = np.asarray(from_request({k: v for k, v in traj.items() if k != "ankle"})
+                                     .sample(50.0).points_mm(), float)
             except Exception:  # noqa: BLE001
                 planned = None
     starts = [a for a in store.list_audit(patient_id=rec.patient_id)

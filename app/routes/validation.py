@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 from fastapi import APIRouter
+from pydantic import TypeAdapter
 
 from robot.ankle_profile import AnkleProfile
 from robot.errors import InputError
@@ -15,29 +16,33 @@ from ..api_errors import Refused
 from ..deps import heavy_work, to_leg
 from ..responses import FastJSON
 from ..rest_params import rest_params
-from ..schemas import LimitsIn, ValidateRequest, ValidationOut
+from ..schemas import AnkleIn, LimitsIn, ValidateRequest, ValidationOut
 
 router = APIRouter(prefix="/api", tags=["validation"])
+_ANKLE_ADAPTER = TypeAdapter(AnkleIn)
 
 
 def _r(x):
     return None if x is None else (round(x, 9) if math.isfinite(x) else None)
 
 
-def trajectory_of(req_traj, *, allow_ankle: bool = False) -> Trajectory:
-    """The SI trajectory of a request's ``trajectory`` (its ``ankle`` profile apart:
-    :func:`ankle_of`).  Where the ankle profile is not supported yet (``allow_ankle``
-    False: runs, stored plans, fastest timing) a profile is refused, never ignored."""
-    if getattr(req_traj, "ankle", None) is not None and not allow_ankle:
-        raise InputError("trajectory.ankle", req_traj.ankle.mode, "absent for this call",
-                         "an ankle profile is validated (POST /api/validate) and played in the "
-                         "3D view (POST /api/playback); this call does not move the ankle yet")
+def trajectory_of(req_traj) -> Trajectory:
+    """The SI trajectory of a request's ``trajectory``, its ``ankle`` profile apart
+    (:func:`ankle_of`: every call that takes a trajectory takes its profile too)."""
     return from_request(req_traj.model_dump(exclude_none=True, exclude={"ankle"}))
 
 
 def ankle_of(req_traj) -> AnkleProfile | None:
-    """The request's ankle profile in SI (degrees become radians here), or None."""
-    a = getattr(req_traj, "ankle", None)
+    """The request's ankle profile in SI (degrees become radians here), or None.
+    ``req_traj`` is a request's trajectory model or a stored trajectory dict (a plan's:
+    its ``ankle`` is checked as a request's would be, 422 naming ``trajectory.ankle...``)."""
+    if isinstance(req_traj, dict):
+        a = req_traj.get("ankle")
+        if a is None:
+            return None
+        a = _ANKLE_ADAPTER.validate_python(a)
+    else:
+        a = getattr(req_traj, "ankle", None)
     if a is None:
         return None
     try:
@@ -47,6 +52,24 @@ def ankle_of(req_traj) -> AnkleProfile | None:
                             center_rad=math.radians(a.center_deg), cycles=a.cycles)
     except InputError as e:
         raise e.prefixed("trajectory.ankle") from None
+
+
+def ankle_rest(ankle: AnkleProfile) -> dict:
+    """An ankle profile back in REST units (the ``trajectory.ankle`` a request gives)."""
+    d = math.degrees
+    if ankle.mode == "foot_angle":
+        return {"mode": "foot_angle", "foot_deg": round(d(ankle.foot_rad), 9)}
+    return {"mode": "flexion", "amplitude_deg": round(d(ankle.amplitude_rad), 9),
+            "center_deg": round(d(ankle.center_rad), 9), "cycles": ankle.cycles}
+
+
+def stored_trajectory(d: dict) -> tuple[Trajectory, AnkleProfile | None]:
+    """A stored trajectory dict (a plan's, REST units) -> (SI trajectory, ankle profile):
+    a plan keeps its ``ankle`` in its trajectory (absent in plans stored before it)."""
+    d = dict(d)
+    ankle = ankle_of(d)
+    d.pop("ankle", None)
+    return from_request(d), ankle
 
 
 def limits_of(leg: Leg, limits: LimitsIn | None):
@@ -127,7 +150,7 @@ def run_validation(req: ValidateRequest, speed: float = 1.0) -> tuple[Leg, Traje
     """Validate a request's trajectory over continuous time; ``speed`` checks it played
     that many times faster (a playback speed factor)."""
     leg = to_leg(req.leg, req.device)
-    traj = trajectory_of(req.trajectory, allow_ankle=True)
+    traj = trajectory_of(req.trajectory)
     lim = limits_of(leg, req.limits)
     return leg, traj, validate_trajectory(leg, traj, lim, speed=speed, sample_hz=req.sample_hz,
                                           ankle=ankle_of(req.trajectory))

@@ -54,7 +54,7 @@ def time_value(traj) -> float:
 
 def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
                  sample_hz: float = 100.0, max_value_s: float = 600.0,
-                 min_value_s: float = MIN_TIME_S) -> FastestResult:
+                 min_value_s: float = MIN_TIME_S, ankle=None) -> FastestResult:
     """The shortest timing (>= ``min_value_s``) for which every error-severity check
     passes over continuous time.
 
@@ -62,6 +62,11 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
         trajectory: a trajectory value (or a REST dict, parsed once).
         sample_hz: density of the returned report's samples only.
         max_value_s: give up above this period/duration.
+        ankle: the trajectory's :class:`robot.ankle_profile.AnkleProfile` (None: the
+            ankle held at 0).  Every candidate is validated with it, so its range, speed,
+            acceleration and the moving foot's torques bound the answer: a foot_angle
+            ankle follows the leg's rates, a flexion's ``A w`` and ``A w^2`` scale with
+            the candidate's duration (``w = 2 pi n / T``) as the hip and knee's do.
     """
     base = from_request(trajectory) if isinstance(trajectory, Mapping) else trajectory
     n = base.check_segments().n_points  # the same for every time scaling
@@ -78,7 +83,8 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
 
     def run(value: float, hz: float = 1.0, n: int | None = 2) -> tuple[bool, Report | None]:
         try:
-            rep = validate_motion(leg, scaled(value), limits, sample_hz=hz, max_samples=n)
+            rep = validate_motion(leg, scaled(value), limits, sample_hz=hz, max_samples=n,
+                                  ankle=ankle)
         except InputError:
             return False, None
         return rep.valid, rep
