@@ -223,3 +223,20 @@ def test_a_stored_plan_keeps_its_profile_through_a_reload_runs_with_it_and_goes_
         assert re["stale"] is False and re["valid"] is False
         failed = [c["name"] for c in re["validation"]["checks"] if not c["ok"] and c["severity"] == "error"]
         assert failed == ["ankle_range"], failed
+
+
+def test_time_optimal_with_a_profile_never_answers_a_motion_the_ankle_fails(api):
+    """toppra times hip and knee; the answer is validated again with the ankle profile, and
+    when the time-optimal motion fails it (here the flexion over its 1.4 s is too fast)
+    the answer is the uniform one, which the finite-difference oracle passes."""
+    body = {"leg": ORTHOSIS_LEG, "device": DEVICE, "trajectory": {**CIRCLE, "ankle": FLEX},
+            "timing": "time-optimal", "include_samples": False}
+    d = api.post("/api/plans/fastest", json=body).json()
+    assert d["feasible"] is True and d["trajectory"]["ankle"] == FLEX, d
+    v, a = _oracle_peaks(d["duration_s"])
+    assert v <= 60.0 * (1 + 1e-6) and a <= 240.0 * (1 + 1e-6), (d["duration_s"], v, a)
+    if d["method"] == "uniform":
+        assert "ankle" in d["reason"]
+    r = api.post("/api/validate", json={"leg": ORTHOSIS_LEG, "device": DEVICE,
+                                        "trajectory": d["trajectory"], "include_samples": False})
+    assert r.json()["valid"] is True
