@@ -352,7 +352,9 @@ def session_report_html(
         if trace_cols is not None and len(trace_cols["t_s"]):
             t = trace_cols["t_s"]
             parts.append(f"<p class='muted'>{len(t)} samples stored.</p>")
-            for j in ("hip", "knee"):
+            ank = np.asarray(trace_cols.get("ankle_planned_deg", ()), dtype=float)
+            moves = ank.size > 0 and float(np.nanmax(ank) - np.nanmin(ank)) > 0.05  # a profile
+            for j in ("hip", "knee", "ankle") if moves else ("hip", "knee"):
                 parts.append(
                     _svg_plot(
                         [

@@ -11,19 +11,20 @@ import { labelOf, plainError } from "/static/messages.js";
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
 const MAX_POINTS = 30000;
-const R = { runId: null, t: [], hipP: [], hipM: [], kneeP: [], kneeM: [], pP: [], pM: [], state: null, queued: false };
+const R = { runId: null, t: [], hipP: [], hipM: [], kneeP: [], kneeM: [], ankP: [], ankM: [], pP: [], pM: [], state: null, queued: false };
 window.__run = R;
 
 function reset(runId) {
-  Object.assign(R, { runId, t: [], hipP: [], hipM: [], kneeP: [], kneeM: [], pP: [], pM: [] });
+  Object.assign(R, { runId, t: [], hipP: [], hipM: [], kneeP: [], kneeM: [], ankP: [], ankM: [], pP: [], pM: [] });
 }
 function push(m) {
   for (let i = 0; i < m.n; i++) {
     R.t.push(m.t_s[i]); R.hipP.push(m.hip_planned_deg[i]); R.hipM.push(m.hip_measured_deg[i]);
     R.kneeP.push(m.knee_planned_deg[i]); R.kneeM.push(m.knee_measured_deg[i]);
+    R.ankP.push(m.ankle_planned_deg ? m.ankle_planned_deg[i] : 0); R.ankM.push(m.ankle_measured_deg ? m.ankle_measured_deg[i] : 0);
     R.pP.push(m.planned_mm[i]); R.pM.push(m.measured_mm[i]);
   }
-  if (R.t.length > MAX_POINTS) for (const k of ["t", "hipP", "hipM", "kneeP", "kneeM", "pP", "pM"]) R[k].splice(0, R.t.length - MAX_POINTS);
+  if (R.t.length > MAX_POINTS) for (const k of ["t", "hipP", "hipM", "kneeP", "kneeM", "ankP", "ankM", "pP", "pM"]) R[k].splice(0, R.t.length - MAX_POINTS);
 }
 
 function svg(tag, attrs, parent) {
@@ -60,7 +61,7 @@ function chart(box, title, series, unit) {
   svg("text", { x: 2, y: T + 8, class: "run-tick" }, s).textContent = unit;
   for (const q of series) if (x.length > 1) svg("path", { d: path(x, q.y, sx, sy), class: "run-line " + q.cls }, s);
   const leg = svg("g", {}, s);
-  series.forEach((q, i) => { svg("text", { x: W - 130 + i * 65, y: 11, class: "run-key " + q.cls }, leg).textContent = q.name; });
+  series.forEach((q, i) => { svg("text", { x: W - 65 * series.length + i * 65, y: 11, class: "run-key " + q.cls }, leg).textContent = q.name; });
 }
 function endpointChart(box) {
   box.replaceChildren();
@@ -77,13 +78,24 @@ function endpointChart(box) {
   const last = R.pM[R.pM.length - 1];
   svg("circle", { cx: sx(last[0]), cy: sy(last[1]), r: 4, class: "run-dot" }, s);
 }
+// the run moves the ankle (an ankle profile); held at 0 its chart and row stay hidden
+function ankleMoves() {
+  const [a0, a1] = R.ankP.reduce(([lo, hi], v) => [Math.min(lo, v), Math.max(hi, v)], [Infinity, -Infinity]);
+  return a1 - a0 > 0.05;
+}
 function draw() {
   R.queued = false;
   const sub = (a, b) => a.map((v, i) => v - b[i]);
   const planned = t("run.chart.planned"), measured = t("run.chart.measured");
   chart($("run-hip"), t("run.chart.hip"), [{ y: R.hipP, cls: "planned", name: planned }, { y: R.hipM, cls: "measured", name: measured }], "deg");
   chart($("run-knee"), t("run.chart.knee"), [{ y: R.kneeP, cls: "planned", name: planned }, { y: R.kneeM, cls: "measured", name: measured }], "deg");
-  chart($("run-err"), t("run.chart.error"), [{ y: sub(R.hipP, R.hipM), cls: "hip", name: t("joint.hip") }, { y: sub(R.kneeP, R.kneeM), cls: "knee", name: t("joint.knee") }], "deg");
+  // the ankle's chart when the run moves it (an ankle profile); held at 0 it stays hidden
+  const ankle = ankleMoves();
+  $("run-ankle").hidden = !ankle;
+  if (ankle) chart($("run-ankle"), t("run.chart.ankle"), [{ y: R.ankP, cls: "planned", name: planned }, { y: R.ankM, cls: "measured", name: measured }], "deg");
+  const errs = [{ y: sub(R.hipP, R.hipM), cls: "hip", name: t("joint.hip") }, { y: sub(R.kneeP, R.kneeM), cls: "knee", name: t("joint.knee") }];
+  if (ankle) errs.push({ y: sub(R.ankP, R.ankM), cls: "ankle", name: t("joint.ankle") });
+  chart($("run-err"), t("run.chart.error"), errs, "deg");
   endpointChart($("run-xy"));
   $("run-plots").dataset.points = String(R.t.length);
 }
@@ -136,7 +148,7 @@ function renderSummary(sm, st) {
   const box = $("run-summary");
   if (!sm) { box.hidden = true; return; }
   box.hidden = false;
-  const rows = ["hip", "knee"].map((j) => {
+  const rows = (ankleMoves() && sm.tracking.ankle ? ["hip", "knee", "ankle"] : ["hip", "knee"]).map((j) => {
     const e = sm.tracking[j];
     return `<tr><th>${t(`joint.${j}`)}</th><td>${f3(e.max_abs_deg)}</td><td>${f3(e.rms_deg)}</td><td>${f2(e.max_at_s)}</td><td>${f2(e.tolerance_deg)}</td><td>${e.within_tolerance === null || e.within_tolerance === undefined ? "–" : e.within_tolerance ? "✓" : "✗"}</td></tr>`;
   }).join("");
@@ -386,6 +398,7 @@ async function loadTrace(st) {
     if (R.runId !== st.id || R.t.length) return;
     push({ n: tr.samples, t_s: tr.t_s, hip_planned_deg: tr.hip_planned_deg, hip_measured_deg: tr.hip_measured_deg,
       knee_planned_deg: tr.knee_planned_deg, knee_measured_deg: tr.knee_measured_deg,
+      ankle_planned_deg: tr.ankle_planned_deg, ankle_measured_deg: tr.ankle_measured_deg,
       planned_mm: tr.planned_x_mm.map((x, i) => [x, tr.planned_y_mm[i]]),
       measured_mm: tr.measured_x_mm.map((x, i) => [x, tr.measured_y_mm[i]]) });
     queue();

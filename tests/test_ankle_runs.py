@@ -93,6 +93,9 @@ def test_a_run_with_a_flexion_profile_completes_and_its_measured_ankle_follows_t
     s = api.get(f"/api/sessions/{run['session_id']}").json()
     assert s["tracking"]["ankle"]["max_abs_deg"] == pytest.approx(err.max(), abs=1e-3)
     assert s["trajectory"]["ankle"] == FLEX
+    # the session's report plots the ankle beside hip and knee
+    html = api.get(f"/api/sessions/{run['session_id']}/report.html").text
+    assert "ankle: planned and measured" in html and "knee: planned and measured" in html
 
 
 def test_simulate_answers_the_ankles_tracking_and_torque_and_the_guard_stops_on_the_ankle(api):
