@@ -243,3 +243,25 @@ def test_time_optimal_with_a_profile_never_answers_a_motion_the_ankle_fails(api)
     r = api.post("/api/validate", json={"leg": ORTHOSIS_LEG, "device": DEVICE,
                                         "trajectory": d["trajectory"], "include_samples": False})
     assert r.json()["valid"] is True
+
+
+def test_a_stop_during_a_flexion_run_brings_the_ankle_to_rest_within_its_acceleration_limit(api):
+    """The link's stop ramp (rate r: ankle'' = q'' r^2 + q' r') is planned and checked on
+    all three joints: the setpoint's ankle decelerates within 240 deg/s^2 and ends at rest."""
+    api.post("/api/runs/current/estop")
+    prof = {**FLEX, "cycles": 8}  # A w = 41.9 deg/s, A w^2 = 175 deg/s^2 of 240
+    r = api.post("/api/runs", json={"leg": ORTHOSIS_LEG, "device": DEVICE,
+                                    "trajectory": {**CIRCLE, "ankle": prof}})
+    assert r.status_code == 201, r.text
+    time.sleep(2.0)
+    api.post("/api/runs/current/stop")
+    end = wait_state(api, ("stopped", "completed", "faulted"))
+    assert end["state"] == "stopped", end
+    tr = api.get(f"/api/sessions/{r.json()['session_id']}/trace").json()
+    t = np.asarray(tr["t_s"])
+    v = np.asarray(tr["ankle_planned_dps"])
+    assert np.abs(v).max() > 20.0  # it was moving
+    # mean accelerations over each 10 ms sample interval are at most the peak
+    acc = np.abs(np.diff(v) / np.diff(t))
+    assert acc.max() <= 240.0 * (1 + 1e-3), acc.max()
+    assert abs(v[-1]) <= 240.0 * 0.01  # at rest within one sample of its ramp's end
