@@ -22,7 +22,7 @@ run: $(STAMP)
 	$(VENV)/bin/rehab-console serve --host $(HOST) --port $(PORT) --data-dir $(DATA)
 
 test: $(STAMP) lint
-	$(PY) -c "from robot.validation import warm_up; warm_up()"  # compile numba's cache once
+	$(PY) -m tests.warm  # compile numba's cache once: the validator and a simulated run (tests/warm.py)
 	HYPOTHESIS_PROFILE=$(HYPOTHESIS_PROFILE) $(PY) -m pytest -n 2 --dist loadgroup -q --durations=25
 
 lint: $(STAMP)
