@@ -118,7 +118,7 @@ def test_a_path_beyond_the_rom_fails_at_the_first_sample_outside_with_the_reason
     assert np.array_equal(rep.failing_indices, outside)
     assert rep.reasons[0].startswith("rom: theta 45.0 deg beyond the ROM limit 40 deg")
     v = rep.violations[0]
-    assert v.check == "rom" and v.index == 0 and v.value == pytest.approx(5.0)
+    assert v.check == "rom" and v.start_index == 0 and v.value == pytest.approx(5.0)
     # the mechanism reaches it: only the ROM fails
     assert rep.check("ik").ok and rep.check("k_min").ok
 
@@ -136,7 +136,7 @@ def test_a_path_through_low_k_fails_with_the_samples_below_the_threshold():
     assert c.first_index == int(low[0]) and c.worst == pytest.approx(k.min())
     assert rep.reasons[low[0]].startswith("k_min: transmission index k = ")
     v = [x for x in rep.violations if x.check == "k_min"][0]
-    assert v.index == int(low[0]) and "below the threshold 0.5" in v.message
+    assert v.start_index == int(low[0]) and "below the threshold 0.5" in v.message
     # a lower threshold passes the same path
     assert at.validate_path(DESIGN, path, rom=WIDE, k_min=0.2, **ANY_RATE).valid
 
@@ -154,7 +154,7 @@ def test_an_unreachable_pose_fails_naming_the_limb_and_the_lift_that_would_reach
     lo, hi = ankle.reachable_r(DESIGN, path.psi_rad[i], path.theta_rad[i])
     assert f"{lo:.4g} < r < {hi:.4g}" in rep.reasons[i]
     v = [x for x in rep.violations if x.check == "ik"][0]
-    assert v.index == i and v.worst_index == len(path) // 2  # psi 40 deg, the farthest
+    assert v.start_index == i and v.worst_index == len(path) // 2  # psi 40 deg, the farthest
     assert "unreachable" in v.message
     # at a lower lift the same path assembles (psi 40 deg needs r below 4.32)
     assert at.validate_path(DESIGN, path, r=4.0, rom=WIDE).check("ik").ok

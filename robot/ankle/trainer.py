@@ -47,6 +47,7 @@ import numpy as np
 
 from .. import bounds as _bounds
 from ..errors import InputError, format_value
+from ..validation.report import AnkleCheck, AnkleViolation, Verdicts, runs, worst_runs
 from . import kinematics
 from . import lift as _lift
 from .design import AnkleDesign
@@ -471,66 +472,8 @@ def samples_path(theta_deg: Sequence[float], psi_deg: Sequence[float],
 # --------------------------------------------------------------------------------------
 # validation
 # --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class AnkleCheck:
-    """One check over the whole path.
-
-    ``worst`` is the worst value met (deg beyond the ROM, r beyond the reachable
-    interval in units of a1, or the lowest k), ``limit`` the bound it is compared with.
-    """
-
-    name: str
-    ok: bool
-    worst: float | None
-    limit: float | None
-    unit: str
-    count: int
-    first_index: int | None
-    first_violation_s: float | None
-    description: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "ok": self.ok, "worst": self.worst, "limit": self.limit,
-                "unit": self.unit, "count": self.count, "first_index": self.first_index,
-                "first_violation_s": self.first_violation_s, "description": self.description}
-
-
-@dataclass(frozen=True)
-class AnkleViolation:
-    """A stretch of consecutive samples that fail one check.
-
-    ``index`` is the first failing sample, ``end_index`` the last (inclusive),
-    ``worst_index`` the worst; ``value``/``limit`` are those of the worst sample.
-    """
-
-    check: str
-    index: int
-    end_index: int
-    worst_index: int
-    t_s: float
-    end_t_s: float
-    value: float | None
-    limit: float | None
-    message: str
-    #: what is wrong as a code (the pages' catalogue ``ankle.viol.<code>``: ``rom``,
-    #: ``ik``, ``ik_none``, ``k_min``, ``speed``, ``acceleration``, ``lift``,
-    #: ``lift_speed``, ``lift_acceleration``, ``uncertified``) and its numbers: ``t0``,
-    #: ``t1``, ``t`` (the worst instant, s), ``theta_deg``, ``psi_deg``, ``r`` (units of
-    #: a1) there, ``value``, ``limit``, ``unit`` and the check's own (``lo``, ``hi``,
-    #: ``axis``, the ROM's bounds, ``r_mm`` ...)
-    code: str = ""
-    params: dict = field(default_factory=dict, compare=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"check": self.check, "index": self.index, "end_index": self.end_index,
-                "count": self.end_index - self.index + 1, "worst_index": self.worst_index,
-                "t_s": self.t_s, "end_t_s": self.end_t_s, "value": self.value,
-                "limit": self.limit, "message": self.message, "code": self.code,
-                "params": dict(self.params)}
-
-
 @dataclass(frozen=True, eq=False)
-class AnkleReport:
+class AnkleReport(Verdicts):
     """Every sample's verdict, plus the checks and the failing stretches.
 
     Arrays are (N,) and read-only; NaN where a value does not exist (joints and k of an
@@ -571,12 +514,6 @@ class AnkleReport:
     def failing_indices(self) -> np.ndarray:
         return np.flatnonzero(~self.ok)
 
-    def check(self, name: str) -> AnkleCheck:
-        for c in self.checks:
-            if c.name == name:
-                return c
-        raise KeyError(name)
-
 
 def reachable_r_intervals(design: AnkleDesign, psi_rad: np.ndarray, theta_rad: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray]:
@@ -593,17 +530,6 @@ def reachable_r_intervals(design: AnkleDesign, psi_rad: np.ndarray, theta_rad: n
         a, b = kinematics.pss_r_interval(design, psi, i)
         lo, hi = np.maximum(lo, a), np.minimum(hi, b)
     return lo, hi
-
-
-def _stretches(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) index of each run of True."""
-    if not mask.any():
-        return []
-    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
-    d = np.diff(m)
-    starts = np.flatnonzero(d == 1)
-    ends = np.flatnonzero(d == -1) - 1
-    return list(zip(starts.tolist(), ends.tolist(), strict=True))
 
 
 def _pose(path: AnklePath, i: int) -> str:
@@ -765,16 +691,14 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
         else:
             finite = worst_of[np.isfinite(worst_of)]
             worst = float(finite.min()) if finite.size else None
-        checks.append(AnkleCheck(name, cnt == 0, worst, limit, unit, cnt, first,
+        checks.append(AnkleCheck.of(name, cnt == 0, worst, limit, unit, cnt, first,
                                  None if first is None else float(t[first]), desc))
-        for a, b in _stretches(bad):
-            seg = worst_of[a:b + 1]
-            seg = np.where(np.isfinite(seg), seg, np.inf if worst_is_max else -np.inf)
-            w = a + int(np.argmax(seg) if worst_is_max else np.argmin(seg))
+        score = np.where(np.isfinite(worst_of), worst_of, np.inf if worst_is_max else -np.inf)
+        for a, b, w in worst_runs(bad, score if worst_is_max else -score):
             value, lim, msg, code, extra = describe(a, b, w)
             params = {**where(a, b, w), "value": value, "limit": lim, "unit": unit, **extra}
-            violations.append(AnkleViolation(name, a, b, w, float(t[a]), float(t[b]), value, lim,
-                                             msg, code, params))
+            violations.append(AnkleViolation.of(name, a, b, w, float(t[a]), float(t[b]), value, lim,
+                                                msg, code, params))
 
     rom_params = {"theta_min_deg": rom.theta_min_deg, "theta_max_deg": rom.theta_max_deg,
                   "psi_min_deg": rom.psi_min_deg, "psi_max_deg": rom.psi_max_deg}
@@ -861,7 +785,7 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
         add("lift_acceleration", ~laccel_ok, laccel, True, lamax, "mm/s^2",
             f"lift acceleration <= {lamax:g} mm/s^2 at every sample",
             lift_rate_text("lift_acceleration", laccel, lamax, "mm/s^2"))
-    violations.sort(key=lambda v: (v.index, ALL_CHECKS.index(v.check)))
+    violations.sort(key=lambda v: (v.start_index, ALL_CHECKS.index(v.check)))
 
     if path.motion is not None:
         lift = path.lift if lifted else None
@@ -1013,7 +937,7 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path, *, lift=None, r_range=
                 i = int(np.argmax(x))
                 if x[i] > st["worst"]:
                     st["worst"], st["t"] = float(x[i]), float(t[i])
-            for s0, e0 in _stretches(b)[:10]:
+            for s0, e0 in ((i, j - 1) for i, j in runs(b)[:10]):
                 seg = x[s0:e0 + 1]
                 w = s0 + int(np.argmin(seg) if name == "k_min" else np.argmax(seg))
                 rw = float(np.broadcast_to(r_t, t.shape)[w])
@@ -1104,24 +1028,24 @@ def _merge_continuous(checks, violations, cont, t, ok, reasons, *, a1=_lift.DEFA
                               hi_mm=r_range[1] * a1)
             elif c.name in ("lift_speed", "lift_acceleration"):
                 params["a1_mm"] = a1
-            vs.append(AnkleViolation(c.name, a, b, index(tw), s0, e0,
-                                     None if c.name == "ik" else w, c.limit, msg, code, params))
+            vs.append(AnkleViolation.of(c.name, a, b, index(tw), s0, e0,
+                                        None if c.name == "ik" else w, c.limit, msg, code, params))
         for a0, b0, u in st["unc"][:10]:
             a, b = span(a0, b0, a0)
-            vs.append(AnkleViolation(c.name, a, b, index(a0), a0, b0, u, c.limit,
-                                     f"{c.name} could not be certified between check points at t "
-                                     f"{a0:.3f}..{b0:.3f} s (bound {u:.3g} {_UNITS[c.name]})",
-                                     "uncertified",
-                                     {"t0": a0, "t1": b0, "t": a0, "check": c.name, "value": u,
-                                      "limit": c.limit, "unit": _UNITS[c.name]}))
+            vs.append(AnkleViolation.of(c.name, a, b, index(a0), a0, b0, u, c.limit,
+                                        f"{c.name} could not be certified between check points at "
+                                        f"t {a0:.3f}..{b0:.3f} s (bound {u:.3g} {_UNITS[c.name]})",
+                                        "uncertified",
+                                        {"t0": a0, "t1": b0, "t": a0, "check": c.name, "value": u,
+                                         "limit": c.limit, "unit": _UNITS[c.name]}))
         if not c.ok:  # the samples already fail: their stretches and reasons stand
             worst = st["worst"] if math.isfinite(st["worst"]) and c.name != "ik" else c.worst
-            out_checks.append(AnkleCheck(c.name, False, worst, c.limit, c.unit, c.count,
-                                         c.first_index, c.first_violation_s, c.description))
+            out_checks.append(AnkleCheck.of(c.name, False, worst, c.limit, c.unit, c.count,
+                                            c.first_index, c.first_violation_s, c.description))
             out_v += [v for v in violations if v.check == c.name]
             continue
         for v in vs:
-            for i in range(v.index, v.end_index + 1):
+            for i in range(v.start_index, v.end_index + 1):
                 ok[i] = False
                 if reasons[i] is None:
                     reasons[i] = f"{v.check}: {v.message}"
@@ -1129,13 +1053,13 @@ def _merge_continuous(checks, violations, cont, t, ok, reasons, *, a1=_lift.DEFA
         worst = st["worst"] if math.isfinite(st["worst"]) else c.worst
         if c.name == "ik":
             worst = c.worst
-        first = min((v.t_s for v in vs), default=c.first_violation_s)
-        first_i = min((v.index for v in vs), default=c.first_index)
-        out_checks.append(AnkleCheck(c.name, good, worst, c.limit, c.unit,
-                                     max(c.count, len(vs)), first_i, first, c.description
+        first = min((v.start_s for v in vs), default=c.first_violation_s)
+        first_i = min((v.start_index for v in vs), default=c.first_index)
+        out_checks.append(AnkleCheck.of(c.name, good, worst, c.limit, c.unit,
+                                        max(c.count, len(vs)), first_i, first, c.description
                                      .replace("at every sample", "at every instant")))
         out_v += vs or [v for v in violations if v.check == c.name]
-    out_v.sort(key=lambda v: (v.t_s, ALL_CHECKS.index(v.check)))
+    out_v.sort(key=lambda v: (v.start_s, ALL_CHECKS.index(v.check)))
     return out_checks, out_v, ok, reasons
 
 

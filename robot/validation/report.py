@@ -133,6 +133,15 @@ class AnkleViolation(Violation):
     of a1) there, ``value``, ``limit``, ``unit`` and the check's own (``lo``, ``hi``,
     ``axis``, the ROM's bounds, ``r_mm`` ...)."""
 
+    @classmethod
+    def of(cls, check: str, index: int, end_index: int, worst_index: int, t_s: float,
+           end_t_s: float, value: float | None, limit: float | None, message: str, code: str,
+           params: Mapping[str, Any]) -> AnkleViolation:
+        """The stretch ``index..end_index`` (``t_s..end_t_s``) at its worst sample
+        ``worst_index``, whose instant is ``params["t"]``."""
+        return cls(check, float(params["t"]), worst_index, t_s, end_t_s, index, end_index, value,
+                   limit, str(params.get("unit", "")), None, message, code, params)
+
     @property
     def worst_index(self) -> int:
         return self.index
