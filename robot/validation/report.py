@@ -142,13 +142,9 @@ class AnkleViolation(Violation):
         return cls(check, float(params["t"]), worst_index, t_s, end_t_s, index, end_index, value,
                    limit, str(params.get("unit", "")), None, message, code, params)
 
-    @property
-    def worst_index(self) -> int:
-        return self.index
-
-    @property
-    def end_t_s(self) -> float:
-        return self.end_s
+    #: the trainer's names: the worst sample, the stretch's last instant
+    worst_index = property(lambda self: self.index)
+    end_t_s = property(lambda self: self.end_s)
 
     def to_dict(self) -> dict[str, Any]:
         """The trainer's REST shape: ``index``/``t_s`` are the stretch's first sample."""
