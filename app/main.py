@@ -91,7 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     import sys
     import threading
 
-    from robot.validation import warm_up
+    from robot.runs import warm_up  # the validator's passes and a simulated run's
 
     # heavy requests compute in threadpool threads: hand the GIL over every 1 ms (not 5)
     # so that health and Stop on the event loop answer promptly meanwhile

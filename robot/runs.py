@@ -14,6 +14,7 @@ path a paced run takes, unpaced and deterministic.  It answers the
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 from .errors import RehabError
@@ -78,3 +79,29 @@ def simulate(leg: Leg, joint_trajectory: JointTrajectory, *, params: SimParams |
         raise RuntimeError("the simulated run did not end")
     trace = rec.trace()
     return RunResult(out, trace, summarize(trace, out))
+
+
+_WARM = False
+_WARM_LOCK = threading.Lock()
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) what a run on the simulated orthosis uses
+    beyond the validator (the simulator's tick loop, the joint trajectory's evaluation,
+    the dynamics), so that the first run of a new process does not wait for the
+    compiler inside its request.  Safe to call from a background thread; once per
+    process (later calls return at once)."""
+    global _WARM
+    with _WARM_LOCK:
+        if _WARM:
+            return
+        _WARM = True
+    from .leg import make_leg
+    from .plans.trajectory import CircleTrajectory
+    from .validation import warm_up as warm_validator
+
+    warm_validator()
+    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
+                   knee_max_deg=-10)
+    simulate(leg, prepare(leg, CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.02, period_s=2.0)),
+             max_extra_s=5.0)
