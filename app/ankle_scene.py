@@ -646,7 +646,8 @@ class AnkleScene(ViserScene):
         with gui.add_folder(text(lang, "ankle.scene.view")) as view:
             reset = gui.add_button(text(lang, "ankle.scene.reset"), hint=text(lang, "ankle.scene.reset.hint"))
             self._gui_status = gui.add_markdown(self._status_text())
-        with gui.add_folder(text(lang, "ankle.scene.legend"), expand_by_default=True) as legend:
+        # a phone's canvas (self.compact): the legend folded, the machine in view
+        with gui.add_folder(text(lang, "ankle.scene.legend"), expand_by_default=not self.compact) as legend:
             gui.add_markdown(self.legend_md)
         self._gui_folders = [view, legend]
 

@@ -685,7 +685,8 @@ class OrthosisScene(ViserScene):
             side = gui.add_button(text(lang, "scene3d.side"), hint=text(lang, "scene3d.side.hint"))
             both = gui.add_checkbox(text(lang, "scene3d.both"), initial_value=self._bilateral,
                                     hint=text(lang, "scene3d.both.hint"))
-        with gui.add_folder(text(lang, "scene3d.legend"), expand_by_default=True) as legend:
+        # a phone's canvas (self.compact): the legend folded, the machine in view
+        with gui.add_folder(text(lang, "scene3d.legend"), expand_by_default=not self.compact) as legend:
             self._gui_legend = gui.add_markdown(self.legend_md)
         self._gui_folders = [view, legend]
         self._gui_side, self._gui_both = side, both

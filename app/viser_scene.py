@@ -36,7 +36,8 @@ from http import HTTPStatus
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Rig", "SceneNode", "ViserScene", "UPSTREAM_HEADER", "upstream_headers", "client_script_hashes"]
+__all__ = ["Rig", "SceneNode", "ViserScene", "UPSTREAM_HEADER", "upstream_headers", "client_script_hashes",
+           "COMPACT_MAX_PX"]
 
 log = logging.getLogger("rehab_console.scene")
 
@@ -46,6 +47,10 @@ _SECRET = secrets.token_urlsafe(32)
 _guard_lock = threading.Lock()
 _build_lock = threading.Lock()
 _guarded_servers = 0  # how many viser servers were built through the guard
+
+#: A viewer whose 3D canvas is narrower than this (CSS pixels, as its browser reports it in
+#: its first camera message) is a phone: the GUI panel's legend starts folded there.
+COMPACT_MAX_PX = 640
 
 
 def upstream_headers() -> dict[str, str]:
@@ -181,6 +186,9 @@ class ViserScene:
         self._lock = threading.RLock()
         self._server = None
         self._context: contextvars.Context | None = None
+        #: the panel is drawn for a narrow canvas (its legend folded): the last viewer to
+        #: connect decides (see :meth:`_fit_panel_to`)
+        self.compact = False
 
     @property
     def started(self) -> bool:
@@ -207,12 +215,40 @@ class ViserScene:
             if lang == self.lang:
                 return False
             self.lang = lang
-            if self._server is not None:
-                for folder in self._gui_folders:
-                    folder.remove()
-                self._gui_folders = []
-                self._build_gui()
+            self._rebuild_gui()
         return True
+
+    def set_compact(self, compact: bool) -> bool:
+        """Draw the GUI panel for a narrow canvas (``compact``: its legend folded, so the
+        panel leaves the machine in view) or a wide one (the legend open), rebuilding it if
+        it is shown.  One panel for every viewer, as the language.  True if it changed."""
+        compact = bool(compact)
+        with self._lock:
+            if compact == self.compact:
+                return False
+            self.compact = compact
+            self._rebuild_gui()
+        return True
+
+    def _rebuild_gui(self) -> None:
+        """Draw the GUI panel again from the state (lock held)."""
+        if self._server is not None:
+            for folder in self._gui_folders:
+                folder.remove()
+            self._gui_folders = []
+            self._build_gui()
+
+    def _fit_panel_to(self, client) -> None:
+        """A viewer has connected (viser calls this once its first camera message, which
+        carries the canvas size, has arrived): fold the panel's legend for a canvas
+        narrower than :data:`COMPACT_MAX_PX`, open it for a wider one.  viser's narrow
+        layout ignores the panel placement commands (``main_panel.minimize()`` changes
+        nothing below ~600 px), so folding the panel's folders is what shrinks it there;
+        and since a folder's state is the server's, the last viewer to connect sets it for
+        all, as the last page to open the view sets the language."""
+        width = int(client.camera.image_width)
+        if width > 0:
+            self.set_compact(width < COMPACT_MAX_PX)
 
     def start(self) -> int:
         """Start viser (idempotent) and draw the current state; returns its port."""
@@ -238,6 +274,7 @@ class ViserScene:
                                            brand_color=(30, 100, 220))
                 server.scene.set_up_direction("+z")
                 self._server = server
+                server.on_client_connect(self._fit_panel_to)
                 # the request that starts the view (its app's device folder, ...): GUI
                 # callbacks run in viser's threads and need it to resolve device ids
                 self._context = contextvars.copy_context()

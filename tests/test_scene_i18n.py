@@ -10,6 +10,7 @@ rebuilt in it."""
 from __future__ import annotations
 
 import asyncio
+import re
 
 import httpx
 import pytest
@@ -67,7 +68,7 @@ def test_the_legend_is_said_from_the_catalogue_for_each_kind_of_device():
         assert screws == [cat[f"scene3d.legend.{k}"] for k in ESCM_ITEMS]
         assert joints == [cat[f"scene3d.legend.{k}"] for k in MOTOR_ITEMS]
         assert legend_md(None, lang) == legend_md(escm, lang)  # no device yet: the orthosis
-    assert "**gold rod**" in legend_md(escm, "en") and "**金色杆**" in legend_md(escm, "zh")
+    assert "**gold rods**" in legend_md(escm, "en") and "**金色杆**" in legend_md(escm, "zh")
     assert "丝杠" not in legend_md(motors, "zh").replace("没有丝杠", "")  # no lead screw drawn, none named
     assert legend_md(escm, "fr") == legend_md(escm, "en")  # not a language: English
 
@@ -108,9 +109,39 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
     assert sc.lang == "zh"
     try:
         sc.start()
-        assert sc._gui_side.label == "侧视图" and "**灰色连杆**" in sc._gui_legend.content
+        assert sc._gui_side.label == "侧视图" and "**灰色支架**" in sc._gui_legend.content
     finally:
         sc.stop()
+
+
+# the engineering names of seed 000 Fig. 1-4 (points, link names) and of the 2D page
+ENGINEERING = re.compile(r"\b[A-F][12]\b|\bcrus\b|\bcrank\b|\blinks?\b|workspace|trajectory"
+                         r"|连杆|曲柄|工作空间|轨迹")
+
+
+def test_the_legend_says_plain_words_and_keeps_each_engineering_name_in_parentheses_after_them():
+    # a therapist reads "thigh lead screw", "shank bars"; the engineer still finds A1-B1 and
+    # "crus links", but only inside the "(*...*)" hint that follows the plain words
+    en, zh = catalogue("en"), catalogue("zh")
+    plain = {"screws": ("thigh lead screw", "knee lead screw"),
+             "links": ("thigh bars", "shank bars", "foot plate"),
+             "motors": ("thigh and shank bars", "motors at the joints"), "lines": ("foot can reach",)}
+    plain_zh = {"screws": ("大腿丝杠", "膝部丝杠"), "links": ("大腿杆", "小腿杆", "脚踏板"),
+                "motors": ("大腿杆和小腿杆", "电机"), "lines": ("脚能到达的范围",)}
+    hints = {"screws": ("A1-B1", "D2-E2"), "links": ("crus links 1-2", "B1-C1-D1"),
+             "lines": ("workspace outline",)}
+    hints_zh = {"screws": ("A1-B1", "D2-E2"), "links": ("小腿连杆 1-2", "B1-C1-D1"),
+                "lines": ("工作空间轮廓",)}
+    for cat, words, tech in ((en, plain, hints), (zh, plain_zh, hints_zh)):
+        for item in set(ESCM_ITEMS) | set(MOTOR_ITEMS):
+            line = cat[f"scene3d.legend.{item}"]
+            hint = re.findall(r"[(（]\*(.+?)\*[)）]", line)
+            outside = re.sub(r"[(（]\*(.+?)\*[)）]", "", line)
+            assert not ENGINEERING.search(outside), (item, outside)
+            for w in words.get(item, ()):
+                assert w in outside, (item, w, line)
+            for w in tech.get(item, ()):
+                assert any(w in h for h in hint), (item, w, hint)
 
 
 def test_every_panel_key_is_in_both_catalogues_and_the_chinese_one_is_chinese():
@@ -154,3 +185,106 @@ def test_the_console_asks_for_the_panel_in_its_language_and_a_connected_viewer_g
         assert got.rindex(b"Side view") > got.rindex("侧视图".encode())  # English came after
     finally:
         scene.set_language("en")
+
+
+# -- phones: the panel's legend starts folded (issue 14 item 3) -------------------------------
+
+
+def _folders(scene) -> dict[str, bool]:
+    """label -> expand_by_default of the panel's folders, as the server holds them."""
+    return {f.label: bool(f.expand_by_default) for f in scene._gui_folders}
+
+
+@pytest.mark.parametrize("which", ["leg", "ankle"])
+def test_a_narrow_canvas_folds_the_legend_and_a_wide_one_opens_it_in_either_language(which):
+    from app.ankle_scene import AnkleScene
+    from app.viser_scene import COMPACT_MAX_PX
+
+    sc = OrthosisScene(port=free_port()) if which == "leg" else AnkleScene(port=free_port())
+    prefix = "scene3d" if which == "leg" else "ankle.scene"
+    try:
+        sc.start()
+        en = lambda k: text("en", f"{prefix}.{k}")  # noqa: E731
+        assert _folders(sc) == {en("view"): True, en("legend"): True}  # desktop: as before
+        assert sc.set_compact(True) and not sc.set_compact(True)
+        assert _folders(sc) == {en("view"): True, en("legend"): False}
+        before = sorted(panel_texts(sc)) if which == "leg" else None
+        sc.set_language("zh")  # a language switch keeps the fold
+        assert _folders(sc) == {text("zh", f"{prefix}.view"): True, text("zh", f"{prefix}.legend"): False}
+        sc.set_language("en")
+        if before is not None:  # the same texts, only folded
+            assert sorted(panel_texts(sc)) == before
+
+        class Client:  # what viser hands the connect callback: the canvas size it was told
+            def __init__(self, w):
+                self.client_id, self.camera = 1, type("Cam", (), {"image_width": w})()
+
+        sc._fit_panel_to(Client(COMPACT_MAX_PX))        # a tablet's canvas: open
+        assert _folders(sc)[en("legend")] is True and sc.compact is False
+        sc._fit_panel_to(Client(COMPACT_MAX_PX - 1))    # a phone's: folded
+        assert _folders(sc)[en("legend")] is False and sc.compact is True
+        sc._fit_panel_to(Client(0))                     # no size told yet: unchanged
+        assert sc.compact is True
+    finally:
+        sc.stop()
+    assert sc.compact is True
+    try:
+        sc.start()  # a restart draws the panel folded still
+        assert _folders(sc)[text("en", f"{prefix}.legend")] is False
+    finally:
+        sc.stop()
+
+
+async def _gui_after_camera(url: str, width: int, height: int, seconds: float) -> list[dict]:
+    """Connect to viser as a browser whose canvas is ``width`` x ``height`` px would (its first
+    message is its camera, with the canvas size), and collect what viser sends."""
+    import msgspec
+    import viser
+    from websockets.asyncio.client import connect
+
+    from .test_viewer import decode_frame
+
+    camera = {"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.2, -2.3, 0.0],
+              "fov": 0.66, "near": 0.01, "far": 100.0, "image_height": height, "image_width": width,
+              "look_at": [0.2, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]}
+    got: list[dict] = []
+    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
+                       max_size=None, proxy=None, ping_interval=None) as ws:
+        await ws.send(msgspec.msgpack.encode(camera))
+        t_end = asyncio.get_running_loop().time() + seconds
+        while (left := t_end - asyncio.get_running_loop().time()) > 0:
+            try:
+                data = await asyncio.wait_for(ws.recv(), timeout=left)
+            except TimeoutError:
+                break
+            if isinstance(data, bytes | bytearray) and len(data) >= 16:
+                got += decode_frame(data)
+    return got
+
+
+def _legend_folder_states(messages: list[dict], label: str) -> list[bool]:
+    """expand_by_default of every legend folder viser sent, in order."""
+    return [bool(m["props"]["expand_by_default"]) for m in messages
+            if m.get("type") == "GuiFolderMessage" and m.get("props", {}).get("label") == label]
+
+
+@pytest.mark.http
+def test_a_phone_that_connects_is_sent_the_legend_folded_and_a_desktop_the_legend_open(viewer_server):  # noqa: F811
+    # through the console's proxy, a viewer whose canvas is a phone's (355 px: the console's
+    # frame at 390x844) gets the panel with its legend folded; a desktop's (1200 px) open
+    app, base = viewer_server
+    scene = app.state.scene
+    ws = base.replace("http://", "ws://") + "/viewer"
+    legend = text("en", "scene3d.legend")
+    try:
+        assert httpx.get(base + "/viewer/?lang=en", timeout=30).status_code == 200
+        phone = asyncio.run(_gui_after_camera(ws, 355, 520, 4.0))
+        assert scene.compact is True
+        states = _legend_folder_states(phone, legend)
+        assert states and states[-1] is False, states
+        desk = asyncio.run(_gui_after_camera(ws, 1200, 640, 4.0))
+        assert scene.compact is False
+        states = _legend_folder_states(desk, legend)
+        assert states and states[-1] is True, states
+    finally:
+        scene.set_compact(False)
