@@ -500,6 +500,10 @@ class FastestOut(Out):
     value_s: float | None
     trajectory: dict[str, Any] | None
     reason: str
+    #: the reason as a catalogue code (``fastest.<code>``) and its parameters (seconds,
+    #: check names), which the pages say in their language; ``reason`` stays English
+    reason_code: str | None = None
+    reason_params: dict[str, Any] = Field(default_factory=dict)
     validation: ValidationOut | None
     timing: Literal["uniform", "time-optimal"] = "uniform"
     method: Literal["uniform", "time-optimal"] | None = None

@@ -1,6 +1,6 @@
 // Rehab Console: the therapist page. Plain ES module; the numbers come from the REST API.
 "use strict";
-import { api, control, describeRun, iconButton, installRunBar, isActive, live, openViewer,
+import { api, control, describeRun, iconButton, sayCode, installRunBar, isActive, live, openViewer,
   showServerWarnings } from "/static/common.js";
 import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/messages.js";
 import { fmt, has, lang, t } from "/static/i18n.js";
@@ -989,6 +989,15 @@ async function validateNow() {
   }
 }
 
+// the answer's reason in this page's language, from its code (r.reason is the English of it)
+function fastestReason(r) {
+  const p = { ...(r.reason_params || {}) };
+  if (p.field) p.field = tr(`fastest.field.${p.field}`);
+  if (Array.isArray(p.failed)) p.failed = p.failed.map((c) => tr(`check.${c}`)).join(lang === "zh" ? "、" : ", ");
+  for (const k of ["value_s", "duration_s", "optimal_s"]) if (typeof p[k] === "number") p[k] = fmt(p[k], 2);
+  return sayCode("fastest", r.reason_code, p);
+}
+
 async function fastestSafe() {
   if (!cyclesOk()) { status(tr("console.fix_cycles"), "bad"); return; }
   if (S.formInvalid) { status(tr("console.fix_fields"), "bad"); return; }
@@ -1002,8 +1011,14 @@ async function fastestSafe() {
     const body = { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100, include_samples: false };
     if (lim.limits) body.limits = lim.limits;
     const r = await api("/api/plans/fastest", body);
-    const why = lang === "en" ? r.reason : tr(r.feasible ? "console.fastest.found" : "console.fastest.none", { s: fmt(r.value_s, 2) });
-    if (r.feasible) { $("time-value").value = r.value_s.toFixed(2); status(why, "ok"); await validateNow(); }
+    const why = r.reason_code ? fastestReason(r)
+      : tr(r.feasible ? "console.fastest.found" : "console.fastest.none", { s: fmt(r.value_s, 2) });
+    if (r.feasible) {
+      $("time-value").value = r.value_s.toFixed(2); status(why, "ok"); await validateNow();
+      // the verdict of the answer replaces the status line: keep the reason before it
+      const el = $("status");
+      if (!el.classList.contains("bad")) el.textContent = `${why}${lang === "zh" ? "" : " "}${el.textContent}`;
+    }
     else status(why, "bad");
   } catch (e) { status(e.message, "bad"); } finally { $("fastest").disabled = false; }
 }

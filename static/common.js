@@ -220,7 +220,8 @@ export function iconButton(btn, name, label) {
 const fmtS = (x) => fmt(x, 1);
 const STATE_WORDS = Object.fromEntries(["playing", "pausing", "paused", "stopping", "seeking", "finished", "idle",
   "ready", "running"].map((k) => [k, t(`runbar.state.${k}`)]));
-// what plays in words: the server's description in English, else made here from the trajectory
+// what plays in words when the server gives no code: its description in English, else made
+// here from the trajectory
 function describeKind(w) {
   const tr = w.trajectory || {}, kind = tr.kind || w.kind;
   if (w.demo) return `${t("runbar.demo")} ${w.demo}`;
@@ -231,9 +232,28 @@ function describeKind(w) {
   return t("runbar.kind.other");
 }
 
+// a number as short as it is exact (to 0.01), for the language: 20, 8.5, 1.25
+export function fmtShort(x) {
+  if (typeof x !== "number" || !isFinite(x)) return String(x);
+  for (const d of [0, 1]) if (Math.abs(x * 10 ** d - Math.round(x * 10 ** d)) < 1e-9) return fmt(x, d);
+  return fmt(x, 2);
+}
+// a server's code and parameters (what.<code>, fastest.<code>) in this page's language
+export function sayCode(prefix, code, params) {
+  const p = {};
+  for (const [k, v] of Object.entries(params || {})) p[k] = typeof v === "number" ? fmtShort(v) : v;
+  return t(`${prefix}.${code}`, p);
+}
+// what plays in words, from its code (the server's English description is for programs)
+function describeWhat(w) {
+  const p = w.description_params || {};
+  return sayCode("what", w.description_code, p) + (p.cycles > 1 ? t("what.cycles", { n: p.cycles }) : "");
+}
+
 export function describeRun(st) {
   const w = st.what || {};
-  const bits = [lang === "en" ? w.description || w.demo || (w.trajectory && w.trajectory.kind) || w.kind || t("runbar.an_exercise")
+  const bits = [w.description_code ? describeWhat(w)
+    : lang === "en" ? w.description || w.demo || (w.trajectory && w.trajectory.kind) || w.kind || t("runbar.an_exercise")
     : describeKind(w)];
   if (w.patient) bits.push(t("runbar.for_patient", { code: w.patient.code }));
   if (w.plan) bits.push(t("runbar.plan", { name: w.plan.name }));

@@ -112,7 +112,9 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
             scene.start()
 
     amax = math.radians(req.max_accel_dps2)
+    code, params = describe_exercise_code(path.spec, motion.duration_s)
     info = {"kind": path.kind, "description": describe_exercise(path.spec, motion.duration_s),
+            "description_code": code, "description_params": params,
             "trajectory": path.spec if path.kind != "samples" else {"kind": "samples", "n": len(path)},
             "duration_s": motion.duration_s, "patient": None, "plan": None,
             "started_from": "page" if request.headers.get("sec-fetch-site") in ("same-origin", "none")
@@ -142,6 +144,25 @@ def describe_exercise(spec: dict, duration_s: float) -> str:
         return (f"drawn {'closed ' if spec.get('closed') else ''}curve, "
                 f"{len(spec['waypoints_deg'])} waypoints, {spec['duration_s']:g} s{times}")
     return f"given samples over {duration_s:g} s"
+
+
+def describe_exercise_code(spec: dict, duration_s: float) -> tuple[str, dict]:
+    """What :func:`describe_exercise` says, as a catalogue code (``what.<code>``, the
+    ankle's prefixed ``ankle_``) and its parameters (degrees, s, counts)."""
+    k = spec.get("kind")
+    n = int(spec.get("cycles", 1))
+    if k == "ellipse":
+        c, r = spec["center_deg"], spec["radii_deg"]
+        return "ankle_ellipse", {"theta_deg": float(c[0]), "theta_r_deg": float(r[0]), "psi_deg": float(c[1]),
+                                 "psi_r_deg": float(r[1]), "period_s": float(spec["period_s"]), "cycles": n}
+    if k == "line":
+        a, b = spec["start_deg"], spec["end_deg"]
+        return "ankle_line", {"theta0_deg": float(a[0]), "psi0_deg": float(a[1]), "theta1_deg": float(b[0]),
+                              "psi1_deg": float(b[1]), "duration_s": float(spec["duration_s"]), "cycles": n}
+    if k == "freeform":
+        return ("ankle_freeform_closed" if spec.get("closed") else "ankle_freeform"), {
+            "n": len(spec["waypoints_deg"]), "duration_s": float(spec["duration_s"]), "cycles": n}
+    return "ankle_samples", {"duration_s": float(duration_s), "cycles": 1}
 
 
 def _refusal_of(rep: at.AnkleReport) -> dict:

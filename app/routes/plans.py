@@ -157,6 +157,7 @@ def _uniform_payload(req: FastestRequest, res) -> dict:
         jerk = res.trajectory.derivative_bounds()[2] * 1e3
     return {"feasible": res.feasible, "field": res.field, "value_s": res.value_s,
             "trajectory": res.request, "reason": res.reason, "validation": validation,
+            "reason_code": res.reason_code or None, "reason_params": res.reason_params or {},
             "duration_s": dur, "uniform_duration_s": dur, "max_jerk_mm_s3": jerk}
 
 
@@ -177,6 +178,9 @@ def _time_optimal(req: FastestRequest, leg, lim, traj):
     if res.feasible and uni.feasible:
         body["reason"] = (f"uniform scaling is as short ({body['duration_s']:.2f} s) as the "
                           f"time-optimal timing ({res.duration_s:.2f} s): " + uni.reason)
+        body["reason_code"] = "uniform_as_short"
+        body["reason_params"] = {"duration_s": body["duration_s"], "optimal_s": res.duration_s,
+                                 **(uni.reason_params or {})}
     elif not res.feasible:
         body["reason"] = res.reason + ("; uniform scaling: " + uni.reason)
     return FastJSON(body | out | {"field": uni.field, "method": "uniform"})
@@ -188,4 +192,5 @@ def _time_optimal_payload(req: FastestRequest, res, out: dict):
     return FastJSON(out | {
         "feasible": True, "value_s": dur, "trajectory": res.trajectory.to_request(),
         "reason": res.reason, "validation": validation, "method": "time-optimal",
+        "reason_code": "time_optimal", "reason_params": {"duration_s": dur},
         "duration_s": dur, "uniform_duration_s": None, "max_jerk_mm_s3": res.max_jerk_m_s3 * 1e3})

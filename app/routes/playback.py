@@ -71,13 +71,37 @@ def describe(traj) -> str:
     return f"given samples, {len(d['t_s'])} points over {traj.total_duration_s:g} s"
 
 
+def describe_code(traj) -> tuple[str, dict]:
+    """What :func:`describe` says, as a catalogue code (``what.<code>``) and its
+    parameters (mm, s, counts; the numbers :func:`describe` rounds), for a page to say
+    it in its own language."""
+    d = traj.to_request()
+    k = d["kind"]
+    n = int(d.get("cycles", 1))
+    if k == "circle":
+        c = d["center_mm"]
+        return "circle", {"r_mm": round(float(d["radius_mm"]), 1), "cx_mm": round(float(c[0])),
+                          "cy_mm": round(float(c[1])), "period_s": float(d["period_s"]), "cycles": n}
+    if k == "line":
+        a, b = d["start_mm"], d["end_mm"]
+        return "line", {"ax_mm": round(float(a[0])), "ay_mm": round(float(a[1])), "bx_mm": round(float(b[0])),
+                        "by_mm": round(float(b[1])), "length_mm": round(traj.length_m * 1e3, 1),
+                        "duration_s": float(d["duration_s"]), "cycles": n}
+    if k == "freeform":
+        return ("freeform_closed" if d["closed"] else "freeform"), {
+            "n": len(d["waypoints_mm"]), "duration_s": float(d["duration_s"]), "cycles": n}
+    return "samples", {"n": len(d["t_s"]), "duration_s": float(traj.total_duration_s), "cycles": 1}
+
+
 def play_info(request: Request, traj, leg: dict, device: str, *, limits=None, patient_id=None,
               plan_id=None, plan=None) -> dict:
     """``what`` plays: kind, description, the leg, device, trajectory and limits (REST
     units), who started it (a page of this console or a program), and the patient and plan
     when it plays one."""
     site = request.headers.get("sec-fetch-site")
-    info = {"kind": traj.kind, "description": describe(traj), "device": device,
+    code, params = describe_code(traj)
+    info = {"kind": traj.kind, "description": describe(traj), "description_code": code,
+            "description_params": params, "device": device,
             "leg": dict(leg), "trajectory": _small(traj.to_request()),
             "limits": limits.model_dump(exclude_none=True) if hasattr(limits, "model_dump") else limits,
             "duration_s": traj.total_duration_s,

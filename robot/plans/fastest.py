@@ -38,6 +38,11 @@ class FastestResult:
     report: Report | None
     reason: str
     trajectory: object | None = None  # the rescaled trajectory value
+    #: ``reason`` as a code and its parameters (SI seconds, check names), for a client
+    #: to say it in its own language: "shortest" (field, value_s), "none_at" (field,
+    #: value_s), "none_up_to" (field, max_s, failed: the checks still failing)
+    reason_code: str = ""
+    reason_params: dict | None = None
 
 
 def time_field(kind: str) -> str:
@@ -107,7 +112,10 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
                     failed = ", ".join(rep_hi.failed) if rep_hi else "the work bounds"
                     return FastestResult(False, field, None, None, rep_hi,
                                          f"no {field} up to {max_value_s:g} s passes: "
-                                         f"{failed} still fail(s) when moving slowly")
+                                         f"{failed} still fail(s) when moving slowly",
+                                         reason_code="none_up_to",
+                                         reason_params={"field": field, "max_s": float(max_value_s),
+                                                        "failed": list(rep_hi.failed) if rep_hi else []})
                 hi = max_value_s
                 break
             ok_hi, _ = run(hi)
@@ -129,4 +137,6 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
     traj = scaled(value)
     return FastestResult(ok_v, field, value, traj.to_request(), rep_v,
                          f"shortest {field} that passes every check: {value:.2f} s" if ok_v else
-                         f"no {field} passes at {value:.2f} s", traj)
+                         f"no {field} passes at {value:.2f} s", traj,
+                         reason_code="shortest" if ok_v else "none_at",
+                         reason_params={"field": field, "value_s": float(value)})
