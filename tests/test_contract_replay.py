@@ -27,7 +27,9 @@ VOLATILE = {"seconds"}
 #: The error family's ``errors``, ``reason`` and ``params`` (issue 12 item 6), and the
 #: ``code`` and ``params`` of violations and ``note_items`` of a workspace (issue 14 item 8).
 ADDED = {"errors", "reason", "params", "code", "note_items",
-         "allowed", "tighten_only"}  # the links answer: what each ROS 2 setting allows (ros2ui)
+         "allowed", "tighten_only",  # the links answer: what each ROS 2 setting allows (ros2ui)
+         # the Fastest reason and what plays, as codes the pages translate (issue 14)
+         "reason_code", "reason_params", "description_code", "description_params"}
 REL = ABS = 1e-6
 #: cases whose numbers come from an iterative optimiser: (relative, absolute) tolerance
 OPTIMISED = {"fit": (1e-4, 1e-2)}
