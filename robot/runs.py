@@ -17,6 +17,8 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import RehabError
 from .leg import Leg
 from .links.base import RunOutcome
@@ -103,5 +105,13 @@ def warm_up() -> None:
     warm_validator()
     leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
                    knee_max_deg=-10)
-    simulate(leg, prepare(leg, CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.02, period_s=2.0)),
-             max_extra_s=5.0)
+    jt = prepare(leg, CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.02, period_s=2.0))
+    simulate(leg, jt, max_extra_s=5.0)
+    # a run whose device rests away from the start validates a move there first (its
+    # arrays are read-only: a kernel signature of its own)
+    from .links.move import MinimumJerkMove, move_to_start
+    from .validation import validate_motion
+
+    away = jt.start_rad + np.radians([5.0, 5.0, 0.0])
+    move = move_to_start(away, jt.start_rad, joint_limits(leg, None))
+    validate_motion(leg, MinimumJerkMove(away, jt.start_rad, move.duration_s), sample_hz=1.0)

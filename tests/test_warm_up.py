@@ -1,5 +1,6 @@
 """The start-up warm-up covers a run: after :func:`robot.runs.warm_up`, a run on the
-simulated orthosis (paced, as ``POST /api/runs`` starts it) and a validation need no
+simulated orthosis (paced, as ``POST /api/runs`` starts it), a validation and the
+validation of a move to the start need no
 compiled kernel, and no kernel signature, that the warm-up did not already compile or
 load from numba's cache -- so a new console's first run does not wait for the compiler
 inside its request (a minute and more on a loaded machine).
@@ -42,6 +43,12 @@ from robot.validation import validate_motion
 d = seed001_demo(1)
 validate_motion(d.leg, d.trajectory, sample_hz=100)
 jt = prepare(d.leg, d.trajectory)
+# a device resting away from the start: the move there is validated first (app/runs.py)
+import numpy as np
+from robot.links.move import MinimumJerkMove, move_to_start
+away = jt.start_rad + np.radians([15.0, 20.0, 0.0])
+mv = move_to_start(away, jt.start_rad, joint_limits(d.leg, None))
+assert validate_motion(d.leg, MinimumJerkMove(away, jt.start_rad, mv.duration_s), sample_hz=1.0).valid
 link = SimLink(d.leg, limits=joint_limits(d.leg, None), pacing="realtime", initial_q=jt.start_rad)
 link.connect()
 rid = link.execute(jt)
