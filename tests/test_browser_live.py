@@ -118,7 +118,8 @@ def test_a_plan_played_from_records_shows_in_the_run_bar_for_its_patient_and_its
     pg.click("#plans-list li.ok button:has-text('Play')")
     bar_shows(pg, "leg", "playing")
     what = pg.inner_text("#rb-leg .rb-what")
-    assert code in what and "slow circle" in what and "circle r" in what
+    # what plays, in the catalogue's words (what.circle), for this patient and plan
+    assert code in what and "slow circle" in what and "circle of radius" in what
     time_past(pg, "leg", 0.5)
     assert "/ 60.0 s" in pg.inner_text("#rb-leg .rb-time") and "×1" in pg.inner_text("#rb-leg .rb-speed")
     # the form is locked while it runs, and the page says it is this form's plan or not
@@ -173,7 +174,7 @@ def test_each_page_shows_a_run_started_by_a_rest_client_and_its_stop_stops_it(op
     bar_idle(pg)
     play_by_rest(live_server)
     bar_shows(pg, "leg", "playing")
-    assert "circle r" in pg.inner_text("#rb-leg .rb-what")
+    assert "circle of radius" in pg.inner_text("#rb-leg .rb-what")  # what.circle
     pg.click("#rb-pause-leg")
     bar_shows(pg, "leg", "paused")
     assert server_state(live_server) == "paused"
