@@ -608,7 +608,13 @@ def test_a_playback_is_recorded_under_a_plan_only_when_it_is_that_plan(api):
         assert r.json()["what"]["patient"] == {"id": p["id"], "code": "PB-1"}
         halt(api)
         assert sessions() == 1
-        assert api.get("/api/sessions", params={"patient_id": p["id"]}).json()[0]["stopped_early"] is True
+        # the player calls its finish listeners (which close the session) just after it
+        # reaches idle: wait for the session's end, not only the player's
+        deadline = time.monotonic() + 30.0
+        while (s := api.get("/api/sessions", params={"patient_id": p["id"]}).json()[0])["ended_at"] is None \
+                and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert s["stopped_early"] is True, s
         # the query names: patient and patient_id filter alike; two different ones are a 422
         assert api.get("/api/sessions", params={"patient": p["id"]}).json() == \
             api.get("/api/sessions", params={"patient_id": p["id"]}).json()
