@@ -12,6 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from .conftest import ORTHOSIS_LEG
+from .test_runs_api import wait_state as _wait_state
 
 pytestmark = pytest.mark.xdist_group("ankle-runs")
 
@@ -35,12 +36,8 @@ def api(tmp_path_factory):
 
 
 def wait_state(api, states, timeout_s=60.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while True:
-        st = api.get("/api/runs/current").json()
-        if st["state"] in states or time.monotonic() > deadline:
-            return st
-        time.sleep(0.05)
+    """tests/test_runs_api.py's wait, with a minute for a whole run with its profile."""
+    return _wait_state(api, states, timeout_s)
 
 
 def flexion_deg(t, T, prof=FLEX):
