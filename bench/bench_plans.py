@@ -11,6 +11,9 @@
   per second (every point the compiled passes evaluate, refinement included) and seconds
   of motion validated per second, against the same per-sample pinocchio loop per check
   point (targets: >= 5 M check points/s, aim 15 M; >= 20x the loop);
+* the two validations above on one thread and on the default number of threads
+  (robot._threads: the compiled passes hold no GIL), alternately in the same run, with
+  their ratio;
 * POST /api/validate for a 3,000-sample circle, samples included, over real HTTP: p50
   (target <= 10 ms).
 """
@@ -26,7 +29,7 @@ import httpx
 import numpy as np
 
 from bench._util import best_of, live_server, percentile, table
-from robot import forward_kinematics, make_leg
+from robot import _threads, forward_kinematics, make_leg
 from robot.model import build_model
 from robot.plans.circles import plan_circles
 from robot.plans.lines import plan_lines
@@ -97,32 +100,31 @@ def main() -> None:
     )
 
     model = build_model(leg)
+    n_loop = 5_000
+    s = samples_of(leg, n_loop)
+    t_loop = pinocchio_loop(leg, model, s, n_loop) / n_loop
+    # every figure on one thread and on the default threads, alternately in one run
+    many = _threads.threads()
+    counts = (1, many) if many > 1 else (1,)
     rows = []
     times = {}
     for n in (100_000, 1_000_000):
         s = samples_of(leg, n)
         rep = validate(leg, s)
-        t = best_of(lambda s=s: validate(leg, s), repeat=3)
-        times[n] = t
-        rows.append(
-            [f"validate, {n:,} samples", f"{t:.4f}", f"{n / t / 1e6:.2f} M", "", f"valid={rep.valid}"]
-        )
-    n_loop = 5_000
-    s = samples_of(leg, n_loop)
-    t_loop = pinocchio_loop(leg, model, s, n_loop) / n_loop
-    rows.append(
-        [
-            f"pinocchio loop ({n_loop:,} samples)",
-            f"{t_loop * 1e5:.2f} per 10^5",
-            f"{1 / t_loop / 1e6:.3f} M",
-            "1x",
-            "",
-        ]
-    )
-    for r, n in zip(rows[:2], (100_000, 1_000_000), strict=True):
-        r[3] = f"{(t_loop * n) / times[n]:.0f}x"
-    table("full validation (all checks incl. torque)", ["what", "time (s)", "samples/s", "vs loop", ""], rows)
-    print(f"scaling: 10^6 takes {times[1_000_000] / times[100_000]:.1f}x the time of 10^5 (target <= 12x)")
+        for th in counts:
+            _threads.set_threads(th)
+            t = best_of(lambda s=s: validate(leg, s), repeat=3)
+            times[n, th] = t
+            rows.append([f"validate, {n:,} samples, {th} thread{'s' if th > 1 else ''}",
+                         f"{t:.4f}", f"{n / t / 1e6:.2f} M", f"{t_loop * n / t:.0f}x",
+                         f"{times[n, 1] / t:.2f}x", f"valid={rep.valid}"])
+    _threads.set_threads(many)
+    rows.append([f"pinocchio loop ({n_loop:,} samples)", f"{t_loop * 1e5:.2f} per 10^5",
+                 f"{1 / t_loop / 1e6:.3f} M", "1x", "", ""])
+    table("full validation (all checks incl. torque)",
+          ["what", "time (s)", "samples/s", "vs loop", "vs 1 thread", ""], rows)
+    print(f"scaling: 10^6 takes {times[1_000_000, many] / times[100_000, many]:.1f}x the time "
+          f"of 10^5 on {many} thread(s) (target <= 12x)")
 
     # continuous time: the motions' own check grids
     c0 = np.array([0.45, -0.25])
@@ -141,13 +143,19 @@ def main() -> None:
     crow = []
     for label, m in motions:
         rep = validate_motion(leg, m, sample_hz=1, max_samples=2)
-        t = best_of(lambda m=m: validate_motion(leg, m, sample_hz=1, max_samples=2), repeat=3)
         pts_n = rep.checked["points"]
-        crow.append([label, f"{pts_n:,}", f"{t:.3f}", f"{pts_n / t / 1e6:.2f} M",
-                     f"{m.total_duration_s / t:,.0f}", f"{t_loop * pts_n / t:.0f}x",
-                     f"valid={rep.valid}"])
+        base = None
+        for th in counts:
+            _threads.set_threads(th)
+            t = best_of(lambda m=m: validate_motion(leg, m, sample_hz=1, max_samples=2), repeat=3)
+            base = base or t
+            crow.append([f"{label}, {th} thread{'s' if th > 1 else ''}", f"{pts_n:,}", f"{t:.3f}",
+                         f"{pts_n / t / 1e6:.2f} M", f"{m.total_duration_s / t:,.0f}",
+                         f"{t_loop * pts_n / t:.0f}x", f"{base / t:.2f}x", f"valid={rep.valid}"])
+        _threads.set_threads(many)
     table("continuous-time validation (every instant certified; check points include refinement)",
-          ["motion", "check points", "time (s)", "check points/s", "motion s per s", "vs loop", ""],
+          ["motion", "check points", "time (s)", "check points/s", "motion s per s", "vs loop",
+           "vs 1 thread", ""],
           crow)
 
     ws = Workspace(leg)

@@ -222,25 +222,26 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def joint_pass(p, v, a, l1, l2, mid, dyn, escm, out, reach):  # pragma: no cover - compiled
-    """Fill ``out`` (N_OUT, N) and ``reach`` (N,) for samples ``p, v, a`` (N, 2).
+def joint_pass(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: no cover
+    """Fill columns ``i0:i1`` of ``out`` (N_OUT, N) and ``reach`` (N,) for samples
+    ``p, v, a`` (N, 2) (each column reads only its own sample and, for the step, the one
+    before it, so disjoint ranges can be filled by threads at once: the pass holds no GIL).
 
     ``dyn``: (d11, d22, d33, a12r, a12i, a13r, a13i, a23r, a23i, gb1r, gb1i, gb2r, gb2i,
     gb3r, gb3i) of :class:`robot.model._Consts`.  ``escm``: (use, cb1, sb1, a1, b1, r1,
     a2, b2, c2, cb2, sb2, lead) with ``use`` 0 to skip the screws (their rows are 0).
     The angles come from the library's ``atan2`` and ``acos``.
     """
-    _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, False)
+    _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, False, i0, i1)
 
 
 @njit(inline="always")
-def _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, fast):  # pragma: no cover
-    n = p.shape[0]
+def _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, fast, i0, i1):  # pragma: no cover
     geo = _geo_tuple(l1, l2, mid)
     dc = _dyn_tuple(dyn)
     ec = _escm_tuple(escm)
     use_escm = escm[0] != 0.0
-    for i in range(n):
+    for i in range(i0, i1):
         st = _state(p[i, 0], p[i, 1], v[i, 0], v[i, 1], a[i, 0], a[i, 1], geo, dc, ec,
                     use_escm, fast)
         reach[i] = st[0]
@@ -350,7 +351,7 @@ def check_pass(t, p, v, a, j3, l1, l2, mid, dyn, escm, mech, lim, out, reach,
     lever / dk|, max |d d2 / dk|, max |d^2 d2 / dk^2|).  ``lim``: the speed and
     acceleration limits (hip, knee, hip, knee) that scale the a-priori caps' floor.
     """
-    _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, True)
+    _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, True, 0, p.shape[0])
     m = t.shape[0]
     inf = np.inf
     use_escm = escm[0] != 0.0

@@ -62,6 +62,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._threads import submit, threads
 from .bounds import CHECK_CHUNK, MAX_CHECK_POINTS, MAX_REFINE_POINTS
 from .errors import InputError
 
@@ -334,8 +335,6 @@ class Engine:
         """Check every cell of ``segments``; with ``stop_on_failure``, stop after the
         group of spans where a limit first fails (the verdict is then known; the rest of
         the report is not)."""
-        from ._fast import fused_spans
-
         self._stop_early = stop_on_failure
         total = segments.n_points
         if total > MAX_CHECK_POINTS:
@@ -346,31 +345,65 @@ class Engine:
                              "waypoints or samples, or a shorter ramp_s")
         self.max_cell_s = max(self.max_cell_s, segments.max_cell_s)
         t0, t1, n, j3 = split_spans(segments)
-        for gs, ge in span_groups(n):
-            if self.compiled is not None:
-                kind, fp, coef, knots = self.compiled
-                saved = self.peak.copy(), self.t_peak.copy(), self.h_peak.copy()
-                und = np.empty((int(n[gs:ge].sum()), 3))
-                status, n_und, pts = fused_spans(
-                    kind, fp, coef, knots, t0[gs:ge], t1[gs:ge], n[gs:ge], j3[gs:ge],
-                    *self.kernel.args, self._spec, self._lims, self._skip(0), self.peak,
-                    self.t_peak, self.h_peak, und)
-                if status == 0:
-                    self.points += pts
-                    if n_und:
-                        u = und[:n_und]
-                        self._refine(u[:, 0].copy(), u[:, 1].copy(), u[:, 2].copy(), 1)
-                    if stop_on_failure and self.failed():
-                        break
-                    continue
-                self.peak, self.t_peak, self.h_peak = saved
-            t, jj = span_points(t0, t1, n, j3, gs, ge)
-            und = self._block(t, jj, 0)
-            if und.size and not (stop_on_failure and self.failed()):
-                self._refine(t[und], t[und + 1], jj[und], 1)
-            if stop_on_failure and self.failed():
-                break
+        groups = span_groups(n)
+        # with several threads the fused passes of the next groups run ahead on them
+        # while this thread judges the groups in order (refinement, merging of peaks)
+        window = threads() if threads() > 1 and self.compiled is not None else 0
+        ahead: dict[int, tuple] = {}  # group -> (the skip it was computed with, future)
+        try:
+            for g, (gs, ge) in enumerate(groups):
+                done = None
+                if self.compiled is not None:
+                    skip = self._skip(0)
+                    for h in range(g, min(len(groups), g + window)):
+                        if h not in ahead:
+                            ahead[h] = (skip, submit(self._fused_group, t0, t1, n, j3,
+                                                     *groups[h], skip))
+                    pre = ahead.pop(g, None)
+                    if pre is not None and np.array_equal(pre[0], skip):
+                        done = pre[1].result()
+                    else:  # none, or computed for another skip (a check failed since)
+                        done = self._fused_group(t0, t1, n, j3, gs, ge, skip)
+                self._group(t0, t1, n, j3, gs, ge, done)
+                if stop_on_failure and self.failed():
+                    break
+        finally:
+            for _, f in ahead.values():  # nothing runs on after the answer
+                if not f.cancel():
+                    f.exception()
         self._sync()
+
+    def _fused_group(self, t0, t1, n, j3, gs: int, ge: int, skip: np.ndarray):
+        """The fused pass over spans ``gs..ge`` with peaks of their own (merged by
+        :meth:`_group` in order, so the result is the same as one pass after another)."""
+        from ._fast import fused_spans
+
+        kind, fp, coef, knots = self.compiled
+        k = len(self.items)
+        peak, t_peak, h_peak = np.full(k, -math.inf), np.full(k, math.nan), np.zeros(k)
+        und = np.empty((int(n[gs:ge].sum()), 3))
+        status, n_und, pts = fused_spans(
+            kind, fp, coef, knots, t0[gs:ge], t1[gs:ge], n[gs:ge], j3[gs:ge],
+            *self.kernel.args, self._spec, self._lims, skip, peak, t_peak, h_peak, und)
+        return status, und[:n_und], pts, peak, t_peak, h_peak
+
+    def _group(self, t0, t1, n, j3, gs: int, ge: int, done) -> None:
+        """Judge spans ``gs..ge`` from their fused pass ``done`` (None: not compiled) or,
+        where it did not decide, point by point."""
+        if done is not None:
+            status, und, pts, peak, t_peak, h_peak = done
+            if status == 0:
+                # the first largest value wins, as within one pass
+                up = peak > self.peak
+                self.peak[up], self.t_peak[up], self.h_peak[up] = peak[up], t_peak[up], h_peak[up]
+                self.points += pts
+                if und.shape[0]:
+                    self._refine(und[:, 0].copy(), und[:, 1].copy(), und[:, 2].copy(), 1)
+                return
+        t, jj = span_points(t0, t1, n, j3, gs, ge)
+        und_i = self._block(t, jj, 0)
+        if und_i.size and not (self._stop_early and self.failed()):
+            self._refine(t[und_i], t[und_i + 1], jj[und_i], 1)
 
     def leaders(self) -> list[int]:
         """Per check, the item whose peak is the check's worst (largest ratio to its limit

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from .._threads import ranges, submit
 from ..devices import Device
 from ..leg import Leg
 from ..plans.trajectory import Samples
@@ -17,6 +18,7 @@ from .limits import Limits
 _REL = 1e-9      # relative slack on a limit (round-off)
 _ANGLE_TOL = 1e-7  # rad, as robot.workspace
 _POINT_TOL_M = 1e-8
+_MIN_PIECE = 16_384  # samples per thread of the per-sample pass (less: not worth a thread)
 
 
 def _fmt_t(t: float) -> str:
@@ -54,9 +56,16 @@ def _per_sample(leg: Leg, dev: Device, s: Samples) -> tuple[dict[str, np.ndarray
     out = np.empty((N_OUT, n))
     reach = np.empty(n, dtype=np.bool_)
     mid = 0.5 * (leg.hip_min_rad + leg.hip_max_rad)
-    joint_pass(np.ascontiguousarray(s.p_m), np.ascontiguousarray(s.v_m_s),
-               np.ascontiguousarray(s.a_m_s2), leg.thigh_m, leg.crus_m, mid, dyn,
-               _escm_params(dev), out, reach)
+    args = (np.ascontiguousarray(s.p_m), np.ascontiguousarray(s.v_m_s),
+            np.ascontiguousarray(s.a_m_s2), leg.thigh_m, leg.crus_m, mid, dyn,
+            _escm_params(dev), out, reach)
+    # disjoint column ranges on the shared threads (the pass holds no GIL); the caller
+    # fills the first range itself
+    pieces = ranges(n, _MIN_PIECE)
+    futures = [submit(joint_pass, *args, a, b) for a, b in pieces[1:]]
+    joint_pass(*args, *pieces[0])
+    for f in futures:
+        f.result()
     rows = dict(zip(OUT, out, strict=True))
     rows["tau"] = out[OUT.index("tau_hip"):OUT.index("tau_ankle") + 1].T
     # At the straight knee (|sin k| < 1e-6) J is singular and J^-1 v is 0/0 for motion
