@@ -643,6 +643,7 @@ class AnkleScene(ViserScene):
         from .i18n import text
 
         gui, lang = self._server.gui, self.lang
+        gui.set_panel_label(text(lang, "ankle.scene.title"))
         with gui.add_folder(text(lang, "ankle.scene.view")) as view:
             reset = gui.add_button(text(lang, "ankle.scene.reset"), hint=text(lang, "ankle.scene.reset.hint"))
             self._gui_status = gui.add_markdown(self._status_text())

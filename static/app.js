@@ -993,7 +993,9 @@ async function validateNow() {
 function fastestReason(r) {
   const p = { ...(r.reason_params || {}) };
   if (p.field) p.field = tr(`fastest.field.${p.field}`);
-  if (Array.isArray(p.failed)) p.failed = p.failed.map((c) => tr(`check.${c}`)).join(lang === "zh" ? "、" : ", ");
+  for (const k of ["failed", "optimal_failed"]) {
+    if (Array.isArray(p[k])) p[k] = p[k].map((c) => tr(`check.${c}`)).join(lang === "zh" ? "、" : ", ");
+  }
   for (const k of ["value_s", "duration_s", "optimal_s"]) if (typeof p[k] === "number") p[k] = fmt(p[k], 2);
   return sayCode("fastest", r.reason_code, p);
 }

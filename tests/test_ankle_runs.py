@@ -237,6 +237,13 @@ def test_time_optimal_with_a_profile_never_answers_a_motion_the_ankle_fails(api)
     assert v <= 60.0 * (1 + 1e-6) and a <= 240.0 * (1 + 1e-6), (d["duration_s"], v, a)
     if d["method"] == "uniform":
         assert "ankle" in d["reason"]
+        # and its code says so, for the pages to say it in their language
+        assert d["reason_code"] == "optimal_fails_ankle", d
+        p = d["reason_params"]
+        assert p["optimal_failed"] and p["optimal_s"] < d["duration_s"], p
+        assert p["value_s"] == d["value_s"] and p["field"] == d["field"], p
+    else:
+        assert d["reason_code"] == "time_optimal", d
     r = api.post("/api/validate", json={"leg": ORTHOSIS_LEG, "device": DEVICE,
                                         "trajectory": d["trajectory"], "include_samples": False})
     assert r.json()["valid"] is True

@@ -338,7 +338,7 @@ def test_the_3d_panel_speaks_the_language_of_the_page_that_opens_it(ankle_server
     app, base = ankle_server
     scene = app.state.ankle_scene
     ws = base.replace("http://", "ws://") + "/ankle-viewer"
-    zh = {"视图", "重置视角", "图例", "蓝色", "升降高度"}
+    zh = {"视图", "重置视角", "图例", "蓝色", "升降高度", "踝关节三维视图"}  # the title too
     try:
         assert httpx.get(base + "/ankle-viewer/?lang=zh", timeout=30).status_code == 200
         assert scene.lang == "zh"
@@ -352,6 +352,7 @@ def test_the_3d_panel_speaks_the_language_of_the_page_that_opens_it(ankle_server
         assert scene.lang == "en"
         got = asyncio.run(_gui_bytes(ws, 3.0))
         assert b"Reset camera" in got and b"Legend" in got and "视图".encode() not in got
+        assert b"Rehab Console ankle 3D" in got
     finally:
         scene.set_language("en")
 

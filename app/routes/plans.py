@@ -177,6 +177,7 @@ def _time_optimal(req: FastestRequest, leg, lim, traj, ankle=None):
                        sample_hz=req.sample_hz, max_value_s=req.max_duration_s)
     out = {"timing": "time-optimal", "field": "t_s", "jerk_window_s": res.window_s}
     ankle_why = None
+    ankle_failed: list[str] = []
     if res.feasible and ankle is not None:
         # toppra plans hip and knee; the ankle profile goes with the motion it answered,
         # so that motion is validated again with the ankle (and the moving foot's torques)
@@ -184,8 +185,10 @@ def _time_optimal(req: FastestRequest, leg, lim, traj, ankle=None):
         if rep.valid:
             res = replace(res, report=rep)
         else:
+            ankle_failed = list(rep.failed)
             ankle_why = (f"the time-optimal timing ({res.duration_s:.2f} s) fails "
                          f"{', '.join(rep.failed)} with the ankle profile")
+            optimal_s = res.duration_s
             res = replace(res, feasible=False, reason=ankle_why)
     if res.feasible:
         # Never longer than uniform scaling: validity is monotone in the uniform timing,
@@ -207,6 +210,11 @@ def _time_optimal(req: FastestRequest, leg, lim, traj, ankle=None):
                                  **(uni.reason_params or {})}
     elif not res.feasible:
         body["reason"] = res.reason + ("; uniform scaling: " + uni.reason)
+        if ankle_failed and uni.feasible and uni.reason_code == "shortest":
+            # the code says that the time-optimal answer failed with the ankle, too
+            body["reason_code"] = "optimal_fails_ankle"
+            body["reason_params"] = {**(uni.reason_params or {}), "optimal_s": optimal_s,
+                                     "optimal_failed": ankle_failed}
     return FastJSON(body | out | {"field": uni.field, "method": "uniform"})
 
 
