@@ -38,7 +38,8 @@ import numpy as np
 
 from .motion import JointMotion, JointState, RateRamp, ramp_duration_bound
 
-__all__ = ["LawPiece", "TimeLaw", "PlayedMotion", "check_played_motion", "check_played_ankle",
+__all__ = ["LawPiece", "TimeLaw", "PlayedMotion", "check_played_motion", "check_played_flexion",
+           "check_played_ankle",
            "stretch_peaks", "returns_to_start", "at_rest", "ramp_for", "traverse_rate",
            "LOOP_TOL_Q_RAD", "LOOP_TOL_QD_RAD_S", "LOOP_TOL_QDD_RAD_S2", "MIN_CHECK_HZ",
            "MIN_POINTS_PER_RAMP", "PEAK_MARGIN"]
@@ -285,6 +286,75 @@ def check_played_motion(leg, motion: PlayedMotion, limits, t0_s: float, t1_s: fl
     if not (math.isfinite(t0_s) and math.isfinite(t1_s) and t1_s > t0_s):
         raise ValueError(f"check a stretch t0 < t1, both finite; got {t0_s}, {t1_s}")
     return validate_motion(leg, motion.window(t0_s, t1_s), limits, first_failure=first_failure)
+
+
+#: peaks of the quintic rate ramp's ``|s'|`` and ``|s''|`` (:func:`robot.motion._s`:
+#: ``s' = 30 u^2 (1 - u)^2`` peaks at u = 1/2, ``|s''|`` at u = (3 -/+ sqrt 3) / 6)
+_S_D_MAX = 15.0 / 8.0
+_S_DD_MAX = 10.0 / math.sqrt(3.0)
+
+
+def _law_bounds(law: TimeLaw, t0_s: float, t1_s: float) -> tuple[float, float, float]:
+    """Upper bounds of ``|tau'|``, ``|tau''|`` and the third derivative of ``tau`` over
+    wall times ``t0_s..t1_s`` (every piece that holds there)."""
+    r = rd = rdd = 0.0
+    starts = [p.t0_s for p in law.pieces] + [math.inf]
+    for p, nxt in zip(law.pieces, starts[1:], strict=True):
+        if nxt <= t0_s or p.t0_s > t1_s:
+            continue
+        rp = p.ramp
+        r = max(r, rp.rate0, rp.rate1)
+        if rp.duration_s > 0.0:
+            dr = abs(rp.rate1 - rp.rate0)
+            rd = max(rd, _S_D_MAX * dr / rp.duration_s)
+            rdd = max(rdd, _S_DD_MAX * dr / rp.duration_s ** 2)
+    return r, rd, rdd
+
+
+def check_played_flexion(motion: PlayedMotion, limits, t0_s: float, t1_s: float) -> str | None:
+    """The ankle of a leg motion with a flexion profile (a function of motion time, which
+    :func:`check_played_motion` does not see) over the played stretch ``t0_s..t1_s``:
+    its speed ``A'(tau) tau'`` and acceleration ``A''(tau) tau'^2 + A'(tau) tau''``
+    against the ankle's limits, at every instant.
+
+    At the check points of :func:`check_played_motion` the values are exact; between two
+    of them a quantity can exceed the larger of its two values by at most the bound of
+    its derivative times the cell (``h``, not ``h / 2``: a cell may hold one jump of the
+    acceleration, where the profile starts or ends or the motion is held at its end).
+    The bounds: ``|speed'| <= A w^2 r^2 + A w r'`` and ``|accel'| <= A w^3 r^3 +
+    3 A w^2 r r' + A w r''`` with the profile's ``(A w, A w^2, A w^3)``
+    (:meth:`robot.ankle_profile.AnkleProfile.flexion_bounds`) and the law's peaks of
+    ``r = |tau'|``, ``r'``, ``r''`` (:func:`_law_bounds`).  The ankle's range needs no
+    check: a played pose is a pose of the validated motion.
+
+    Returns None when both hold, else what fails, in words."""
+    ankle = getattr(motion.motion, "ankle", None)
+    if ankle is None or getattr(ankle, "mode", None) != "flexion":
+        return None
+    if not (math.isfinite(t0_s) and math.isfinite(t1_s) and t1_s > t0_s):
+        raise ValueError(f"check a stretch t0 < t1, both finite; got {t0_s}, {t1_s}")
+    d1, d2, d3 = ankle.flexion_bounds(float(motion.motion.duration_s))
+    r, rd, rdd = _law_bounds(motion.law, t0_s, t1_s)
+    speed_d = d2 * r * r + d1 * rd
+    accel_d = d3 * r ** 3 + 3.0 * d2 * r * rd + d1 * rdd
+    v_lim = float(limits.max_speed_rad_s["ankle"]) * (1.0 + 1e-9)
+    a_lim = float(limits.max_accel_rad_s2["ankle"]) * (1.0 + 1e-9)
+    t = _check_times(motion, t0_s, t1_s)
+    for c in range(0, t.shape[0] - 1, _CHECK_CHUNK):
+        tc = t[c:c + _CHECK_CHUNK + 1]  # one point shared with the next chunk
+        js = motion.joint_state(tc)
+        h = np.diff(tc)
+        for what, x, d, lim, unit in (("speed", js.qd[:, 2], speed_d, v_lim, "deg/s"),
+                                      ("acceleration", js.qdd[:, 2], accel_d, a_lim, "deg/s^2")):
+            ax = np.abs(x)
+            up = np.maximum(ax[:-1], ax[1:]) + d * h
+            bad = np.flatnonzero(~(up <= lim))
+            if bad.size:
+                i = int(bad[np.argmax(up[bad])])
+                return (f"ankle_{what}: the ankle's {what} may reach {math.degrees(up[i]):.1f} "
+                        f"{unit} (limit {math.degrees(lim):.1f}) at t = {tc[i]:.2f} s of the "
+                        "played stretch")
+    return None
 
 
 def check_played_ankle(design, motion: PlayedMotion, t0_s: float, t1_s: float, **checks):

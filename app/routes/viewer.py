@@ -203,12 +203,13 @@ def leg_accel_limits(limits: Any) -> np.ndarray:
 def leg_check(leg: Any, limits: Any):
     """The check of a played stretch of a leg motion (:func:`robot.played.check_played_motion`):
     None when it passes, else what fails (its first violations)."""
-    from robot.played import check_played_motion
+    from robot.played import check_played_flexion, check_played_motion
 
     def check(played, t0: float, t1: float) -> str | None:
         rep = check_played_motion(leg, played, limits, t0, t1, first_failure=True)
         if rep is None or rep.valid:
-            return None
+            # a flexion profile's ankle, which the leg's check does not see
+            return check_played_flexion(played, limits, t0, t1)
         words = [v.message for v in rep.violations if v.check != "singularity"][:2]
         return f"{', '.join(rep.failed)}: " + "; ".join(words)
 
