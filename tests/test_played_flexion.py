@@ -119,3 +119,39 @@ def test_a_foot_angle_profile_or_none_is_left_to_the_legs_check(setup):
     foot = TrajectoryMotion(leg, motion.trajectory, AnkleProfile("foot_angle", foot_rad=0.1))
     for m in (foot, TrajectoryMotion(leg, motion.trajectory)):
         assert check_played_flexion(_paused(m, 3.0, 0.3), lim, 2.9, 3.4) is None
+
+
+def test_the_players_pause_keeps_a_flexing_ankle_within_its_limits_wherever_it_comes(setup):
+    """Through the console's player (its ramp ladder and the leg's check of a played
+    stretch): pauses at eight phases of the ankle's swing, frames every millisecond from
+    the pause on (60 Hz before it); the
+    emitted ankle angles' finite differences stay within the ankle's limits."""
+    from app.playback import PAUSED, Player
+    from app.routes.viewer import leg_accel_limits, leg_check
+
+    leg, lim, motion, w = setup
+    v_lim, a_lim = lim.max_speed_rad_s["ankle"], lim.max_accel_rad_s2["ankle"]
+    worst = 0.0
+    for k in range(8):
+        clock = [1000.0]
+        frames = []
+        pl = Player(frames.append, clock=lambda c=clock: c[0], threaded=False)
+        pl.play(motion, accel_limits=leg_accel_limits(lim), check=leg_check(leg, lim))
+        pause_at = 1.0 + k * (2 * math.pi / w) / 8
+        while clock[0] < 1000.0 + pause_at:  # the 60 Hz ticks up to the pause
+            clock[0] += 1 / 60
+            pl.step()
+        pl.pause()
+        dt = 1e-3
+        while pl.state()["state"] != PAUSED:
+            assert clock[0] < 1000.0 + 60.0
+            clock[0] += dt
+            pl.step()
+        t = np.array([f.wall_s for f in frames])
+        q = np.array([f.q[2] for f in frames])
+        v = np.diff(q) / np.diff(t)
+        a = 2.0 * np.diff(v) / (t[2:] - t[:-2])
+        assert np.abs(v).max() <= v_lim * (1 + 1e-3)
+        assert np.abs(a).max() <= a_lim * (1 + 1e-3), (k, np.abs(a).max() / a_lim)
+        worst = max(worst, float(np.abs(a).max() / a_lim))
+    assert worst > 0.8  # the ankle's limit was really in play
