@@ -1,6 +1,6 @@
 """Alembic migrations of the patient store, applied by :func:`app.store.migrate` at start-up.
 
-A new revision, after changing the tables in ``app/store.py``::
+A new revision, after changing the tables in ``app/store/tables.py``::
 
     .venv/bin/alembic -c app/migrations/alembic.ini revision --autogenerate -m "what changed"
 
