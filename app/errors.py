@@ -24,6 +24,7 @@ from robot.errors import InputError, format_value
 from .api_errors import ApiError, ErrorItemOut, install_api_error_handler, pydantic_reason, reason_of_allowed
 from .responses import FastJSON
 from .security import is_private
+from .state import app_state
 
 __all__ = ["install_error_handlers", "input_error_response", "allowed_for",
            "document_error_responses", "FieldErrorOut", "FieldErrorsOut", "ValidationErrorItemOut",
@@ -508,19 +509,20 @@ def document_error_responses(app: FastAPI) -> None:
     """Make ``app.openapi()`` document 413, 422, 403 (and 401 with a token) on every operation
     that can give them (:func:`add_error_responses`).  Call once per app, any time before
     the schema is first served; calling again does nothing."""
-    if getattr(app.state, "error_responses_documented", False):
+    state = app_state(app)
+    if state.error_responses_documented:
         return
-    app.state.error_responses_documented = True
+    state.error_responses_documented = True
     build = app.openapi
 
     def openapi() -> dict:
         if app.openapi_schema is None:
-            settings = getattr(app.state, "settings", None)
+            settings = state.settings
             try:
                 token = bool(settings.resolved_token()) if settings is not None else False
             except ValueError:  # the token file went away: the middleware still has the token
                 token = True
-            token = token or bool(getattr(app.state, "accounts_required", False))
+            token = token or state.accounts_required
             limit = getattr(settings, "max_body_bytes", None)
             app.openapi_schema = add_error_responses(build(), max_body_bytes=limit, token=token)
         return app.openapi_schema

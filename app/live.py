@@ -1,6 +1,6 @@
 """The push channel behind ``/api/live``: what moves, as the server sees it, to every page.
 
-A :class:`LiveHub` (one per app, ``app.state.live``, made by :func:`live_hub`) has
+A :class:`LiveHub` (one per app, ``AppState.live``, made by :func:`live_hub`) has
 *sources*: named snapshots (``"leg"`` and ``"ankle"``, the two players; a run of a device
 link can add ``"run"``), and it carries *events* (a player's transitions, a refused
 control) to every subscriber at once.  Messages are JSON objects with a ``type``:
@@ -215,7 +215,9 @@ class _TooSlow(Exception):
 
 def live_hub(app) -> LiveHub:
     """The app's hub (made on first use)."""
-    hub = getattr(app.state, "live", None)
-    if hub is None:
-        hub = app.state.live = LiveHub()
-    return hub
+    from .state import app_state
+
+    state = app_state(app)
+    if state.live is None:
+        state.live = LiveHub()
+    return state.live

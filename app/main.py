@@ -35,6 +35,7 @@ from .routes import (
 )
 from .security import BodyLimitMiddleware, SecurityHeadersMiddleware, TokenMiddleware
 from .settings import Settings, is_loopback
+from .state import AppState
 from .viser_scene import client_script_hashes
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
@@ -51,16 +52,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         "rehabilitation robots. Units are in the field names (mm, deg, s, N, N m).",
         docs_url=None, redoc_url=None,  # app.docs serves /docs without a CDN
     )
-    app.state.settings = settings
+    state = app.state = AppState(settings=settings)  # typed (app/state.py); routes reach it via app.deps
     settings.prepare_data_dir()  # the data folder 0700, the console's files in it 0600
     devices_custom.install_custom_devices(app, settings)  # registry -> devices_dir or data_dir/devices
     install_error_handlers(app)
     patients.install_store(app, settings)  # SQLite in data_dir by default (or database_url)
     accounts = auth.install_accounts(app, settings)  # users, sessions, API tokens (app.accounts)
     token = settings.resolved_token()
-    app.state.accounts_required = settings.accounts_required(accounts.count())
-    app.state.auth_mode = ("accounts" if app.state.accounts_required
-                           else "token" if token else "single-user")
+    state.accounts_required = settings.accounts_required(accounts.count())
+    state.auth_mode = ("accounts" if state.accounts_required
+                       else "token" if token else "single-user")
     for module in (health, devices_custom, workspace, plans, validation, mechanism, design,
                    ankle, playback, patients, assessments, records, plans_store, live, runs,
                    sessions, auth):
@@ -68,7 +69,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     viewer.install_viewer(app, settings)  # the 3D scene, its proxy and the playback controls
     ankle_viewer.install_ankle_viewer(app, settings)  # the same for the ankle trainer
     plans_store.install_session_recording(app)
-    runs.install_runs(app)  # app.state.runs: one run at a time; interrupted sessions closed
+    runs.install_runs(app)  # state.runs: one run at a time; interrupted sessions closed
     install_docs(app)  # Swagger UI from local files
     document_error_responses(app)  # 413/422/401 in the OpenAPI of every operation that can give them
 
@@ -77,7 +78,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         def index(request: Request):
             # with a shared token the page asks for it on its first 401, as before; without
             # one, an accounts console's page signs in first
-            if app.state.accounts_required and app.state.token is None \
+            if state.accounts_required and state.token is None \
                     and getattr(request.state, "principal", None) is None:
                 return RedirectResponse("/login", status_code=303)
             return FileResponse(STATIC_DIR / "index.html")
@@ -98,10 +99,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     sys.setswitchinterval(min(sys.getswitchinterval(), 0.001))
 
     threading.Thread(target=warm_up, name="numba-warm-up", daemon=True).start()
-    app.state.token = token
+    state.token = token
     app.add_middleware(JSONGuardMiddleware)  # innermost: after the size limit and the token
-    app.add_middleware(TokenMiddleware, token=app.state.token, loopback=is_loopback(settings.host),
-                       accounts=accounts, accounts_required=app.state.accounts_required)
+    app.add_middleware(TokenMiddleware, token=state.token, loopback=is_loopback(settings.host),
+                       accounts=accounts, accounts_required=state.accounts_required)
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     # outermost: refusals get the headers too; viser's page is allowed its own loader
     app.add_middleware(SecurityHeadersMiddleware, viewer_script_hashes=client_script_hashes)

@@ -32,10 +32,11 @@ from robot.played import check_played_ankle
 
 from ..ankle_scene import AnkleScene
 from ..api_errors import Refused
-from ..deps import heavy_work
+from ..deps import ankle_view, heavy_work, state_of
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
+from ..state import app_state
 from .ankle import AnkleValidateRequest, build_path, validate_request
 from .viewer import (
     PlaybackStateOut,
@@ -58,17 +59,19 @@ class AnklePlaybackRequest(AnkleValidateRequest):
 
 
 def install_ankle_viewer(app: FastAPI, settings: Any = None) -> None:
-    """Put ``app.state.ankle_scene`` (None with ``settings.enable_viewer`` false) and
-    ``app.state.ankle_player`` on the app and include the routes.  Call once per app."""
-    install_scene_player(app, settings, AnkleScene, "ankle_scene", "ankle_player", router,
-                         source="ankle")
+    """Put the ankle trainer's view on the app's state (``ankle_view``: its scene None with
+    ``settings.enable_viewer`` false, its player) and include the routes.  Call once per app."""
+    state = app_state(app)
+    if state.ankle_view is not None:
+        raise RuntimeError("the ankle trainer's view and player are already installed on this app")
+    state.ankle_view = install_scene_player(app, settings, AnkleScene, router, source="ankle")
 
 
 def _scene(request) -> AnkleScene | None:
-    return getattr(request.app.state, "ankle_scene", None)
+    return ankle_view(request).scene
 
 
-add_viewer_proxy(router, "/ankle-viewer", "ankle_scene")
+add_viewer_proxy(router, "/ankle-viewer", lambda r: state_of(r).ankle_scene, "ankle_scene")
 
 
 @router.post("/api/ankle/playback", response_model=PlaybackStateOut, tags=["ankle"],
@@ -102,10 +105,11 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
         return f"{', '.join(failed)}: " + "; ".join(v.message for v in out.violations[:2])
 
     scene: AnkleScene | None = _scene(request)
-    player = request.app.state.ankle_player
+    view = ankle_view(request)
+    player = view.player
 
     def show() -> None:  # once the run is accepted, before its first frame
-        request.app.state.ankle_player_speed_check = lambda speed: _failed_at(req, speed)
+        view.speed_check = lambda speed: _failed_at(req, speed)
         if scene is not None:
             scene.set_design(design, rep.r)
             scene.set_path(np.asarray(path.psi_rad), np.asarray(path.theta_rad))
@@ -195,5 +199,5 @@ def _failed_at(req: AnklePlaybackRequest, speed: float) -> Refused | None:
                    refusal={"message": msg, **body})
 
 
-add_playback_controls(router, "/api/ankle/playback", "ankle_player", "ankle_scene", "ankle trainer",
+add_playback_controls(router, "/api/ankle/playback", ankle_view, "ankle trainer",
                       "ankle playback", "ankle")

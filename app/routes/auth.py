@@ -20,8 +20,10 @@ from ..accounts import (
 )
 from ..api_errors import ApiError, Forbidden, Unauthorized
 from ..audit import AdminUser, CurrentUser, NotSignedIn, PermissionDenied, audit_event
+from ..deps import state_of
 from ..responses import FastJSON
 from ..schemas import In
+from ..state import app_state
 from ..store import ConflictError, NotFoundError
 from ..store_schemas import MAX_ID, ConflictOut, NotFoundOut
 from .patients import PatientId, StoreDep
@@ -67,8 +69,9 @@ class TokenIn(In):
 
 
 def install_accounts(app: FastAPI, settings) -> Accounts:
-    accounts = Accounts(app.state.store, session_ttl_s=settings.session_ttl_s)
-    app.state.accounts = accounts
+    state = app_state(app)
+    accounts = Accounts(state.store, session_ttl_s=settings.session_ttl_s)
+    state.accounts = accounts
     app.add_exception_handler(PermissionDenied, _forbidden)
     app.add_exception_handler(NotSignedIn, _unauthorized)
     return accounts
@@ -85,7 +88,7 @@ async def _unauthorized(request: Request, exc: NotSignedIn):
 
 
 def accounts_of(request: Request) -> Accounts:
-    return request.app.state.accounts
+    return state_of(request).accounts
 
 
 # -- login -------------------------------------------------------------------------------
@@ -133,7 +136,7 @@ def logout(request: Request, store: StoreDep):
 def read_me(who: CurrentUser, request: Request):
     """Who is signed in: ``username``, ``role``, ``via`` (single-user, shared-token,
     session, api-token) and the console's ``auth`` mode."""
-    return FastJSON(who.to_dict() | {"auth": request.app.state.auth_mode})
+    return FastJSON(who.to_dict() | {"auth": state_of(request).auth_mode})
 
 
 # -- a user's own API tokens -------------------------------------------------------------

@@ -53,8 +53,10 @@ from robot.errors import InputError, UnknownDeviceError
 from robot.mechanism import HipESCM, KneeESCM, KneeLimits
 
 from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
+from ..deps import state_of, store_of
 from ..responses import FastJSON
 from ..schemas import In, NoteOut, Out
+from ..state import app_state
 
 __all__ = ["router", "install_custom_devices", "custom_devices_dir", "preset_ids"]
 
@@ -132,7 +134,7 @@ def install_custom_devices(app: FastAPI, settings: Any) -> Path:
     ``GET /api/health``; it is logged here at start.
     """
     folder = custom_devices_dir(settings)
-    app.state.custom_devices_dir = folder
+    app_state(app).custom_devices_dir = folder
     app.add_middleware(DevicesDirMiddleware, folder=folder)
     problems: list[str] = []
     load_devices(folder, problems)
@@ -156,7 +158,7 @@ class DevicesDirMiddleware:
 
 
 def _folder(request: Request) -> Path:
-    folder = getattr(request.app.state, "custom_devices_dir", None)
+    folder = state_of(request).custom_devices_dir
     if folder is None:
         raise RuntimeError("install_custom_devices was not called for this app")
     return folder
@@ -431,7 +433,7 @@ def delete_custom_device(
 
 
 def _audit_device(request: Request, action: str, device_id: str, detail: dict) -> None:
-    store = getattr(request.app.state, "store", None)
+    store = store_of(request)
     if store is not None:
         from ..audit import audit_event
 
@@ -439,7 +441,7 @@ def _audit_device(request: Request, action: str, device_id: str, detail: dict) -
 
 
 def _patients_using(request: Request, device_id: str) -> list[str]:
-    store = getattr(request.app.state, "store", None)
+    store = store_of(request)
     if store is None:
         return []
     try:

@@ -6,6 +6,7 @@ from robot import list_devices
 from robot.devices import skipped_device_files
 
 from .. import __version__
+from ..deps import state_of
 from ..responses import FastJSON
 from ..schemas import DeviceOut, HealthOut, ViewerAccessOut
 from ..security import VIEWER_COOKIE, viewer_cookie_value
@@ -14,7 +15,7 @@ router = APIRouter(prefix="/api", tags=["system"])
 
 
 def _token(request: Request) -> str | None:
-    return getattr(request.app.state, "token", None)
+    return state_of(request).token
 
 
 @router.get("/health", response_model=HealthOut)

@@ -1,10 +1,10 @@
 """Patients, their export and import, and the session history (``/api/patients``, ``/api/sessions``).
 
-The store lives on ``app.state.store`` (:func:`install_store`, called by ``create_app``);
-routes reach it through :func:`get_store`.  Store errors become 404 (``{"detail":
-"patient not found"}``) and 409 (``detail`` naming the field, like a 422).  A patient's
-leg is checked against its device once, here (:func:`app.deps.to_leg`), so a bad leg is a
-422 naming ``leg.<field>``.
+The store lives on ``AppState.store`` (:func:`install_store`, called by ``create_app``);
+routes reach it through :data:`app.deps.StoreDep` / :func:`app.deps.get_store`.  Store
+errors become 404 (``{"detail": "patient not found"}``) and 409 (``detail`` naming the
+field, like a 422).  A patient's leg is checked against its device once, here
+(:func:`app.deps.to_leg`), so a bad leg is a 422 naming ``leg.<field>``.
 
 Plans: the store keeps them (:meth:`Store.add_plan`, ...); :func:`save_plan`,
 :func:`plan_payload` and :func:`profile_leg` are what ``POST/GET
@@ -17,7 +17,7 @@ import logging
 from collections.abc import Callable, Mapping
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Depends, FastAPI, Path, Query, Request, Response
+from fastapi import APIRouter, FastAPI, Path, Query, Request, Response
 from sqlalchemy.exc import OperationalError
 
 from robot import Leg
@@ -25,9 +25,10 @@ from robot.errors import InputError, UnknownDeviceError
 
 from ..api_errors import Conflict, NotFound, Unavailable
 from ..audit import audit_event
-from ..deps import to_leg
+from ..deps import StoreDep, get_store, to_leg
 from ..responses import FastJSON
 from ..schemas import LegIn
+from ..state import app_state
 from ..store import ConflictError, NotFoundError, PatientRecord, PlanRecord, Store
 from ..store_schemas import (
     CODE_PATTERN,
@@ -65,20 +66,12 @@ _PATIENT_LINKS = {"links": {
 
 # -- wiring ------------------------------------------------------------------------------
 
-def get_store(request: Request) -> Store:
-    """The app's store (a FastAPI dependency)."""
-    return request.app.state.store
-
-
-StoreDep = Annotated[Store, Depends(get_store)]
-
-
 def install_store(app: FastAPI, settings: Any, *, url: str | None = None) -> Store:
     """Open (and migrate) the store named by ``settings`` (or ``url``), keep it on
-    ``app.state.store`` and turn its errors into 404/409 (503 if the database is
+    ``AppState.store`` and turn its errors into 404/409 (503 if the database is
     unreachable or stays locked).  Returns the store."""
     store = Store(url) if url else Store.from_settings(settings)
-    app.state.store = store
+    app_state(app).store = store
     app.add_exception_handler(NotFoundError, _not_found)
     app.add_exception_handler(ConflictError, _conflict)
     app.add_exception_handler(OperationalError, _unavailable)

@@ -14,10 +14,12 @@ from robot.errors import InputError
 
 from ..api_errors import Refused
 from ..audit import audit_event
+from ..deps import state_of
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
 from ..schemas import In
+from ..state import app_state
 from ..store_schemas import PlanIn, PlanOut
 from .patients import _NOT_FOUND, PatientId, StoreDep, plan_payload, profile_leg, save_plan
 from .validation import (
@@ -161,33 +163,34 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
     info = play_info(request, traj, profile["leg"], profile["device"], limits=plan.limits,
                      patient_id=patient_id, plan=plan)
     try:
-        state = start_playback(request.app.state, TrajectoryMotion(leg, traj, ankle), speed=speed, loop=loop,
+        state = start_playback(state_of(request), TrajectoryMotion(leg, traj, ankle), speed=speed, loop=loop,
                                leg=leg, device=leg.device, points_m=rep.p_m,
                                check_speed=speed_check, limits=lim, info=info)
     except (PlaybackStateError, PlaybackRefused) as e:
         raise refusal_409(e) from None
     record_session_start(request.app, plan_id, audit=audit_event(request))
-    return FastJSON(redact(format_state(state, "leg", request.app.state.scene is not None), request))
+    return FastJSON(redact(format_state(state, "leg", state_of(request).scene is not None), request))
 
 
 def record_session_start(app, plan_id: int, audit=None) -> None:
     """Open a session record now; the player's finish listener closes it."""
-    store = app.state.store
-    session = store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit)
-    app.state.open_session = session.id
+    state = app_state(app)
+    session = state.store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit)
+    state.open_session = session.id
 
 
 def install_session_recording(app) -> None:
     """Close the open session when the player finishes or is stopped."""
-    player = app.state.player
+    state = app_state(app)
+    player = state.player
 
     def finished(cycles_completed: int, stopped_early: bool) -> None:
-        sid = getattr(app.state, "open_session", None)
+        sid = state.open_session
         if sid is None:
             return
-        app.state.open_session = None
+        state.open_session = None
         try:
-            app.state.store.finish_session(sid, cycles_completed=cycles_completed,
+            state.store.finish_session(sid, cycles_completed=cycles_completed,
                                            stopped_early=stopped_early, ended_at=datetime.now(UTC))
         except Exception:  # pragma: no cover - never break the player thread
             import logging
@@ -206,11 +209,11 @@ def install_session_recording(app) -> None:
             if getattr(req, "plan_id", None):
                 record_session_start(app, req.plan_id, audit=audit)
             elif what.get("patient"):
-                session = app.state.store.start_session(
+                session = state.store.start_session(
                     None, patient_id=what["patient"]["id"], name=what.get("description") or what.get("kind"),
                     started_at=datetime.now(UTC), audit=audit)
-                app.state.open_session = session.id
+                state.open_session = session.id
         except Exception:
-            app.state.open_session = None
+            state.open_session = None
 
-    app.state.on_playback_started = on_started
+    state.on_playback_started = on_started

@@ -5,6 +5,7 @@ import math
 from fastapi import APIRouter, Request
 
 from ..api_errors import Refused
+from ..deps import get_store, state_of, store_of
 from ..errors import PLAYBACK_REFUSED
 from ..playback import PlaybackRefused, PlaybackStateError
 from ..responses import FastJSON
@@ -36,19 +37,19 @@ def create_playback(req: PlaybackRequest, request: Request):
     info = play_info(request, traj, req.leg.model_dump(exclude_none=True), leg.device.id,
                      limits=req.limits, patient_id=req.patient_id, plan_id=req.plan_id)
     try:
-        state = start_playback(request.app.state, TrajectoryMotion(leg, traj, ankle_of(req.trajectory)),
+        state = start_playback(state_of(request), TrajectoryMotion(leg, traj, ankle_of(req.trajectory)),
                                speed=req.speed,
                                loop=req.loop, leg=leg, device=leg.device, points_m=rep.p_m,
                                check_speed=lambda s: _refused_at(req, s),
                                limits=limits_of(leg, req.limits), info=info)
     except (PlaybackStateError, PlaybackRefused) as e:
         raise refusal_409(e) from None
-    hook = getattr(request.app.state, "on_playback_started", None)
+    hook = state_of(request).on_playback_started
     if hook is not None:
         hook(req, state, request)
     from .viewer import format_state
 
-    return FastJSON(redact(format_state(state, "leg", request.app.state.scene is not None), request))
+    return FastJSON(redact(format_state(state, "leg", state_of(request).scene is not None), request))
 
 
 def describe(traj) -> str:
@@ -107,7 +108,7 @@ def play_info(request: Request, traj, leg: dict, device: str, *, limits=None, pa
             "duration_s": traj.total_duration_s,
             "started_from": "page" if site in ("same-origin", "none") else "api",
             "patient": None, "plan": None}
-    store = getattr(request.app.state, "store", None)
+    store = store_of(request)
     try:
         if plan is None and plan_id is not None and store is not None:
             plan = store.get_plan(plan_id, patient_id=patient_id)
@@ -135,7 +136,7 @@ def _not_the_plan(req: PlaybackRequest, leg, traj, request: Request) -> FastJSON
     valid.  A 409 saying what differs, else None (404 for an unknown plan or patient)."""
     from .patients import profile_leg
 
-    store = request.app.state.store
+    store = get_store(request)
     plan = store.get_plan(req.plan_id, patient_id=req.patient_id)
     why, reason = None, "conflict"
     if plan.stale:

@@ -33,12 +33,13 @@ from robot.plans.trajectory import time_scaled
 
 from ..api_errors import NotFound, Refused
 from ..audit import audit_event
-from ..deps import heavy_work, to_leg
+from ..deps import heavy_work, state_of, store_of, to_leg
 from ..errors import PLAYBACK_REFUSED
 from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
+from ..state import app_state
 from ..store_schemas import MAX_ID, ConflictOut
 from .validation import (
     ankle_of,
@@ -136,13 +137,13 @@ def console_id(data_dir) -> str | None:
 
 
 def install_runs(app) -> RunManager:
-    """``app.state.runs``, the live source ``run``, the interrupted sessions closed."""
-    store = getattr(app.state, "store", None)
-    st = getattr(app.state, "settings", None)
-    runs = RunManager(live_hub(app), store, scene=lambda: getattr(app.state, "scene", None),
+    """``AppState.runs``, the live source ``run``, the interrupted sessions closed."""
+    state = app_state(app)
+    store, st = state.store, state.settings
+    runs = RunManager(live_hub(app), store, scene=lambda: state.scene,
                       keep_sim_pose=bool(getattr(st, "sim_keeps_pose", False)),
                       samples_period_s=float(getattr(st, "live_samples_period_s", 0.02)))
-    app.state.runs = runs
+    state.runs = runs
     if store is not None:
         runs.console_id = console_id(getattr(st, "data_dir", None))
         ids = store.mark_interrupted(console_id=runs.console_id, stale_after_s=STALE_RUN_S)
@@ -157,7 +158,7 @@ def install_runs(app) -> RunManager:
 
 
 def _runs(request: Request) -> RunManager:
-    return request.app.state.runs
+    return state_of(request).runs
 
 
 def _refused(reason: str, status: int = 409, **detail) -> Refused:
@@ -396,7 +397,7 @@ def _what(req, request: Request):
     if plan_id is not None:
         from .patients import profile_leg
 
-        store = request.app.state.store
+        store = store_of(request)
         plan = store.get_plan(plan_id, patient_id=getattr(req, "patient_id", None))
         if plan.stale:
             raise RunStartError("the patient's profile changed since this plan was validated: "
@@ -472,7 +473,7 @@ def create_run(req: RunIn, request: Request):
     if refused is not None:
         raise refused
     patient_id = plan.patient_id if plan is not None else req.patient_id
-    store = getattr(request.app.state, "store", None)
+    store = store_of(request)
     if patient_id is not None and store is not None:
         p = store.get_patient(patient_id)   # 404 for an unknown patient
         info["patient"] = {"id": p.id, "code": p.code}
@@ -484,7 +485,7 @@ def create_run(req: RunIn, request: Request):
                "name": name, "leg": info["leg"], "device": info["device"], "link": link_spec,
                "trajectory": info["trajectory"], "speed": req.speed,
                "repetitions": len(jt.repetition_ends_s)}
-    player = getattr(request.app.state, "player", None)  # the leg's: never with a run
+    player = state_of(request).player  # the leg's: never with a run
     players = [("leg", player)] if player is not None else []
     try:
         run = runs.start(leg=leg, trajectory=jt, link_spec=link_spec,
@@ -501,7 +502,7 @@ def create_run(req: RunIn, request: Request):
 def _audit_run(request: Request, action: str, st: dict, detail: dict | None = None) -> None:
     """One audit record of a run's start or control, after it happened: never in the way
     of a stop (a store that fails is logged, the stop has been done already)."""
-    store = getattr(request.app.state, "store", None)
+    store = store_of(request)
     if store is None:
         return
     what = st.get("what") or {}

@@ -17,6 +17,7 @@ from fastapi.responses import Response
 
 from robot.tracking import Trace
 
+from ..deps import get_store
 from ..responses import FastJSON
 from ..store_schemas import MAX_ID, NotFoundOut
 
@@ -71,7 +72,7 @@ def read_session(session_id: SessionId, request: Request):
     ``stopped``, ``guard``, ``interrupted``; ``running`` while it runs), ``tracking``
     (per joint ``max_abs_deg``, ``rms_deg``), ``endpoint_error_mm``, ``fault``, the
     ``summary`` and where its ``trace`` is."""
-    return FastJSON(session_payload(request.app.state.store.get_session(session_id)))
+    return FastJSON(session_payload(get_store(request).get_session(session_id)))
 
 
 @router.get("/api/sessions/{session_id}/trace", operation_id="read_session_trace",
@@ -79,7 +80,7 @@ def read_session(session_id: SessionId, request: Request):
 def read_session_trace(session_id: SessionId, request: Request):
     """The run's trace, one list per column (``columns`` names them; degrees, deg/s,
     N m, mm, s from the run's first sample): what was stored, up to the last flush."""
-    store = request.app.state.store
+    store = get_store(request)
     rec = store.get_session(session_id)
     tr = session_trace(store, session_id)
     cols = trace_columns(tr)
@@ -92,7 +93,7 @@ def read_session_trace(session_id: SessionId, request: Request):
                 200: {"content": {"text/csv": {}}, "description": "one row per sample"}})
 def session_trace_csv(session_id: SessionId, request: Request):
     """The run's trace as CSV (a header row; the columns of ``/trace``)."""
-    store = request.app.state.store
+    store = get_store(request)
     store.get_session(session_id)
     cols = trace_columns(session_trace(store, session_id))
     out = io.StringIO()
@@ -119,7 +120,7 @@ def _report_html(session_id: int, request: Request) -> str:
     from ..schemas import LegIn
     from ..store import NotFoundError
 
-    store = request.app.state.store
+    store = get_store(request)
     rec = store.get_session(session_id)
     s = session_payload(rec) | {"duration_s": rec.duration_s}
     s = {k: (v.isoformat() if hasattr(v, "isoformat") else v) for k, v in s.items()}

@@ -16,10 +16,11 @@
   open path) is a 409 whose ``detail`` names the field and why; the live channel
   (``/api/live``) tells every page.
 
-:func:`install_viewer` puts ``app.state.scene`` (an :class:`app.scene.OrthosisScene`, or
-``None`` with ``settings.enable_viewer`` false) and ``app.state.player`` (an
-:class:`app.playback.Player`, always: playback state works without a 3D view) on the
-app and includes this router.  viser starts on first use (the viewer page, its
+:func:`install_viewer` puts the leg's :class:`app.state.View` on the app's state
+(``leg_view``: its scene an :class:`app.scene.OrthosisScene`, or ``None`` with
+``settings.enable_viewer`` false; its :class:`app.playback.Player`, always: playback
+state works without a 3D view; read as ``state.scene`` / ``state.player``) and includes
+this router.  viser starts on first use (the viewer page, its
 websocket, or a playback), so apps and tests that never show it open no port.
 """
 
@@ -29,6 +30,7 @@ import asyncio
 import contextlib
 import logging
 import math
+from collections.abc import Callable
 from typing import Any, NoReturn
 
 import httpx
@@ -43,7 +45,7 @@ from robot.bounds import MAX_SPEED, MIN_SPEED
 from robot.errors import InputError
 
 from ..api_errors import ApiError, BadGateway, Conflict, Refused, Unavailable
-from ..deps import to_leg
+from ..deps import leg_view, state_of, to_leg
 from ..errors import STATE_CONFLICT, FieldErrorsOut, PlaybackRefusedOut
 from ..i18n import LANGUAGES
 from ..live import live_hub
@@ -51,6 +53,7 @@ from ..playback import PlaybackRefused, PlaybackStateError, Player
 from ..responses import FastJSON
 from ..scene import OrthosisScene
 from ..schemas import DEVICE_FIELD, In, LegIn, Out
+from ..state import AppState, View, app_state
 from ..viser_scene import upstream_headers
 
 __all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
@@ -123,33 +126,30 @@ SPEED_REFUSED = {409: {"model": PlaybackRefusedOut | FieldErrorsOut,
 # -- wiring --------------------------------------------------------------------------------
 
 def install_viewer(app: FastAPI, settings: Any = None) -> None:
-    """Create the scene and the player on ``app.state`` and include the viewer routes.
+    """Create the scene and the player on the app's state and include the viewer routes.
 
     ``settings.enable_viewer`` (default True when the field is absent) false: no scene
     (``/viewer`` answers 503), the player still runs.  ``settings.viewer_rate_hz``
     (optional) sets the playback rate (default 60).  Call once per app.
     """
-    install_scene_player(app, settings, OrthosisScene, "scene", "player", router, source="leg")
+    state = app_state(app)
+    if state.leg_view is not None:
+        raise RuntimeError("the leg's view and player are already installed on this app")
+    state.leg_view = install_scene_player(app, settings, OrthosisScene, router, source="leg")
 
 
-def install_scene_player(app: FastAPI, settings: Any, make_scene: Any, scene_attr: str,
-                         player_attr: str, routes: APIRouter, *, source: str) -> None:
-    """One 3D view and its player on ``app.state.<scene_attr>`` / ``<player_attr>`` (the
-    scene None with ``settings.enable_viewer`` false; the player always), its routes, their
-    start/stop with the app, and the player as the source ``source`` of the live channel
-    (:mod:`app.live`).  Once per app and attribute."""
-    if getattr(app.state, player_attr, None) is not None:
-        raise RuntimeError(f"a player is already installed as app.state.{player_attr}")
+def install_scene_player(app: FastAPI, settings: Any, make_scene: Any, routes: APIRouter, *,
+                         source: str) -> View:
+    """One 3D view and its player (the scene None with ``settings.enable_viewer`` false;
+    the player always), its routes, their start/stop with the app, and the player as the
+    source ``source`` of the live channel (:mod:`app.live`); the :class:`app.state.View`
+    to keep on the app's state.  Once per app and view."""
     enabled = bool(getattr(settings, "enable_viewer", True)) if settings is not None else True
     rate = float(getattr(settings, "viewer_rate_hz", 60.0) or 60.0)
     scene = make_scene() if enabled else None
     player = Player(rate_hz=rate)
     if scene is not None:
         player.on_frame = scene.show_frame
-    setattr(app.state, scene_attr, scene)
-    setattr(app.state, player_attr, player)
-    if getattr(app.state, "viewer_page_cache", None) is None:
-        app.state.viewer_page_cache = {}
     app.include_router(routes)
     install_lifecycle(app, player, scene)
     hub = live_hub(app)
@@ -157,6 +157,7 @@ def install_scene_player(app: FastAPI, settings: Any, make_scene: Any, scene_att
     hub.add_source(source, lambda: format_state(player.snapshot(), source, viewer))
     player.add_state_listener(
         lambda event, st: hub.event(source, event, state=format_state(st, source, viewer)))
+    return View(scene=scene, player=player)
 
 
 def format_state(st: dict, source: str, viewer: bool) -> dict:
@@ -215,13 +216,13 @@ def leg_check(leg: Any, limits: Any):
     return check
 
 
-def start_playback(app_state: Any, motion: Any, speed: float = 1.0, loop: bool = False, *,
+def start_playback(state: AppState, motion: Any, speed: float = 1.0, loop: bool = False, *,
                    leg: Any = None, device: Any = None, points_m: Any = None,
                    check_speed: Any = None, limits: Any = None, info: dict | None = None) -> dict:
     """Show and play an already-validated leg motion; returns the player state.
 
     Args:
-        app_state: ``app.state`` (or ``request.app.state``).
+        state: the app's :class:`app.state.AppState` (``app.state``, :func:`app.deps.state_of`).
         motion: a :class:`robot.motion.TrajectoryMotion` (or any JointMotion of hip, knee
             and ankle) that passed validation at ``speed``.
         speed: ``0 < speed <= 10``; loop: repeat until stopped (refused unless the motion
@@ -244,13 +245,14 @@ def start_playback(app_state: Any, motion: Any, speed: float = 1.0, loop: bool =
     """
     from robot.validation import make_limits
 
-    player: Player = app_state.player
+    view = state.leg_view
+    player: Player = view.player
     leg = leg if leg is not None else getattr(motion, "leg", None)
     lim = limits if limits is not None else (make_limits(leg.device) if leg is not None else None)
-    scene: OrthosisScene | None = getattr(app_state, "scene", None)
+    scene: OrthosisScene | None = view.scene
 
     def show() -> None:  # once the run is accepted, before its first frame
-        app_state.player_speed_check = check_speed
+        view.speed_check = check_speed
         if scene is None:
             return
         if leg is not None:
@@ -263,7 +265,7 @@ def start_playback(app_state: Any, motion: Any, speed: float = 1.0, loop: bool =
         scene.set_trajectory(path)
         scene.start()
 
-    with run_gate(app_state):
+    with run_gate(state):
         return player.play(motion, speed=speed, loop=loop,
                            accel_limits=leg_accel_limits(lim) if lim is not None else None,
                            check=leg_check(leg, lim) if leg is not None and lim is not None else None,
@@ -271,10 +273,10 @@ def start_playback(app_state: Any, motion: Any, speed: float = 1.0, loop: bool =
 
 
 @contextlib.contextmanager
-def run_gate(app_state: Any):
+def run_gate(state: AppState):
     """Held while a playback starts: refused (PlaybackStateError) while a run is on the
     device (:mod:`app.runs`: the player and a run never move at once)."""
-    runs = getattr(app_state, "runs", None)
+    runs = state.runs
     if runs is None:
         yield
         return
@@ -306,13 +308,10 @@ def _disabled() -> FastJSON:
 
 # -- viser's page ------------------------------------------------------------------------
 
-def add_viewer_proxy(target: APIRouter, path: str, scene_attr: str) -> None:
-    """Serve the viser server of ``app.state.<scene_attr>`` at ``{path}/`` (page and assets)
+def add_viewer_proxy(target: APIRouter, path: str, scene_of: Callable[[Any], Any], name: str) -> None:
+    """Serve the viser server of the scene ``scene_of(request)`` at ``{path}/`` (page and assets)
     and ``{path}`` (its websocket, where viser's client opens it: the page URL without the
     trailing slash); ``GET {path}`` redirects to ``{path}/``."""
-
-    def scene_of(request_or_ws) -> Any:
-        return getattr(request_or_ws.app.state, scene_attr, None)
 
     async def no_slash(request: Request):
         query = request.url.query
@@ -333,7 +332,6 @@ def add_viewer_proxy(target: APIRouter, path: str, scene_attr: str) -> None:
     async def socket(ws: WebSocket):
         await relay_socket(ws, scene_of(ws))
 
-    name = scene_attr
     target.add_api_route(path, no_slash, methods=["GET"], include_in_schema=False, name=f"{name}_redirect")
     target.add_api_route(f"{path}/", page, methods=["GET"], include_in_schema=False, name=f"{name}_page")
     target.add_api_route(f"{path}/{{asset_path:path}}", asset, methods=["GET"], include_in_schema=False,
@@ -341,7 +339,7 @@ def add_viewer_proxy(target: APIRouter, path: str, scene_attr: str) -> None:
     target.add_api_websocket_route(path, socket, name=f"{name}_socket")
 
 
-add_viewer_proxy(router, "/viewer", "scene")
+add_viewer_proxy(router, "/viewer", lambda r: state_of(r).scene, "scene")
 
 
 async def proxy_get(request: Request, path: str, scene: Any) -> Response:
@@ -353,7 +351,7 @@ async def proxy_get(request: Request, path: str, scene: Any) -> Response:
     port = scene.port or await run_in_threadpool(scene.start)
     gzip_ok = "gzip" in request.headers.get("accept-encoding", "")
     key = (id(scene), port, path, gzip_ok)
-    cache: dict = request.app.state.viewer_page_cache
+    cache: dict = state_of(request).viewer_page_cache
     hit = cache.get(key)
     if hit is None:
         url = f"http://127.0.0.1:{port}/{path}"
@@ -457,35 +455,36 @@ def preview_viewer(body: PreviewIn, request: Request):
     holds while nothing plays.  A playing or paused exercise keeps the view (``shown``
     false, with the reason)."""
     leg = to_leg(body.leg, body.device)
-    scene = getattr(request.app.state, "scene", None)
+    view = leg_view(request)
+    scene = view.scene
     if scene is None:
         return FastJSON({"shown": False, "reason": "the 3D viewer is disabled on this server"})
-    st = request.app.state.player.state()["state"]
+    st = view.player.state()["state"]
     if st not in ("idle", "finished"):
         return FastJSON({"shown": False, "reason": f"an exercise is {st}: the view keeps showing it"})
     changed = scene.preview(leg, leg.device)
     return FastJSON({"shown": True, "reason": "shown" if changed else "already shown"})
 
 
-def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scene_attr: str,
+def add_playback_controls(target: APIRouter, prefix: str, view_of: Callable[[Any], View],
                           tag: str, what: str, source: str) -> None:
     """Register ``GET {prefix}`` (state) and ``POST {prefix}/pause|resume|seek|speed|loop|stop``
-    on ``target`` for the player ``app.state.<player_attr>``; ``viewer`` in the answers says
-    whether ``app.state.<scene_attr>`` (its 3D view) exists.  ``what`` names the playback
+    on ``target`` for the player of the view ``view_of(request)``; ``viewer`` in the answers
+    says whether its 3D scene exists.  ``what`` names the playback
     in the summaries, ``source`` in the live channel (a refused control is told there)."""
 
     def player_of(request: Request) -> Player:
-        return getattr(request.app.state, player_attr)
+        return view_of(request).player
 
     def state(request: Request, st: dict) -> FastJSON:
-        viewer = getattr(request.app.state, scene_attr, None) is not None
+        viewer = view_of(request).scene is not None
         return FastJSON(redact(format_state(st, source, viewer), request))
 
     def refused(request: Request, control: str, err: ApiError, message: str) -> NoReturn:
         """Tell the live channel, then raise the refusal."""
-        hub = getattr(request.app.state, "live", None)
+        hub = state_of(request).live
         if hub is not None:
-            viewer = getattr(request.app.state, scene_attr, None) is not None
+            viewer = view_of(request).scene is not None
             hub.event(source, "refused", control=control, message=message, error=err.items[0],
                       state=format_state(player_of(request).state(), source, viewer))
         raise err
@@ -548,7 +547,7 @@ def add_playback_controls(target: APIRouter, prefix: str, player_attr: str, scen
         not pass (the speed stays as it was).  While playing the change is a ramp, checked
         as played (409 if none passes)."""
         player = player_of(request)
-        check = getattr(request.app.state, f"{player_attr}_speed_check", None)
+        check = view_of(request).speed_check
         now = player.state()
         if check is not None and now["state"] != "idle" and body.speed != now["speed"]:
             no = check(body.speed)
@@ -596,7 +595,7 @@ def authorized(request: Any) -> bool:
     ``Authorization: Bearer <token>`` (websockets that got past the middleware are)."""
     import hmac
 
-    token = getattr(request.app.state, "token", None)
+    token = state_of(request).token
     if not token:
         return True
     if request.scope.get("type") == "websocket":
@@ -614,4 +613,4 @@ def redact(st: dict, request: Any) -> dict:
     return {**st, "what": {k: v for k, v in w.items() if k not in ("patient", "plan", "leg")}}
 
 
-add_playback_controls(router, "/api/playback", "player", "scene", "playback", "leg playback", "leg")
+add_playback_controls(router, "/api/playback", leg_view, "playback", "leg playback", "leg")
