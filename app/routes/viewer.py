@@ -311,7 +311,8 @@ def _disabled() -> FastJSON:
 def add_viewer_proxy(target: APIRouter, path: str, scene_of: Callable[[Any], Any], name: str) -> None:
     """Serve the viser server of the scene ``scene_of(request)`` at ``{path}/`` (page and assets)
     and ``{path}`` (its websocket, where viser's client opens it: the page URL without the
-    trailing slash); ``GET {path}`` redirects to ``{path}/``."""
+    trailing slash); ``GET {path}`` redirects to ``{path}/``.  ``name`` prefixes the routes'
+    names (``scene_page``, ``ankle_scene_socket``, ...)."""
 
     async def no_slash(request: Request):
         query = request.url.query
