@@ -174,24 +174,24 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
 
 def record_session_start(app, plan_id: int, audit=None) -> None:
     """Open a session record now; the player's finish listener closes it."""
-    state = app_state(app)
-    session = state.store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit)
-    state.open_session = session.id
+    shared = app_state(app)
+    session = shared.store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit)
+    shared.open_session = session.id
 
 
 def install_session_recording(app) -> None:
     """Close the open session when the player finishes or is stopped."""
-    state = app_state(app)
-    player = state.player
+    shared = app_state(app)
+    player = shared.player
 
     def finished(cycles_completed: int, stopped_early: bool) -> None:
-        sid = state.open_session
+        sid = shared.open_session
         if sid is None:
             return
-        state.open_session = None
+        shared.open_session = None
         try:
-            state.store.finish_session(sid, cycles_completed=cycles_completed,
-                                           stopped_early=stopped_early, ended_at=datetime.now(UTC))
+            shared.store.finish_session(sid, cycles_completed=cycles_completed,
+                                        stopped_early=stopped_early, ended_at=datetime.now(UTC))
         except Exception:  # pragma: no cover - never break the player thread
             import logging
 
@@ -209,11 +209,11 @@ def install_session_recording(app) -> None:
             if getattr(req, "plan_id", None):
                 record_session_start(app, req.plan_id, audit=audit)
             elif what.get("patient"):
-                session = state.store.start_session(
+                session = shared.store.start_session(
                     None, patient_id=what["patient"]["id"], name=what.get("description") or what.get("kind"),
                     started_at=datetime.now(UTC), audit=audit)
-                state.open_session = session.id
+                shared.open_session = session.id
         except Exception:
-            state.open_session = None
+            shared.open_session = None
 
-    state.on_playback_started = on_started
+    shared.on_playback_started = on_started
