@@ -41,6 +41,7 @@ scenarios (default 30); ``REHAB_SCHEMATHESIS_SLOW=1`` prints every call over 0.5
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -64,6 +65,8 @@ from schemathesis.checks import (
     status_code_conformance,
 )
 from schemathesis.config import SchemathesisConfig
+from schemathesis.core.marks import METADATA_ATTR
+from schemathesis.pytest import _test_builder
 
 from app.main import create_app
 from app.settings import Settings
@@ -110,6 +113,43 @@ async def _without_lifespan(scope, receive, send):
 
 
 schema = schemathesis.openapi.from_asgi("/openapi.json", _without_lifespan, config=CONFIG)
+
+
+# -- each operation's cases are generated when its test runs, not at collection -------------
+# schemathesis's pytest plugin builds every operation's hypothesis test while it collects
+# ``test_api``, and building one generates its coverage-phase cases (each field's
+# boundaries, wrong types, missing fields): ~80 CPU seconds for the 97 operations, paid
+# again by every xdist worker, since each collects the whole suite.  Building the same test
+# (same function, same arguments) when the item first runs generates the same cases once,
+# on the worker that runs the operation, and lets collection take no time.
+
+_build_operation_test = _test_builder.build_operation_test
+
+
+def _build_when_run(**kwargs):
+    """What ``build_operation_test(**kwargs)`` returns, built on the first call."""
+    test_func, given = kwargs["test_func"], kwargs["given_kwargs"]
+    params = [p for name, p in inspect.signature(test_func).parameters.items()
+              if name != "case" and name not in given]
+    signature = inspect.Signature(params)
+    built: list = []
+
+    def run_operation(*args, **fixtures):
+        if not built:
+            built.append(_build_operation_test(**kwargs))
+            # what the plugin reads from the test after a failure (the operation, ...)
+            setattr(run_operation, METADATA_ATTR, getattr(built[0], METADATA_ATTR))
+            built_params = list(inspect.signature(built[0]).parameters)
+            assert built_params == list(signature.parameters), (built_params, signature)
+        return built[0](*args, **fixtures)
+
+    run_operation.__signature__ = signature
+    run_operation.__name__ = test_func.__name__
+    return run_operation
+
+
+assert _test_builder.build_operation_test.__name__ == "build_operation_test"  # not patched twice
+_test_builder.build_operation_test = _build_when_run
 
 
 # -- valid cases a device accepts ----------------------------------------------------------
