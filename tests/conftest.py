@@ -40,6 +40,30 @@ HYPOTHESIS_PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "dev")
 if HYPOTHESIS_PROFILE not in ("ci", "dev"):
     raise pytest.UsageError(f"HYPOTHESIS_PROFILE={HYPOTHESIS_PROFILE!r}: use 'ci' or 'dev'")
 hypothesis_settings.load_profile(HYPOTHESIS_PROFILE)
+@pytest.hookimpl(tryfirst=True)  # before xdist's loadgroup hook adds "@group" to the ids
+def pytest_collection_modifyitems(items):
+    """Every test has a node id of its own.
+
+    schemathesis's items (``test_api[GET /api/health]``, one per operation) all came with
+    the node id ``tests/test_schemathesis.py::test_api`` (schemathesis 4.32 under pytest 9).
+    ``--dist loadgroup`` keys its work queue by node id, so under ``make test`` only the
+    first operation ran and the other 96 were silently left out (CI's count: 1529 of 1625
+    collected).  Each gets its name back here; any other duplicate id stops the run."""
+    for item in items:
+        if type(item).__name__ == "SchemathesisFunction" and item.nodeid.rsplit("::", 1)[-1] != item.name:
+            nodeid = f"{item.parent.nodeid}::{item.name}"
+            if hasattr(item, "_id"):  # pytest 9: a structured id
+                from _pytest.nodeid import coerce_node_id
+
+                item._id = coerce_node_id(nodeid)
+            else:
+                item._nodeid = nodeid
+    seen: set[str] = set()
+    duplicates = sorted({i.nodeid for i in items if i.nodeid in seen or seen.add(i.nodeid)})
+    if duplicates:
+        raise pytest.UsageError(f"tests share a node id (xdist would run only one): {duplicates[:5]}")
+
+
 #: Debian's chromium, driven by Playwright; swiftshader gives viser the WebGL it needs.
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
