@@ -83,6 +83,14 @@ export async function api(path, body, method, signal, retried) {
 // The viewer cookie: browsers cannot send a header on a websocket, so the server gives
 // this browser an HttpOnly, SameSite=Strict cookie for its viewer websockets.
 let granted = false;
+// GET `path` once per page for the modules that all read it (e.g. /api/demos: the run panel
+// and the demonstration loader); a failed answer is asked again next time
+const gets = new Map();
+export function apiOnce(path) {
+  if (!gets.has(path)) gets.set(path, api(path).catch((e) => { gets.delete(path); throw e; }));
+  return gets.get(path);
+}
+
 export async function grantViewer() {
   try { const r = await api("/api/viewer-access", {}); granted = r.cookie_set || !r.token_required; } catch { granted = false; }
   for (const fn of viewerListeners) fn();

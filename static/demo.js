@@ -4,7 +4,7 @@
 // shows its Figs. 11-12 as published (GET /api/demos/{id}/figures: the joint angles and
 // rates and the lead-screw displacements and velocities, computed by robot/mechanism.py).
 "use strict";
-import { api } from "/static/common.js";
+import { api, apiOnce } from "/static/common.js";
 import { fmt, lang, t } from "/static/i18n.js";
 
 const $ = (id) => document.getElementById(id);
@@ -78,7 +78,7 @@ function resize() {
 }
 
 async function init() {
-  try { D.demos = await api("/api/demos"); } catch { D.demos = []; }
+  try { D.demos = await apiOnce("/api/demos"); } catch { D.demos = []; }
   window.addEventListener("resize", resize);
   $("run-demo-load").addEventListener("click", () => loadDemo().catch((e) => { $("run-msg").textContent = "✗ " + e.message; }));
 }

@@ -4,7 +4,7 @@
 // and its planned/measured samples); a reload reads the run's stored trace first.
 // Stop is the run bar's (on every page, Esc too) and the one here.
 "use strict";
-import { api, live, installRunBar } from "./common.js";
+import { api, apiOnce, live, installRunBar } from "./common.js";
 import { fmt, has, lang, t } from "/static/i18n.js";
 import { labelOf, plainError } from "/static/messages.js";
 
@@ -408,7 +408,7 @@ async function loadTrace(st) {
 async function init() {
   installRunBar();
   try {
-    const demos = await api("/api/demos");
+    const demos = await apiOnce("/api/demos");
     $("run-demo").replaceChildren(...demos.map((d) => Object.assign(document.createElement("option"), { value: d.id, textContent: demoTitle(d) })));
   } catch { /* none */ }
   loadLinks();
