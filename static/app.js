@@ -1436,10 +1436,10 @@ async function init() {
   await refresh();
   // the 3D view after the workspace is drawn (viser's client is a large script and a WebGL
   // start-up on this page's main thread): at the first idle moment after that paint, or at
-  // once when its panel comes near the viewport.  The 3D panel in the page's language:
-  // GET /viewer/?lang= (the probe that the view is up) asks the scene to rebuild its GUI from
-  // the same catalogue (app/i18n.py, keys scene3d.*) before the frame loads, as the ankle page
-  // does; the frame's own address stays bare (viser's client opens its websocket there).
+  // once when its panel comes near the viewport.  The 3D panel in the page's language: once
+  // the view opens, GET /viewer/?lang= asks the scene to rebuild its GUI from the same
+  // catalogue (app/i18n.py, keys scene3d.*), as the ankle page does; the frame's own address
+  // stays bare (viser's client opens its websocket at the page's address).
   openViewerSoon();
   if (window.RehabPatients) await window.RehabPatients.init({ S, api, loadLeg, refresh, status, loadTrajectory, setMode, patientLimits, applyPatientLimits });
   live.on(onLive);
@@ -1449,7 +1449,8 @@ function openViewerSoon() {
   const open = () => {
     if (viewerAsked) return;
     viewerAsked = true; io.disconnect();
-    openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"), `/viewer/?lang=${lang}`).catch(() => {});
+    openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"))
+      .then((ok) => ok && fetch(`/viewer/?lang=${lang}`)).catch(() => {});
   };
   const io = new IntersectionObserver((es) => { if (es.some((e) => e.isIntersecting)) open(); }, { rootMargin: "200px 0px" });
   io.observe($("viewer-panel"));

@@ -107,14 +107,11 @@ function readHealth() {
   return healthOnce;
 }
 
-// `probe` (default `src`): the address asked first, to learn the view is up (e.g. src with
-// ?lang=, which also sets the scene's language), so that viser's page is fetched once by it
-// and once by the frame.
-export async function openViewer(iframe, src, what, probe) {
+export async function openViewer(iframe, src, what) {
   const health = await readHealth();
   if (health && health.token_required && !granted) await grantViewer();
   let ok = false;
-  try { ok = (await fetch(probe || src, { method: "GET" })).ok; } catch { ok = false; }
+  try { ok = (await fetch(src, { method: "GET" })).ok; } catch { ok = false; }
   if (!ok) {
     iframe.replaceWith(Object.assign(document.createElement("p"), { className: "note", textContent: what ? t("common.viewer.off_of", { what }) : t("common.viewer.off") }));
     return false;
