@@ -18,20 +18,27 @@ the next animation frame after the change is in the DOM (the frame that paints i
    new verdict's items and a frame passed (the server validates over continuous time
    in between).  Target p50 <= 150 ms.
 
-Figures, not assertions.
+Figures, not assertions.  ``--against /work/main`` measures that checkout too, in the same
+run (a server of its own code, the same browser), and prints the p50 ratios.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import socket
+import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
+
+import httpx
 
 try:
     from ._util import live_server, percentile, table
 except ImportError:  # run as a script
-    import sys
-
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     from bench._util import live_server, percentile, table  # type: ignore[no-redef]
 
@@ -93,6 +100,83 @@ def _stats(xs: list[float]) -> list[str]:
     return [str(len(xs)), f"{percentile(xs, 50):.1f}", f"{percentile(xs, 90):.1f}", f"{max(xs):.1f}"]
 
 
+@contextlib.contextmanager
+def _server_of(root: Path, tmp: Path):
+    """A server of the tree at ``root`` (its own code: cwd and PYTHONPATH there), as
+    ``live_server`` starts this tree's."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
+                             "--data-dir", str(tmp), "--log-level", "warning"], cwd=root, env=env)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(600):
+            try:
+                if httpx.get(base + "/api/health", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                time.sleep(0.1)
+        yield base
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+
+
+def _measure(b, base: str, args) -> dict[str, list[float]]:
+    """The three figures of the console at ``base`` (each load in a new browser context)."""
+    paint, fcp = [], []
+    for _ in range(args.loads):
+        ctx = b.new_context(viewport=VIEWPORT)
+        page = ctx.new_page()
+        page.add_init_script(_PAINT_PROBE)
+        page.goto(base + "/")
+        page.wait_for_function("() => window.__bench && window.__bench.paintMs !== undefined",
+                               timeout=60000)
+        paint.append(page.evaluate("window.__bench.paintMs"))
+        fcp.append(page.evaluate(
+            "(performance.getEntriesByName('first-contentful-paint')[0] || {}).startTime"
+            " || NaN"))
+        ctx.close()
+    # 2. and 3. on one page
+    ctx = b.new_context(viewport=VIEWPORT)
+    page = ctx.new_page()
+    page.goto(base + "/")
+    page.wait_for_selector("#arc-S1", timeout=60000)
+    page.wait_for_function("() => window.__rc && window.__rc.redraws > 0", timeout=60000)
+    edits, own = [], []
+    for i in range(args.edits + 5):
+        r = page.evaluate(_EDIT, 320 + (i % 20))
+        if r is None:
+            raise RuntimeError("the workspace was not redrawn within 30 s of an edit")
+        if i >= 5:  # after warm-up
+            edits.append(r[0])
+            if r[1] is not None:
+                own.append(r[1])
+    page.wait_for_timeout(300)
+    vals = []
+    for i in range(args.validations + 2):
+        r = page.evaluate(_VALIDATE)
+        if r is None:
+            raise RuntimeError("no checklist within 60 s of Validate")
+        if i >= 2:
+            vals.append(r)
+    ctx.close()
+    return {"paint": paint, "fcp": fcp, "edits": edits, "own": own, "vals": vals}
+
+
+def _rows(m: dict[str, list[float]]) -> list[list[str]]:
+    paint = m["paint"]
+    return [["first meaningful paint: cold load (workspace drawn)", "1", f"{paint[0]:.1f}", "",
+             f"{paint[0]:.1f}", "<= 500"],
+            ["first meaningful paint: reloads (workspace drawn)", *_stats(paint[1:]), "<= 500"],
+            ["first contentful paint (chromium), all loads", *_stats(m["fcp"]), ""],
+            ["leg edit -> redrawn workspace (next frame)", *_stats(m["edits"]), "p50 <= 50, p90 <= 100"],
+            ["  the page's own stamp (window.__rc.lastRedrawMs)", *_stats(m["own"]), ""],
+            ["Validate -> checklist shown (next frame)", *_stats(m["vals"]), "p50 <= 150"]]
+
+
 def main(argv: list[str] | None = None) -> int:
     from playwright.sync_api import sync_playwright
 
@@ -100,59 +184,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--loads", type=int, default=8)
     ap.add_argument("--edits", type=int, default=40)
     ap.add_argument("--validations", type=int, default=15)
+    ap.add_argument("--against", type=Path, default=None,
+                    help="another checkout (e.g. /work/main): measured in the same run, after this one, "
+                         "with a server of its own code, and the p50 ratios printed")
     args = ap.parse_args(argv)
+    ours = None
     with tempfile.TemporaryDirectory() as tmp, live_server(Path(tmp)) as base, sync_playwright() as p:
         b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
         try:
-            # 1. loads, each in a fresh context (the first one cold: nothing cached)
-            paint, fcp = [], []
-            for _ in range(args.loads):
-                ctx = b.new_context(viewport=VIEWPORT)
-                page = ctx.new_page()
-                page.add_init_script(_PAINT_PROBE)
-                page.goto(base + "/")
-                page.wait_for_function("() => window.__bench && window.__bench.paintMs !== undefined",
-                                       timeout=60000)
-                paint.append(page.evaluate("window.__bench.paintMs"))
-                fcp.append(page.evaluate(
-                    "(performance.getEntriesByName('first-contentful-paint')[0] || {}).startTime"
-                    " || NaN"))
-                ctx.close()
-            # 2. and 3. on one page
-            ctx = b.new_context(viewport=VIEWPORT)
-            page = ctx.new_page()
-            page.goto(base + "/")
-            page.wait_for_selector("#arc-S1", timeout=60000)
-            page.wait_for_function("() => window.__rc && window.__rc.redraws > 0", timeout=60000)
-            edits, own = [], []
-            for i in range(args.edits + 5):
-                r = page.evaluate(_EDIT, 320 + (i % 20))
-                if r is None:
-                    raise RuntimeError("the workspace was not redrawn within 30 s of an edit")
-                if i >= 5:  # after warm-up
-                    edits.append(r[0])
-                    if r[1] is not None:
-                        own.append(r[1])
-            page.wait_for_timeout(300)
-            vals = []
-            for i in range(args.validations + 2):
-                r = page.evaluate(_VALIDATE)
-                if r is None:
-                    raise RuntimeError("no checklist within 60 s of Validate")
-                if i >= 2:
-                    vals.append(r)
-            ctx.close()
+            ours = _measure(b, base, args)
+            if args.against is not None:
+                with tempfile.TemporaryDirectory() as tmp2, \
+                        _server_of(args.against.resolve(), Path(tmp2)) as other:
+                    theirs = _measure(b, other, args)
         finally:
             b.close()
     table("Console in chromium (1440x900, real server): what a therapist waits for, ms",
-          ["what", "n", "p50", "p90", "max", "target"],
-          [["first meaningful paint: cold load (workspace drawn)", "1", f"{paint[0]:.1f}", "",
-            f"{paint[0]:.1f}", "<= 500"],
-           ["first meaningful paint: reloads (workspace drawn)", *_stats(paint[1:]), "<= 500"],
-           ["first contentful paint (chromium), all loads", *_stats(fcp), ""],
-           ["leg edit -> redrawn workspace (next frame)", *_stats(edits), "p50 <= 50, p90 <= 100"],
-           ["  the page's own stamp (window.__rc.lastRedrawMs)", *_stats(own), ""],
-           ["Validate -> checklist shown (next frame)", *_stats(vals), "p50 <= 150"]])
+          ["what", "n", "p50", "p90", "max", "target"], _rows(ours))
+    if args.against is not None:
+        table(f"The same, the checkout at {args.against} (same run, same machine)",
+              ["what", "n", "p50", "p90", "max", "target"], _rows(theirs))
+        r = [[a[0], f"{float(x[2]) / float(a[2]):.2f}"]
+             for a, x in zip(_rows(ours), _rows(theirs), strict=True)]
+        table(f"p50 of {args.against} / p50 of this tree (> 1: this tree is faster)", ["what", "ratio"], r)
     return 0
 
 
