@@ -1433,30 +1433,15 @@ async function init() {
   window.addEventListener("resize", () => drawAll());
   installDrawing();
   showDrawControls();
-  await refresh();
-  // the 3D view after the workspace is drawn (viser's client is a large script and a WebGL
-  // start-up on this page's main thread): at the first idle moment after that paint, or at
-  // once when its panel comes near the viewport.  The 3D panel in the page's language: once
-  // the view opens, GET /viewer/?lang= asks the scene to rebuild its GUI from the same
+  // concurrently: the workspace must not wait for viser.  The 3D panel in the page's language:
+  // once the view opens, GET /viewer/?lang= asks the scene to rebuild its GUI from the same
   // catalogue (app/i18n.py, keys scene3d.*), as the ankle page does; the frame's own address
   // stays bare (viser's client opens its websocket at the page's address).
-  openViewerSoon();
+  openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"))
+    .then((open) => open && fetch(`/viewer/?lang=${lang}`)).catch(() => {});
+  await refresh();
   if (window.RehabPatients) await window.RehabPatients.init({ S, api, loadLeg, refresh, status, loadTrajectory, setMode, patientLimits, applyPatientLimits });
   live.on(onLive);
-}
-let viewerAsked = false;
-function openViewerSoon() {
-  const open = () => {
-    if (viewerAsked) return;
-    viewerAsked = true; io.disconnect();
-    openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"))
-      .then((ok) => ok && fetch(`/viewer/?lang=${lang}`)).catch(() => {});
-  };
-  const io = new IntersectionObserver((es) => { if (es.some((e) => e.isIntersecting)) open(); }, { rootMargin: "200px 0px" });
-  io.observe($("viewer-panel"));
-  requestAnimationFrame(() => setTimeout(() => {
-    if (window.requestIdleCallback) requestIdleCallback(open, { timeout: 1000 }); else setTimeout(open, 200);
-  }, 0));
 }
 // the patient's own limits as typed (what their profile keeps), and back into the form
 // (none stored: the page's comfort defaults, never the previous patient's)
