@@ -124,8 +124,28 @@ def _server_of(root: Path, tmp: Path):
         proc.wait(timeout=20)
 
 
+def _warm(base: str) -> None:
+    """One plan and one validation through the server before anything is timed: a tree
+    whose kernels are not compiled yet compiles them on first use (minutes under load),
+    which would otherwise land in the first Validate."""
+    from robot import make_leg
+    from robot.plans.circles import plan_circles
+    from robot.workspace import Workspace
+
+    leg = dict(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
+               knee_max_deg=-10)
+    c = plan_circles(Workspace(make_leg(**leg))).largest
+    traj = {"kind": "circle", "center_mm": [c.center_m[0] * 1e3, c.center_m[1] * 1e3],
+            "radius_mm": c.radius_m * 1e3 * 0.9, "period_s": 20.0}
+    with httpx.Client(base_url=base, timeout=900) as cl:
+        cl.post("/api/plans/circles", json={"leg": leg})
+        r = cl.post("/api/validate", json={"leg": leg, "trajectory": traj})
+        r.raise_for_status()
+
+
 def _measure(b, base: str, args) -> dict[str, list[float]]:
     """The three figures of the console at ``base`` (each load in a new browser context)."""
+    _warm(base)
     paint, fcp = [], []
     for _ in range(args.loads):
         ctx = b.new_context(viewport=VIEWPORT)
