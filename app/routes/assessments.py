@@ -10,7 +10,6 @@ change writes one audit record (``assessment.create``, ``assessment.delete``,
 
 from __future__ import annotations
 
-from datetime import date
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Path, Query, Request, Response
@@ -20,13 +19,14 @@ from robot.errors import InputError
 from ..assessment_schemas import AcceptIn, AcceptOut, AssessmentIn, AssessmentOut
 from ..assessments import propose_limits, proposed_leg
 from ..audit import audit_event
-from ..deps import to_leg
+from ..deps import StoreDep, to_leg
+from ..params import DateFrom, DateTo, PatientId
 from ..progress import patient_progress
 from ..responses import FastJSON
 from ..schemas import LegIn
+from ..services.plans import patient_payload
 from ..store import ConflictError
 from ..store_schemas import MAX_ID, ConflictOut, NotFoundOut
-from .patients import PatientId, StoreDep, patient_payload
 
 router = APIRouter(tags=["assessments"])
 
@@ -110,12 +110,6 @@ def accept_assessment(patient_id: PatientId, assessment_id: AssessmentId, req: A
 
 
 # -- progress over time --------------------------------------------------------------------
-
-DateFrom = Annotated[date | None, Query(alias="from", ge=date(1900, 1, 1), le=date(9999, 12, 31),
-                                        description="first day (YYYY-MM-DD), inclusive")]
-DateTo = Annotated[date | None, Query(alias="to", ge=date(1900, 1, 1), le=date(9999, 12, 31),
-                                      description="last day (YYYY-MM-DD), inclusive")]
-
 
 @router.get("/api/patients/{patient_id}/progress", operation_id="patient_progress",
             responses=_NOT_FOUND)

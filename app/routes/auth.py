@@ -20,13 +20,13 @@ from ..accounts import (
 )
 from ..api_errors import ApiError, Forbidden, Unauthorized
 from ..audit import AdminUser, CurrentUser, NotSignedIn, PermissionDenied, audit_event
-from ..deps import state_of
+from ..deps import StoreDep, state_of
+from ..params import PatientId
 from ..responses import FastJSON
 from ..schemas import In
 from ..state import app_state
 from ..store import ConflictError, NotFoundError
 from ..store_schemas import MAX_ID, ConflictOut, NotFoundOut
-from .patients import PatientId, StoreDep
 
 __all__ = ["router", "install_accounts", "accounts_of"]
 

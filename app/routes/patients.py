@@ -14,10 +14,9 @@ Plans: the store keeps them (:meth:`Store.add_plan`, ...); :func:`save_plan`,
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Mapping
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, FastAPI, Path, Query, Request, Response
+from fastapi import APIRouter, FastAPI, Query, Request, Response
 from sqlalchemy.exc import OperationalError
 
 from robot import Leg
@@ -26,15 +25,16 @@ from robot.errors import InputError, UnknownDeviceError
 from ..api_errors import Conflict, NotFound, Unavailable
 from ..audit import audit_event
 from ..deps import StoreDep, get_store, to_leg
+from ..params import PATIENT_NOT_FOUND, PatientId
 from ..responses import FastJSON
 from ..schemas import LegIn
+from ..services.plans import patient_payload, plan_payload, profile_leg, save_plan
 from ..state import app_state
-from ..store import ConflictError, NotFoundError, PatientRecord, PlanRecord, Store
+from ..store import ConflictError, NotFoundError, Store
 from ..store_schemas import (
     CODE_PATTERN,
     MAX_ID,
     ConflictOut,
-    NotFoundOut,
     PatientExportIn,
     PatientImportOut,
     PatientIn,
@@ -49,12 +49,11 @@ __all__ = ["router", "get_store", "install_store", "save_plan", "plan_payload", 
 router = APIRouter(tags=["patients"])
 log = logging.getLogger("rehab_console.store")
 
-PatientId = Annotated[int, Path(ge=1, le=MAX_ID, description="patient id")]
 PatientFilter = Annotated[int | None, Query(ge=1, le=MAX_ID, description="only this patient's")]
 Limit = Annotated[int, Query(ge=1, le=10_000)]
 Offset = Annotated[int, Query(ge=0, le=MAX_ID)]
 
-_NOT_FOUND = {404: {"model": NotFoundOut, "description": "no such patient"}}
+_NOT_FOUND = PATIENT_NOT_FOUND
 _CONFLICT = {409: {"model": ConflictOut, "description": "the code is taken, or the version is old"}}
 # OpenAPI links: from a created patient to what can be done with it (clients, schemathesis)
 _PATIENT_LINKS = {"links": {
@@ -96,14 +95,6 @@ async def _unavailable(request: Request, exc: OperationalError):
 
 # -- payloads ----------------------------------------------------------------------------
 
-def patient_payload(p: PatientRecord) -> dict[str, Any]:
-    return p.to_dict()
-
-
-def plan_payload(plan: PlanRecord) -> dict[str, Any]:
-    return plan.to_dict()
-
-
 def _checked_leg(leg: LegIn, device: str | None, *, prefix: str = "") -> Leg:
     """The robot leg (422 naming ``[prefix.]leg.<field>`` or ``[prefix.]device``)."""
     try:
@@ -112,27 +103,6 @@ def _checked_leg(leg: LegIn, device: str | None, *, prefix: str = "") -> Leg:
         if not prefix:
             raise
         raise e.prefixed(prefix.rstrip(".")) from None
-
-
-def profile_leg(profile: Mapping[str, Any]) -> Leg:
-    """The robot leg of a stored profile ``{"leg", "device"}`` (what a plan validates on)."""
-    return to_leg(LegIn.model_validate(profile["leg"]), profile["device"])
-
-
-def save_plan(store: Store, patient_id: int, *, name: str, trajectory: Mapping[str, Any],
-              limits: Mapping[str, Any] | None,
-              validate: Callable[[Leg], Mapping[str, Any]], audit=None) -> dict[str, Any]:
-    """Validate a plan against the patient's stored profile and store it with the result.
-
-    ``validate(leg)`` runs the validator and returns its answer (a mapping with
-    ``valid``; without the samples, which are large and recomputed on demand).  404
-    for an unknown patient; the plan is stored stale if the patient changed meanwhile.
-    """
-    profile = store.patient_profile(patient_id)
-    report = validate(profile_leg(profile))
-    plan = store.add_plan(patient_id, name, trajectory, limits, bool(report["valid"]), report, profile,
-                          audit=audit)
-    return plan_payload(plan)
 
 
 # -- patients ----------------------------------------------------------------------------

@@ -3,7 +3,6 @@ when the profile changes, revalidated on demand; playing a plan records a sessio
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response
@@ -14,34 +13,21 @@ from robot.errors import InputError
 
 from ..api_errors import Refused
 from ..audit import audit_event
-from ..deps import state_of
+from ..deps import StoreDep
 from ..errors import PLAYBACK_REFUSED
-from ..playback import PlaybackRefused, PlaybackStateError
+from ..params import PATIENT_NOT_FOUND as _NOT_FOUND
+from ..params import PatientId
 from ..responses import FastJSON
 from ..schemas import In
-from ..state import app_state
+from ..services.plans import plan_check, plan_limits, plan_payload, profile_leg, save_plan
+from ..services.playback import play_info, play_trajectory, state_answer
+from ..services.sessions import install_session_recording, record_session_start
+from ..services.validation import ankle_of, limits_of, stored_trajectory, trajectory_of, validate_trajectory
 from ..store_schemas import PlanIn, PlanOut
-from .patients import _NOT_FOUND, PatientId, StoreDep, plan_payload, profile_leg, save_plan
-from .validation import (
-    ankle_of,
-    limits_of,
-    refusal,
-    report_payload,
-    speed_refusal,
-    stored_trajectory,
-    trajectory_of,
-    validate_trajectory,
-)
-from .viewer import format_state, redact, refusal_409, start_playback
+
+__all__ = ["router", "PlanPlayIn", "record_session_start", "install_session_recording"]
 
 router = APIRouter(tags=["patients"])
-
-
-def _check(traj, limits, ankle=None):
-    def run(leg):
-        rep = validate_trajectory(leg, traj, limits_of(leg, limits), ankle=ankle)
-        return report_payload(rep, traj.total_duration_s, include_samples=False)
-    return run
 
 
 @router.post("/api/patients/{patient_id}/plans", status_code=201, response_model=PlanOut,
@@ -52,7 +38,7 @@ def create_plan(patient_id: PatientId, req: PlanIn, store: StoreDep, request: Re
     return FastJSON(save_plan(store, patient_id, name=req.name,
                               trajectory=req.trajectory.model_dump(exclude_none=True),
                               limits=req.limits.model_dump(exclude_none=True) if req.limits else None,
-                              validate=_check(traj, req.limits, ankle), audit=audit_event(request)),
+                              validate=plan_check(traj, req.limits, ankle), audit=audit_event(request)),
                     status_code=201)
 
 
@@ -84,10 +70,7 @@ def revalidate_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, 
     plan = store.get_plan(plan_id, patient_id=patient_id)
     profile = store.patient_profile(patient_id)
     traj, ankle = stored_trajectory(plan.trajectory)
-    from ..schemas import LimitsIn
-
-    limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
-    report = _check(traj, limits, ankle)(profile_leg(profile))
+    report = plan_check(traj, plan_limits(plan.limits), ankle)(profile_leg(profile))
     return FastJSON(plan_payload(store.revalidate_plan(
         plan_id, valid=bool(report["valid"]), validation=report, profile=profile,
         patient_id=patient_id, audit=audit_event(request))))
@@ -135,85 +118,15 @@ def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, reques
         msg = "this plan did not pass validation"
         raise Refused(msg, field="plan_id", value=plan_id, reason="failed_checks",
                       refusal={"message": msg, "stale": False})
-    leg = profile_leg(store.patient_profile(patient_id))
-    traj, ankle = stored_trajectory(plan.trajectory)
-    from ..schemas import LimitsIn
-
-    limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
-    lim = limits_of(leg, limits)
-
-    def at_speed(factor: float):
-        """The plan's validation played at ``factor`` (device files and the speed factor
-        can change what passes)."""
-        return validate_trajectory(leg, traj, lim, speed=factor, ankle=ankle)
-
-    def speed_check(factor: float) -> Refused | None:
-        """None if the playing plan passes at the new speed ``factor``, else its 409."""
-        at = at_speed(factor)
-        return None if at.valid else speed_refusal(at, traj.total_duration_s, factor, "the plan")
-
-    rep = at_speed(speed)
-    if not rep.valid:
-        raise refusal(rep, traj.total_duration_s, speed, "the plan")
-    from robot.motion import TrajectoryMotion
-
-    from .playback import play_info
-
     profile = store.patient_profile(patient_id)
+    leg = profile_leg(profile)
+    traj, ankle = stored_trajectory(plan.trajectory)
+    lim = limits_of(leg, plan_limits(plan.limits))
     info = play_info(request, traj, profile["leg"], profile["device"], limits=plan.limits,
                      patient_id=patient_id, plan=plan)
-    try:
-        state = start_playback(state_of(request), TrajectoryMotion(leg, traj, ankle), speed=speed, loop=loop,
-                               leg=leg, device=leg.device, points_m=rep.p_m,
-                               check_speed=speed_check, limits=lim, info=info)
-    except (PlaybackStateError, PlaybackRefused) as e:
-        raise refusal_409(e) from None
+    # device files and the speed factor can change what passes: validated as it plays
+    state = play_trajectory(request, leg, traj, lim, ankle=ankle, speed=speed, loop=loop, info=info,
+                            validate_at=lambda f: validate_trajectory(leg, traj, lim, speed=f, ankle=ankle),
+                            what="the plan")
     record_session_start(request.app, plan_id, audit=audit_event(request))
-    return FastJSON(redact(format_state(state, "leg", state_of(request).scene is not None), request))
-
-
-def record_session_start(app, plan_id: int, audit=None) -> None:
-    """Open a session record now; the player's finish listener closes it."""
-    shared = app_state(app)
-    session = shared.store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit)
-    shared.open_session = session.id
-
-
-def install_session_recording(app) -> None:
-    """Close the open session when the player finishes or is stopped."""
-    shared = app_state(app)
-    player = shared.player
-
-    def finished(cycles_completed: int, stopped_early: bool) -> None:
-        sid = shared.open_session
-        if sid is None:
-            return
-        shared.open_session = None
-        try:
-            shared.store.finish_session(sid, cycles_completed=cycles_completed,
-                                        stopped_early=stopped_early, ended_at=datetime.now(UTC))
-        except Exception:  # pragma: no cover - never break the player thread
-            import logging
-
-            logging.getLogger("rehab_console.store").exception("could not close session %s", sid)
-
-    player.add_finish_listener(finished)
-
-    def on_started(req, state, request=None) -> None:
-        """POST /api/playback with a plan_id records a session too (audited as
-        ``plan.play``, like POST .../plans/{plan_id}/play); with a patient_id and no plan,
-        a session of the patient named by what plays (audited the same way)."""
-        what = (state or {}).get("what") or {}
-        audit = None if request is None else audit_event(request)
-        try:
-            if getattr(req, "plan_id", None):
-                record_session_start(app, req.plan_id, audit=audit)
-            elif what.get("patient"):
-                session = shared.store.start_session(
-                    None, patient_id=what["patient"]["id"], name=what.get("description") or what.get("kind"),
-                    started_at=datetime.now(UTC), audit=audit)
-                shared.open_session = session.id
-        except Exception:
-            shared.open_session = None
-
-    shared.on_playback_started = on_started
+    return state_answer(request, state)

@@ -8,8 +8,8 @@ from datetime import UTC, datetime
 
 from fastapi import APIRouter, Request, Response
 
-from .assessments import DateFrom, DateTo
-from .patients import PatientId, StoreDep
+from ..deps import StoreDep
+from ..params import DateFrom, DateTo, PatientId
 
 router = APIRouter(tags=["records"])
 _NOT_FOUND = {404: {"description": "no such patient"}}
