@@ -17,11 +17,10 @@ lift r over a chosen (psi, theta) box.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import numpy as np
 from fastapi import APIRouter
-from pydantic import Discriminator, Field, Tag
 
 from robot import InputError, ankle
 from robot.ankle import lift as al
@@ -30,7 +29,23 @@ from robot.design import ankle as ankle_study
 
 from ..deps import heavy_work
 from ..responses import FastJSON
-from ..schemas import In, Out
+from ..schemas_ankle import (  # noqa: F401  (re-exported: the names' old home)
+    AnkleEllipseIn,
+    AnkleFreeformIn,
+    AnkleLiftConstantIn,
+    AnkleLiftIn,
+    AnkleLiftSamplesIn,
+    AnkleLiftSweepIn,
+    AnkleLiftWaypointsIn,
+    AnkleLineIn,
+    AnkleRomIn,
+    AnkleSamplesIn,
+    AnkleTrainerMapOut,
+    AnkleTrainerMapRequest,
+    AnkleTrajectoryIn,
+    AnkleValidateOut,
+    AnkleValidateRequest,
+)
 from ..schemas_design import (
     MAX_INDEX_CELLS,
     MAX_SENSITIVITY_CELLS,
@@ -43,276 +58,15 @@ from ..schemas_design import (
     AnklePoseRequest,
     AnkleSensitivityOut,
     AnkleSensitivityRequest,
-    Lambdas,
 )
+from ..services.ankle import build_lift, build_path, shows_mm, validate_request  # noqa: F401
 
 __all__ = ["router"]
 
 router = APIRouter(prefix="/api/ankle", tags=["ankle"])
 
-Deg = Annotated[float, Field(ge=-90, le=90)]
-PairDeg = Annotated[list[Deg], Field(min_length=2, max_length=2,
-                                     description="[theta_deg, psi_deg]")]
-RadiiDeg = Annotated[list[Annotated[float, Field(ge=0, le=90)]],
-                     Field(min_length=2, max_length=2, description="[theta_deg, psi_deg] semi-axes")]
-Seconds = Annotated[float, Field(ge=0.01, le=3600)]
-Cycles = Annotated[int, Field(ge=1, le=1000)]
-TABLE2 = list(ankle.TABLE2_LAMBDAS)
-
-
-class AnkleRomIn(In):
-    """The patient's ankle range of motion on the trainer (deg)."""
-
-    psi_min_deg: Deg = Field(-20.0, description="inversion/eversion psi, signs as seed 003 eq. 1")
-    psi_max_deg: Deg = 20.0
-    theta_min_deg: Deg = Field(-40.0, description="plantar/dorsiflexion theta, signs as seed 003 eq. 1")
-    theta_max_deg: Deg = 40.0
-
-
-class AnkleEllipseIn(In):
-    kind: Literal["ellipse"]
-    center_deg: PairDeg = Field(description="[theta_deg, psi_deg] of the centre")
-    radii_deg: RadiiDeg
-    period_s: Seconds
-    cycles: Cycles = 1
-    start_angle_deg: float = Field(0.0, ge=-360, le=360)
-    direction: Literal["ccw", "cw"] = "ccw"
-    ramp_s: float | None = Field(None, ge=0, le=3600)
-
-
-class AnkleLineIn(In):
-    kind: Literal["line"]
-    start_deg: PairDeg
-    end_deg: PairDeg
-    duration_s: Seconds = Field(description="one whole out-and-back")
-    cycles: Cycles = 1
-
-
-class AnkleFreeformIn(In):
-    kind: Literal["freeform"]
-    waypoints_deg: list[PairDeg] = Field(min_length=2, max_length=10_000)
-    duration_s: Seconds
-    closed: bool = False
-    cycles: Cycles = 1
-
-
-class AnkleSamplesIn(In):
-    kind: Literal["samples"] = "samples"
-    theta_deg: list[Deg] = Field(min_length=2, max_length=at.MAX_SAMPLES)
-    psi_deg: list[Deg] = Field(min_length=2, max_length=at.MAX_SAMPLES)
-    t_s: list[Annotated[float, Field(ge=-1e6, le=1e6)]] | None = Field(
-        None, min_length=2, max_length=at.MAX_SAMPLES,
-        description="sample times; default 1/sample_hz apart")
-
-
-def _kind(v: Any) -> str:
-    if isinstance(v, dict):
-        return v.get("kind", "samples") if isinstance(v.get("kind", "samples"), str) else "?"
-    return getattr(v, "kind", "samples")
-
-
-AnkleTrajectoryIn = Annotated[
-    Annotated[AnkleEllipseIn, Tag("ellipse")] | Annotated[AnkleLineIn, Tag("line")]
-    | Annotated[AnkleFreeformIn, Tag("freeform")] | Annotated[AnkleSamplesIn, Tag("samples")],
-    Discriminator(_kind, custom_error_type="trajectory_kind",
-                  custom_error_message="kind must be 'ellipse', 'line', 'freeform' or "
-                                       "'samples' (the default when theta_deg/psi_deg are given)"),
-]
-
-
-LiftR = Annotated[float, Field(ge=0, le=al.R_MAX, description="lift r, units of a1")]
-
-
-class AnkleLiftConstantIn(In):
-    """The lift held at ``r`` (as ``r`` does, but checked against eq. 9's range too)."""
-
-    kind: Literal["constant"]
-    r: LiftR
-
-
-class AnkleLiftSweepIn(In):
-    """A minimum-jerk lift from ``r_from`` to ``r_to`` over the exercise's whole duration:
-    out and back ``cycles`` times (``back``, the default), or one way."""
-
-    kind: Literal["sweep"]
-    r_from: LiftR
-    r_to: LiftR
-    back: bool = Field(True, description="return to r_from by the end (out and back)")
-    cycles: Cycles = Field(1, description="out-and-backs over the exercise (back only)")
-
-
-class AnkleLiftWaypointsIn(In):
-    """One r per waypoint of a drawn (freeform) path, smoothed on the path's own knots."""
-
-    kind: Literal["waypoints"]
-    r: list[LiftR] = Field(min_length=2, max_length=10_000)
-
-
-class AnkleLiftSamplesIn(In):
-    """One r per given sample (a ``samples`` trajectory)."""
-
-    kind: Literal["samples"]
-    r: list[LiftR] = Field(min_length=2, max_length=at.MAX_SAMPLES)
-
-
-def _lift_kind(v: Any) -> str:
-    if isinstance(v, dict):
-        return v.get("kind") if isinstance(v.get("kind"), str) else "?"
-    return getattr(v, "kind", "?")
-
-
-AnkleLiftIn = Annotated[
-    Annotated[AnkleLiftConstantIn, Tag("constant")] | Annotated[AnkleLiftSweepIn, Tag("sweep")]
-    | Annotated[AnkleLiftWaypointsIn, Tag("waypoints")] | Annotated[AnkleLiftSamplesIn, Tag("samples")],
-    Discriminator(_lift_kind, custom_error_type="lift_kind",
-                  custom_error_message="kind must be 'constant', 'sweep', 'waypoints' or 'samples'"),
-]
-
-
-class AnkleValidateRequest(In):
-    lambdas: Lambdas = Field(default_factory=lambda: list(TABLE2),
-                             description="lambda1..lambda6 (eq. 23); default Table 2")
-    r: float | None = Field(None, ge=0, le=100, description="lift: translation along the "
-                            "P joint in units of a1; default the middle of eq. 9's range")
-    trajectory: AnkleTrajectoryIn
-    k_min: float = Field(at.DEFAULT_K_MIN, ge=0, le=1, description="lowest allowed k")
-    max_speed_dps: float = Field(at.DEFAULT_MAX_SPEED_DPS, gt=0, le=1000,
-                                 description="fastest allowed plate rotation, each of theta and "
-                                 "psi (deg/s; the default is an assumed console default)")
-    max_accel_dps2: float = Field(at.DEFAULT_MAX_ACCEL_DPS2, gt=0, le=100000,
-                                  description="largest allowed plate angular acceleration, each "
-                                  "of theta and psi (deg/s^2; an assumed console default)")
-    rom: AnkleRomIn | None = None
-    sample_hz: float = Field(at.DEFAULT_SAMPLE_HZ, ge=1, le=1000)
-    include_geometry: bool = Field(False, description="joint centres for drawing the "
-                                   "mechanism at every sample")
-    lift: AnkleLiftIn | None = Field(None, description="the lift r along the exercise "
-                                     "(constant, a sweep, per waypoint or per sample; units "
-                                     "of a1), checked at every instant at its own r: within "
-                                     "eq. 9's range, its speed and acceleration within the "
-                                     "limits; instead of r")
-    a1_mm: float = Field(al.DEFAULT_A1_MM, ge=al.A1_MM_RANGE[0], le=al.A1_MM_RANGE[1],
-                         description="the absolute size: a1, the RRR limbs' platform radius "
-                         "(mm). ASSUMED 70 by default: " + al.A1_MM_BASIS)
-    max_lift_speed_mm_s: float = Field(al.DEFAULT_MAX_LIFT_SPEED_MM_S, gt=0,
-                                       le=al.DEFAULT_MAX_LIFT_SPEED_MM_S,
-                                       description="fastest allowed lift (mm/s); the default "
-                                       "is an assumed console limit a request may only tighten")
-    max_lift_accel_mm_s2: float = Field(al.DEFAULT_MAX_LIFT_ACCEL_MM_S2, gt=0,
-                                        le=al.DEFAULT_MAX_LIFT_ACCEL_MM_S2,
-                                        description="largest allowed lift acceleration "
-                                        "(mm/s^2); an assumed console limit a request may "
-                                        "only tighten")
-
-
-class AnkleValidateOut(Out):
-    valid: bool
-    r: float
-    r_range: list[float]
-    k_min: float
-    rom: dict[str, float]
-    checks: list[dict[str, Any]]
-    violations: list[dict[str, Any]]
-    failing: list[int]
-    samples: dict[str, Any]
-    trajectory: dict[str, Any]
-    geometry: dict[str, Any] | None = None
-
-
-class AnkleTrainerMapRequest(In):
-    lambdas: Lambdas = Field(default_factory=lambda: list(TABLE2))
-    r: float | None = Field(None, ge=0, le=100)
-    psi_min_deg: Deg = -20.0
-    psi_max_deg: Deg = 20.0
-    theta_min_deg: Deg = -40.0
-    theta_max_deg: Deg = 40.0
-    n_psi: int = Field(41, ge=2, le=201)
-    n_theta: int = Field(81, ge=2, le=401)
-
-
-class AnkleTrainerMapOut(Out):
-    r: float
-    r_range: list[float]
-    psi_deg: list[float]
-    theta_deg: list[float]
-    k: list[list[float | None]]
-    k_min: float | None
-    k_max: float | None
-    unreachable: int
-
-
-def build_path(req: AnkleValidateRequest) -> at.AnklePath:
-    tr = req.trajectory
-    hz = req.sample_hz
-    if isinstance(tr, AnkleEllipseIn):
-        return at.ellipse_path(tr.center_deg, tr.radii_deg, tr.period_s, cycles=tr.cycles,
-                               start_angle_deg=tr.start_angle_deg,
-                               direction=1 if tr.direction == "ccw" else -1, ramp_s=tr.ramp_s,
-                               sample_hz=hz)
-    if isinstance(tr, AnkleLineIn):
-        return at.line_path(tr.start_deg, tr.end_deg, tr.duration_s, cycles=tr.cycles,
-                            sample_hz=hz)
-    if isinstance(tr, AnkleFreeformIn):
-        return at.freeform_path(tr.waypoints_deg, tr.duration_s, closed=tr.closed,
-                                cycles=tr.cycles, sample_hz=hz)
-    return at.samples_path(tr.theta_deg, tr.psi_deg, tr.t_s, sample_hz=hz)
-
-
-def build_lift(req: AnkleValidateRequest, path: at.AnklePath) -> al.Lift | None:
-    """The request's lift profile on ``path`` (None: no ``lift``, the fixed ``r``)."""
-    lf = req.lift
-    if lf is None:
-        return None
-    if req.r is not None:
-        raise InputError("r", req.r, "absent when lift is given (lift sets r along the exercise)",
-                         "give the lift either as r or as lift, not both")
-    if isinstance(lf, AnkleLiftConstantIn):
-        return al.constant_lift(lf.r)
-    if isinstance(lf, AnkleLiftSweepIn):
-        t0 = float(path.t_s[0])
-        sweep = al.sweep_lift(lf.r_from, lf.r_to, path.duration_s, back=lf.back, cycles=lf.cycles)
-        if path.kind != "samples" or t0 == 0.0:
-            return sweep
-        # given samples keep their own times: the sweep through them, played as they are
-        lift = al.samples_lift(path.t_s, sweep.evaluate(path.t_s - t0)[0])
-        return al.Lift("sweep", sweep.spec, lift.offset, lift.scale, lift.traj)
-    if isinstance(lf, AnkleLiftWaypointsIn):
-        if path.kind != "freeform":
-            raise InputError("lift.kind", "waypoints", "'waypoints' with a freeform trajectory",
-                             "one r per waypoint needs a drawn (freeform) trajectory")
-        return al.waypoints_lift(path.motion[0], lf.r)
-    if path.kind != "samples":
-        raise InputError("lift.kind", "samples", "'samples' with a samples trajectory",
-                         "one r per sample needs a samples trajectory")
-    return al.samples_lift(path.t_s, lf.r)
-
-
-def shows_mm(req: AnkleValidateRequest) -> bool:
-    """Whether the answer gives the absolute size (mm): when the request has ``lift`` or
-    ``a1_mm`` (today's requests keep today's answers)."""
-    return req.lift is not None or "a1_mm" in req.model_fields_set
-
-
 def _deg_or_null(a: np.ndarray) -> np.ndarray:
     return np.degrees(a)  # NaN -> null in FastJSON
-
-
-def validate_request(req: AnkleValidateRequest, speed: float = 1.0):
-    """``(design, path, report)`` of a request; ``speed`` checks the path played that many
-    times faster (the playback speed factor)."""
-    design = ankle.make_design(req.lambdas)
-    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
-    path = build_path(req)
-    lift = build_lift(req, path)
-    if lift is not None:
-        path = path.with_lift(lift)
-    if speed != 1.0:
-        path = path.time_scaled(speed)
-    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
-                           max_speed_dps=req.max_speed_dps, max_accel_dps2=req.max_accel_dps2,
-                           a1_mm=req.a1_mm, max_lift_speed_mm_s=req.max_lift_speed_mm_s,
-                           max_lift_accel_mm_s2=req.max_lift_accel_mm_s2)
-    return design, path, rep
 
 
 @router.post("/validate", response_model=AnkleValidateOut)

@@ -18,7 +18,7 @@ from pydantic import BaseModel, Field
 
 from ..live import live_hub
 from ..responses import FastJSON
-from .viewer import redact
+from ..services.playback import redact
 
 __all__ = ["router"]
 

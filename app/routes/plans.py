@@ -32,7 +32,7 @@ from ..schemas import (
     LinesOut,
     LinesRequest,
 )
-from .validation import ankle_of, ankle_rest, limits_of, report_payload, trajectory_of
+from ..services.validation import ankle_of, ankle_rest, limits_of, report_payload, trajectory_of
 
 router = APIRouter(prefix="/api/plans", tags=["plans"])
 

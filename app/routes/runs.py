@@ -39,9 +39,7 @@ from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
-from ..state import app_state
-from ..store_schemas import MAX_ID, ConflictOut
-from .validation import (
+from ..services.validation import (
     ankle_of,
     ankle_rest,
     limits_of,
@@ -50,6 +48,8 @@ from .validation import (
     trajectory_of,
     validate_trajectory,
 )
+from ..state import app_state
+from ..store_schemas import MAX_ID, ConflictOut
 
 __all__ = ["router", "install_runs", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
 
@@ -395,7 +395,7 @@ def _what(req, request: Request):
                          f"{name} goes with a trajectory, not with {sources[0]}")
     plan = None
     if plan_id is not None:
-        from .patients import profile_leg
+        from ..services.plans import profile_leg
 
         store = store_of(request)
         plan = store.get_plan(plan_id, patient_id=getattr(req, "patient_id", None))
@@ -478,7 +478,7 @@ def create_run(req: RunIn, request: Request):
         p = store.get_patient(patient_id)   # 404 for an unknown patient
         info["patient"] = {"id": p.id, "code": p.code}
     info["speed"] = req.speed
-    from .playback import describe
+    from ..services.playback import describe
 
     name = plan.name if plan is not None else (req.demo or describe(traj))
     session = {"patient_id": patient_id, "plan_id": None if plan is None else plan.id,
