@@ -13,24 +13,20 @@ Plans: the store keeps them (:meth:`Store.add_plan`, ...); :func:`save_plan`,
 
 from __future__ import annotations
 
-import logging
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter, FastAPI, Query, Request, Response
-from sqlalchemy.exc import OperationalError
+from fastapi import APIRouter, Query, Request, Response
 
 from robot import Leg
 from robot.errors import InputError, UnknownDeviceError
 
-from ..api_errors import Conflict, NotFound, Unavailable
 from ..audit import audit_event
 from ..deps import StoreDep, get_store, to_leg
 from ..params import PATIENT_NOT_FOUND, PatientId
 from ..responses import FastJSON
 from ..schemas import LegIn
 from ..services.plans import patient_payload, plan_payload, profile_leg, save_plan
-from ..state import app_state
-from ..store import ConflictError, NotFoundError, Store
+from ..services.storage import install_store  # noqa: F401  (re-exported)
 from ..store_schemas import (
     CODE_PATTERN,
     MAX_ID,
@@ -47,7 +43,6 @@ __all__ = ["router", "get_store", "install_store", "save_plan", "plan_payload", 
            "patient_payload", "PatientId", "StoreDep"]
 
 router = APIRouter(tags=["patients"])
-log = logging.getLogger("rehab_console.store")
 
 PatientFilter = Annotated[int | None, Query(ge=1, le=MAX_ID, description="only this patient's")]
 Limit = Annotated[int, Query(ge=1, le=10_000)]
@@ -61,36 +56,6 @@ _PATIENT_LINKS = {"links": {
     for op in ("read_patient", "update_patient", "delete_patient", "export_patient")
 } | {"list_sessions": {"operationId": "list_sessions",
                        "parameters": {"patient": "$response.body#/id"}}}}
-
-
-# -- wiring ------------------------------------------------------------------------------
-
-def install_store(app: FastAPI, settings: Any, *, url: str | None = None) -> Store:
-    """Open (and migrate) the store named by ``settings`` (or ``url``), keep it on
-    ``AppState.store`` and turn its errors into 404/409 (503 if the database is
-    unreachable or stays locked).  Returns the store."""
-    store = Store(url) if url else Store.from_settings(settings)
-    app_state(app).store = store
-    app.add_exception_handler(NotFoundError, _not_found)
-    app.add_exception_handler(ConflictError, _conflict)
-    app.add_exception_handler(OperationalError, _unavailable)
-    return store
-
-
-async def _not_found(request: Request, exc: NotFoundError):
-    return NotFound(str(exc), field=exc.what, value=exc.id,
-                    params={"what": exc.what, "id": exc.id}).response()
-
-
-async def _conflict(request: Request, exc: ConflictError):
-    return Conflict(str(exc), field=exc.field, value=exc.value, allowed=exc.allowed,
-                    reason=exc.code, params=exc.params).response()
-
-
-async def _unavailable(request: Request, exc: OperationalError):
-    log.error("database unavailable on %s %s: %s", request.method, request.url.path, exc.orig)
-    return Unavailable("the database is unavailable or busy; try again", field="database",
-                       headers={"Retry-After": "1"}).response()
 
 
 # -- payloads ----------------------------------------------------------------------------

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from functools import cache
 from typing import Any
 
@@ -39,6 +38,7 @@ from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
+from ..services.runs import STALE_RUN_S, console_id, install_runs  # noqa: F401  (re-exported)
 from ..services.validation import (
     ankle_of,
     ankle_rest,
@@ -48,7 +48,6 @@ from ..services.validation import (
     trajectory_of,
     validate_trajectory,
 )
-from ..state import app_state
 from ..store_schemas import MAX_ID, ConflictOut
 
 __all__ = ["router", "install_runs", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
@@ -106,55 +105,6 @@ def _guard(req):
     if req.path_tolerance_deg is None:
         return GuardConfig()
     return GuardConfig(path_tolerance_rad=(math.radians(req.path_tolerance_deg),) * 3)
-
-
-#: a run of another console whose last flush or heartbeat is older than this is taken
-#: for dead at start-up (its console heartbeats every FLUSH_S = 1 s while it runs)
-STALE_RUN_S = 30.0
-
-
-def console_id(data_dir) -> str | None:
-    """This console's id: a random one kept in ``<data_dir>/console-id`` (made once), so
-    the same console after a restart knows its own runs and another console sharing the
-    database (another data folder) has another.  None without a data folder."""
-    import secrets
-    from pathlib import Path
-
-    if data_dir is None:
-        return None
-    path = Path(data_dir) / "console-id"
-    try:
-        got = path.read_text().strip()
-        if got:
-            return got
-    except FileNotFoundError:
-        pass
-    new = secrets.token_hex(16)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    with os.fdopen(fd, "w") as f:
-        f.write(new + "\n")
-    return new
-
-
-def install_runs(app) -> RunManager:
-    """``AppState.runs``, the live source ``run``, the interrupted sessions closed."""
-    state = app_state(app)
-    store, st = state.store, state.settings
-    runs = RunManager(live_hub(app), store, scene=lambda: state.scene,
-                      keep_sim_pose=bool(getattr(st, "sim_keeps_pose", False)),
-                      samples_period_s=float(getattr(st, "live_samples_period_s", 0.02)))
-    state.runs = runs
-    if store is not None:
-        runs.console_id = console_id(getattr(st, "data_dir", None))
-        ids = store.mark_interrupted(console_id=runs.console_id, stale_after_s=STALE_RUN_S)
-        if ids:
-            last = store.get_session(max(ids))
-            if last.kind == "run":
-                runs.interrupted = {"id": last.id, "state": "interrupted", "session_id": last.id,
-                                    "t_s": None, "duration_s": None, "link": last.link,
-                                    "fault": None}
-    app.router.on_shutdown.append(runs.shutdown)
-    return runs
 
 
 def _runs(request: Request) -> RunManager:
