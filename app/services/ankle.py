@@ -159,7 +159,6 @@ def play_ankle(request, req: AnklePlaybackRequest) -> dict:
     return st
 
 
-
 def describe_exercise(spec: dict, duration_s: float) -> str:
     """One line saying what an ankle exercise is (degrees, s)."""
     k = spec.get("kind")
