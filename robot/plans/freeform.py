@@ -62,8 +62,9 @@ from typing import Any
 import numpy as np
 from scipy.linalg import solve_banded
 
+from .. import _checks
 from .. import bounds as _bounds
-from ..errors import InputError, format_value
+from ..errors import InputError
 
 __all__ = [
     "FreeformCurve",
@@ -91,49 +92,21 @@ MIN_CHORD_M = 1e-6
 MAX_DURATION_S = _bounds.MAX_TIME_S
 
 
-# -- input checks (shared with trajectory.py) ----------------------------------------
+# -- input checks (the toolkit is robot._checks; these keep trajectory.py's names) ----
 
 def _number(field: str, value: Any, *, lo: float, hi: float, lo_open: bool = True,
             unit: str = "", scale: float = 1.0) -> float:
-    """A finite number in ``lo < value <= hi`` (``lo <= value`` when not ``lo_open``).
-
-    ``lo``, ``hi`` and the value in the message are multiplied by ``scale`` (SI -> the
-    caller's units, e.g. 1e3 for metres -> mm); the return value is unscaled.
-    """
-    u = f" {unit}" if unit else ""
-    op = "<" if lo_open else "<="
-    allowed = f"{lo * scale:.6g} {op} {field} <= {hi * scale:.6g}{u}"
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(field, value, allowed, f"{field} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(field, v, allowed, f"{field} must be finite, got {format_value(v)}")
-    if not ((lo < v) if lo_open else (lo <= v)) or not v <= hi:
-        shown = v if scale == 1.0 else float(f"{v * scale:.12g}")
-        raise InputError(field, shown, allowed, f"{field} = {shown:g}{u} is out of range")
-    return v
+    """A finite number in ``lo < value <= hi`` (``lo <= value`` when not ``lo_open``);
+    see :func:`robot._checks.number`."""
+    return _checks.number(field, value, lo=lo, hi=hi, lo_open=lo_open, unit=unit, scale=scale)
 
 
 def _count(field: str, value: Any, *, lo: int, hi: int) -> int:
     """An integer (an integral float is accepted) in ``lo..hi``."""
-    allowed = f"an integer {lo}..{hi}"
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(field, value, allowed, f"{field} must be an integer, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or v != int(v) or not lo <= v <= hi:
-        raise InputError(field, v, allowed, f"{field} = {format_value(v)} is not {allowed}")
-    return int(v)
+    return _checks.count(field, value, lo=lo, hi=hi, integral_floats=True)
 
 
-def _float_array(value: Any) -> np.ndarray | None:
-    """A new float64 array of numbers (ints or floats only; no strings, bools), or None."""
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):  # ragged
-        return None
-    if raw.dtype.kind not in "iuf":
-        return None
-    return np.array(raw, dtype=float, copy=True)
+_float_array = _checks.float_array
 
 
 def _mm_list(p_m) -> list:
@@ -146,33 +119,8 @@ def _points(field: str, value: Any, *, min_count: int, max_count: int) -> np.nda
 
     Messages show the points in millimetres, as the REST caller spells them.
     """
-    lim_mm = MAX_COORD_M * 1e3
-    allowed_shape = f"{min_count}..{max_count} [x, y] pairs"
-    arr = _float_array(value)
-    if arr is None:
-        raise InputError(field, None, allowed_shape,
-                         f"{field} must be a list of [x, y] number pairs")
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise InputError(field, None, allowed_shape,
-                         f"{field} must have shape (N, 2), got {arr.shape}")
-    n = arr.shape[0]
-    if not min_count <= n <= max_count:
-        raise InputError(field, n, allowed_shape,
-                         f"{field} has {n} points; {allowed_shape} are needed")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", [float(f"{c * 1e3:.12g}") if math.isfinite(c) else format_value(c)
-                                              for c in arr[i].tolist()],
-                         f"finite numbers, |x|, |y| <= {lim_mm:g} mm",
-                         f"{field}[{i}] is not finite")
-    big = (np.abs(arr) > MAX_COORD_M).any(axis=1)
-    if big.any():
-        i = int(np.flatnonzero(big)[0])
-        raise InputError(f"{field}[{i}]", _mm_list(arr[i]),
-                         f"|x|, |y| <= {lim_mm:g} mm",
-                         f"{field}[{i}] lies more than {lim_mm:g} mm from the hip")
-    return arr
+    return _checks.points(field, value, min_count=min_count, max_count=max_count,
+                          max_abs=MAX_COORD_M, unit="mm", scale=1e3, beyond="from the hip")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

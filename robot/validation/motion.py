@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import number
 from ..devices import Device
 from ..errors import InputError
 from ..leg import Leg
@@ -22,9 +23,7 @@ from .sources import _JointSource, _PlayedSource, _source, _WarpedSource
 
 
 def _returned_times(src, sample_hz: float, max_samples: int) -> np.ndarray:
-    from ..plans.freeform import _number
-
-    hz = _number("sample_hz", sample_hz, lo=0.0, hi=1e4, unit="Hz")
+    hz = number("sample_hz", sample_hz, lo=0.0, hi=1e4, lo_open=True, unit="Hz")
     t0, T = float(getattr(src, "start_s", 0.0)), float(src.total_duration_s)
     given = getattr(getattr(src, "base", src), "t_s", None)
     if given is not None and getattr(src, "kind", "") == "samples":
