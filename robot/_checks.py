@@ -33,6 +33,7 @@ __all__ = [
     "bounds_text",
     "finite",
     "number",
+    "in_span",
     "count",
     "interval",
     "float_array",
@@ -111,6 +112,12 @@ def number(field: str, value: Any, *, lo: float | None = None, hi: float | None 
         shown = v if scale == 1.0 else float(f"{v * scale:.12g}")
         raise InputError(field, shown, allowed, f"{field} = {shown:g}{_unit(unit)} is out of range")
     return v
+
+
+def in_span(field: str, value: Any, lo: float, hi: float, unit: str = "",
+            note: str = "") -> float:
+    """A finite number in the closed range ``lo..hi``, allowed written ``"lo..hi unit (note)"``."""
+    return number(field, value, lo=lo, hi=hi, unit=unit, allowed=span(lo, hi, unit, note))
 
 
 def count(field: str, value: Any, *, lo: int, hi: int | None = None,

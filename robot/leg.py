@@ -43,8 +43,9 @@ from typing import Literal
 
 import numpy as np
 
+from ._checks import in_span
 from .devices import DEFAULT_POSTURES_DEG, Device, get_device
-from .errors import InputError, format_value
+from .errors import InputError
 
 __all__ = [
     "Leg",
@@ -179,23 +180,6 @@ class Leg:
         return replace(self, thigh_m=thigh_m, shank_m=shank_m)
 
 
-def _finite(field: str, value, allowed: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InputError(field, value, allowed, f"{field} must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(field, v, allowed, f"{field} must be finite, got {format_value(v)}")
-    return v
-
-
-def _in_range(field: str, value, lo: float, hi: float, unit: str, what: str) -> float:
-    allowed = f"{lo:g}..{hi:g} {unit} ({what})"
-    v = _finite(field, value, allowed)
-    if not lo <= v <= hi:
-        raise InputError(field, v, allowed, f"{field} = {v:g} {unit} is outside {what} {lo:g}..{hi:g}")
-    return v
-
-
 def make_leg(
     *,
     thigh_mm: float,
@@ -228,14 +212,14 @@ def make_leg(
     dname = f"device {dev.id!r}"
     t_lo, t_hi = (v * 1e3 for v in dev.thigh_range_m)
     s_lo, s_hi = (v * 1e3 for v in dev.shank_range_m)
-    thigh = _in_range("thigh_mm", thigh_mm, t_lo, t_hi, "mm", f"{dname} thigh range")
-    shank = _in_range("shank_mm", shank_mm, s_lo, s_hi, "mm", f"{dname} shank range")
+    thigh = in_span("thigh_mm", thigh_mm, t_lo, t_hi, "mm", f"{dname} thigh range")
+    shank = in_span("shank_mm", shank_mm, s_lo, s_hi, "mm", f"{dname} shank range")
 
     def joint_range(name: str, lo_v, hi_v) -> tuple[float, float]:
         spec = dev.joint(name)
         what = f"{dname} {name} range"
-        lo = _in_range(f"{name}_min_deg", lo_v, spec.min_deg, spec.max_deg, "deg", what)
-        hi = _in_range(f"{name}_max_deg", hi_v, spec.min_deg, spec.max_deg, "deg", what)
+        lo = in_span(f"{name}_min_deg", lo_v, spec.min_deg, spec.max_deg, "deg", what)
+        hi = in_span(f"{name}_max_deg", hi_v, spec.min_deg, spec.max_deg, "deg", what)
         if not lo < hi:
             raise InputError(
                 f"{name}_min_deg", lo, f"below {name}_max_deg = {hi:g} deg",
@@ -254,7 +238,7 @@ def make_leg(
         ankle_spec.min_deg if ankle_min_deg is None else ankle_min_deg,
         ankle_spec.max_deg if ankle_max_deg is None else ankle_max_deg,
     )
-    mass = _in_range("body_mass_kg", DEFAULT_BODY_MASS_KG if body_mass_kg is None else body_mass_kg,
+    mass = in_span("body_mass_kg", DEFAULT_BODY_MASS_KG if body_mass_kg is None else body_mass_kg,
                      *BODY_MASS_RANGE_KG, "kg", "adult and child body masses")
 
     posture = "sitting" if posture is None else posture
@@ -268,9 +252,9 @@ def make_leg(
     safety_default = float(f"{math.degrees(spec.safety_angle_rad.value):.12g}")
     assumed = ((backrest_deg is None and spec.backrest_rad.assumed)
                or (safety_angle_deg is None and spec.safety_angle_rad.assumed))
-    backrest = _in_range("backrest_deg", back_default if backrest_deg is None else backrest_deg,
+    backrest = in_span("backrest_deg", back_default if backrest_deg is None else backrest_deg,
                          90.0, 180.0, "deg", "upright to flat")
-    safety = _in_range("safety_angle_deg",
+    safety = in_span("safety_angle_deg",
                        safety_default if safety_angle_deg is None else safety_angle_deg,
                        0.0, 90.0, "deg", "thigh-trunk safety angles")
     cap = backrest - safety
@@ -320,7 +304,7 @@ def _end_point(dev: Device, end_point, pedal_offset_mm) -> tuple[str, float]:
     lo, hi = rng
     if pedal_offset_mm is None:
         return end, 0.5 * (lo + hi)
-    return end, _in_range("pedal_offset_mm", pedal_offset_mm, lo, hi, "mm",
+    return end, in_span("pedal_offset_mm", pedal_offset_mm, lo, hi, "mm",
                           f"device {dev.id!r} ankle height range")
 
 

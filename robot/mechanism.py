@@ -78,6 +78,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ._checks import finite, finite_array, number
 from .devices import Device
 from .errors import InputError
 
@@ -105,31 +106,8 @@ _DEAD_LEVER_M = 1e-9       # |lever| below this is a dead point (force -> torque
 # small helpers
 # --------------------------------------------------------------------------------------
 
-def _number(field: str, value: Any, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(field, value, "a finite number", f"{field} must be a number")
-    v = float(value)
-    allowed = "a finite number > 0" if positive else "a finite number"
-    if not math.isfinite(v):
-        raise InputError(field, v, allowed, f"{field} must be finite")
-    if positive and not v > 0:
-        raise InputError(field, v, allowed, f"{field} = {v:g} must be positive")
-    return v
-
-
-def _array(field: str, value: Any) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(field, None, "numbers", f"{field} must be numbers") from None
-    if not np.all(np.isfinite(a)):
-        bad = a[~np.isfinite(a)].ravel()[0]
-        raise InputError(field, float(bad), "finite numbers", f"{field} holds a non-finite value")
-    return a
-
-
 def _range(lo: Any, hi: Any, field: str) -> tuple[float, float]:
-    lo_v, hi_v = _number(f"{field}_min", lo), _number(f"{field}_max", hi)
+    lo_v, hi_v = finite(f"{field}_min", lo), finite(f"{field}_max", hi)
     if not lo_v <= hi_v:
         raise InputError(f"{field}_min", lo_v, f"<= {field}_max = {hi_v:g}",
                          f"{field}_min = {lo_v:g} must not exceed {field}_max = {hi_v:g}")
@@ -150,7 +128,7 @@ def _field(spec: Mapping[str, Any], key: str, device: Device, joint: str) -> flo
         raw = raw.get("value")
     if raw is None:
         raise InputError(where, None, "a number", f"{where} is missing")
-    return _number(where, raw)
+    return finite(where, raw)
 
 
 def _wrap_above(angle: np.ndarray, lo: np.ndarray) -> np.ndarray:
@@ -378,11 +356,11 @@ class HipESCM:
     screw_sign: ClassVar[int] = -1
 
     def __post_init__(self) -> None:
-        a = _number("a1_m", self.a1_m)
-        b = _number("b1_m", self.b1_m)
-        r = _number("r1_m", self.r1_m, positive=True)
-        bdc = _number("bdc_angle_rad", self.bdc_angle_rad)
-        beta = _number("beta1_rad", self.beta1_rad)
+        a = finite("a1_m", self.a1_m)
+        b = finite("b1_m", self.b1_m)
+        r = number("r1_m", self.r1_m, lo=0.0, lo_open=True)
+        bdc = finite("bdc_angle_rad", self.bdc_angle_rad)
+        beta = finite("beta1_rad", self.beta1_rad)
         if not 0 < bdc < math.pi:
             raise InputError("bdc_angle_rad", bdc, "0..pi rad (0..180 deg)",
                              "the angle B1D1-D1C1 must lie strictly between 0 and 180 deg")
@@ -419,9 +397,9 @@ class HipESCM:
         Raises:
             InputError: as the constructor, with ``r1_mm``, ``beta1_deg`` ... as field.
         """
-        a, b = _number("a1_mm", a1_mm), _number("b1_mm", b1_mm)
-        r = _number("r1_mm", r1_mm, positive=True)
-        beta, bdc = _number("beta1_deg", beta1_deg), _number("bdc_angle_deg", bdc_angle_deg)
+        a, b = finite("a1_mm", a1_mm), finite("b1_mm", b1_mm)
+        r = number("r1_mm", r1_mm, lo=0.0, lo_open=True)
+        beta, bdc = finite("beta1_deg", beta1_deg), finite("bdc_angle_deg", bdc_angle_deg)
         if not 0 < bdc < 180:
             raise InputError("bdc_angle_deg", bdc, "0..180 deg (exclusive)",
                              "the angle B1D1-D1C1 must lie strictly between 0 and 180 deg")
@@ -484,12 +462,12 @@ class HipESCM:
     def lever_m(self, hip_rad: Any) -> np.ndarray:
         """Lever ``d1`` (eq. 4-6), metres; shape of ``hip_rad``.  Positive on the design
         branch; zero at a dead point."""
-        q = _array("hip_rad", hip_rad)
+        q = finite_array("hip_rad", hip_rad)
         return hip_lever_m(self.a1_m, self.b1_m, self.r1_m, self.beta1_rad, q)
 
     def screw_length_m(self, hip_rad: Any) -> np.ndarray:
         """Screw length ``d_LS1 = |A1B1|`` (eq. 38), metres; shape of ``hip_rad``."""
-        q = _array("hip_rad", hip_rad)
+        q = finite_array("hip_rad", hip_rad)
         return hip_screw_length_m(self.a1_m, self.b1_m, self.r1_m, self.beta1_rad, q)
 
     def screw_jacobian_m_per_rad(self, hip_rad: Any) -> np.ndarray:
@@ -502,7 +480,7 @@ class HipESCM:
         eq. 39 ``(-2 r1 a1 sin(q + beta1) + 2 r1 b1 cos(q + beta1)) / (2 d_LS1) * dq/dt``
         is right as printed and equals ``-d1 * dq/dt``.
         """
-        rate = _array("hip_rate_rad_s", hip_rate_rad_s)
+        rate = finite_array("hip_rate_rad_s", hip_rate_rad_s)
         return self.screw_jacobian_m_per_rad(hip_rad) * rate
 
     def hip_rate_rad_s(self, hip_rad: Any, screw_velocity_m_s: Any) -> np.ndarray:
@@ -512,7 +490,7 @@ class HipESCM:
             InputError: at a dead point (``d1 = 0``).
         """
         lever = self._drivable_lever(hip_rad)
-        return -_array("screw_velocity_m_s", screw_velocity_m_s) / lever
+        return -finite_array("screw_velocity_m_s", screw_velocity_m_s) / lever
 
     def hip_from_screw(self, screw_m: Any) -> np.ndarray:
         """Hip angle for a screw length (inverse of eq. 38), radians; shape of ``screw_m``.
@@ -524,7 +502,7 @@ class HipESCM:
         Raises:
             InputError: a length outside ``[|r1 - rho|, r1 + rho]`` (unreachable).
         """
-        L = _array("screw_m", screw_m)
+        L = finite_array("screw_m", screw_m)
         r, rho = self.r1_m, self.rho_m
         lo, hi = abs(r - rho), r + rho
         tol = 1e-12 * hi
@@ -540,8 +518,8 @@ class HipESCM:
         """Hip torque over motor torque, ``r_hip = 2 pi r_belt d1 / e`` (eq. 2); shape of
         ``hip_rad``.  ``belt_ratio`` = ``r_belt`` (nut wheel over motor wheel), ``lead_m``
         = the screw lead ``e`` in metres."""
-        br = _number("belt_ratio", belt_ratio, positive=True)
-        e = _number("lead_m", lead_m, positive=True)
+        br = number("belt_ratio", belt_ratio, lo=0.0, lo_open=True)
+        e = number("lead_m", lead_m, lo=0.0, lo_open=True)
         return 2.0 * math.pi * br * self.lever_m(hip_rad) / e
 
     def torque_nm(self, hip_rad: Any, force_n: Any) -> np.ndarray:
@@ -550,7 +528,7 @@ class HipESCM:
         ``force_n`` > 0 pulls (shortens A1B1) and drives the hip towards flexion;
         broadcast of the two inputs.  Virtual work: ``tau dq = -F d(d_LS1)``.
         """
-        return _array("force_n", force_n) * self.lever_m(hip_rad)
+        return finite_array("force_n", force_n) * self.lever_m(hip_rad)
 
     def force_n(self, hip_rad: Any, torque_nm: Any) -> np.ndarray:
         """Axial screw force for a hip torque, ``F = tau / d1``, N (sign as
@@ -560,13 +538,13 @@ class HipESCM:
             InputError: at a dead point (``|d1| < 1 nm``), where no force makes a torque.
         """
         lever = self._drivable_lever(hip_rad)
-        return _array("torque_nm", torque_nm) / lever
+        return finite_array("torque_nm", torque_nm) / lever
 
     def _drivable_lever(self, hip_rad: Any) -> np.ndarray:
         lever = self.lever_m(hip_rad)
         dead = np.abs(lever) < _DEAD_LEVER_M
         if np.any(dead):
-            q = np.broadcast_to(_array("hip_rad", hip_rad), lever.shape)[dead].ravel()[0]
+            q = np.broadcast_to(finite_array("hip_rad", hip_rad), lever.shape)[dead].ravel()[0]
             raise InputError("hip_rad", float(q), "angles where the lever d1 is not zero",
                              f"hip {math.degrees(q):g} deg is a dead point of the hip ESCM "
                              "(the screw passes through the hip axis)")
@@ -602,7 +580,7 @@ class HipESCM:
     def torque_range_nm(self, hip_min_rad: float, hip_max_rad: float,
                         force_n: float) -> Extremes:
         """Exact extremes of the torque of a constant screw force over the range, N m."""
-        f = _number("force_n", force_n)
+        f = finite("force_n", force_n)
         e = self.lever_range_m(hip_min_rad, hip_max_rad)
         if f >= 0:
             return Extremes(f * e.min, e.argmin_rad, f * e.max, e.argmax_rad)
@@ -627,7 +605,7 @@ class HipESCM:
 
         D1 lies on the thigh line through C1, behind C1 (links D1C1 and C1E1 collinear).
         """
-        q = _array("hip_rad", hip_rad)
+        q = finite_array("hip_rad", hip_rad)
         phi = self.beta1_rad + q
         xb, yb = self.a1_m + self.r1_m * np.cos(phi), self.b1_m + self.r1_m * np.sin(phi)
         xd = self.a1_m - self.link_dc_m * np.cos(q)
@@ -668,7 +646,7 @@ class KneeLimits:
 
     def __post_init__(self) -> None:
         for name in ("d2_min_m", "d2_max_m", "screw_min_m", "screw_max_m"):
-            object.__setattr__(self, name, _number(name, getattr(self, name)))
+            object.__setattr__(self, name, finite(name, getattr(self, name)))
         if not self.d2_min_m < self.d2_max_m:
             raise InputError("d2_min_m", self.d2_min_m, f"< d2_max_m = {self.d2_max_m:g}")
         if not 0 <= self.screw_min_m < self.screw_max_m:
@@ -735,8 +713,8 @@ class KneeESCM:
 
     def __post_init__(self) -> None:
         for name in ("a2_m", "b2_m", "c2_m", "thigh_m", "lead_screw_m"):
-            object.__setattr__(self, name, _number(name, getattr(self, name), positive=True))
-        object.__setattr__(self, "beta2_rad", _number("beta2_rad", self.beta2_rad))
+            object.__setattr__(self, name, number(name, getattr(self, name), lo=0.0, lo_open=True))
+        object.__setattr__(self, "beta2_rad", finite("beta2_rad", self.beta2_rad))
         if not self.a2_m < self.thigh_m:
             raise InputError("a2_m", self.a2_m, f"0..{self.thigh_m:g} m (the thigh)",
                              "B2 must lie on the thigh: a2 must be shorter than the thigh")
@@ -766,10 +744,10 @@ class KneeESCM:
         Raises:
             InputError: as the constructor, with ``a2_mm``, ``thigh_mm`` ... as field.
         """
-        v = {k: _number(k, x, positive=True) for k, x in (
+        v = {k: number(k, x, lo=0.0, lo_open=True) for k, x in (
             ("a2_mm", a2_mm), ("b2_mm", b2_mm), ("c2_mm", c2_mm), ("thigh_mm", thigh_mm),
             ("screw_length_mm", screw_length_mm))}
-        beta = _number("beta2_deg", beta2_deg)
+        beta = finite("beta2_deg", beta2_deg)
         if not v["a2_mm"] < v["thigh_mm"]:
             raise InputError("a2_mm", v["a2_mm"], f"0..{v['thigh_mm']:g} mm (the thigh)",
                              "B2 must lie on the thigh: a2 must be shorter than the thigh")
@@ -822,19 +800,19 @@ class KneeESCM:
     def d2_m(self, knee_rad: Any) -> np.ndarray:
         """``d2`` (eq. 20-26, eq. 25 corrected): distance of F2 below the thigh, metres;
         shape of ``knee_rad``."""
-        q = _array("knee_rad", knee_rad)
+        q = finite_array("knee_rad", knee_rad)
         return knee_d2_m(*self._args(), self.lead_screw_m, q)
 
     def screw_length_m(self, knee_rad: Any) -> np.ndarray:
         """Screw working length ``d_LS2 = |E2D2|`` (eq. 29), metres; shape of
         ``knee_rad``.  Equals the corrected eq. 42."""
-        q = _array("knee_rad", knee_rad)
+        q = finite_array("knee_rad", knee_rad)
         return knee_screw_length_m(*self._args(), q)
 
     def lever_m(self, knee_rad: Any) -> np.ndarray:
         """Moment arm of the screw about the knee, ``d d_LS2 / dq`` (corrected eq. 43),
         metres (= m/rad); positive on the design branch, zero at a dead point."""
-        q = _array("knee_rad", knee_rad)
+        q = finite_array("knee_rad", knee_rad)
         return knee_lever_m(*self._args(), q)
 
     def screw_jacobian_m_per_rad(self, knee_rad: Any) -> np.ndarray:
@@ -843,7 +821,7 @@ class KneeESCM:
 
     def screw_velocity_m_s(self, knee_rad: Any, knee_rate_rad_s: Any) -> np.ndarray:
         """Screw velocity ``v_LS2`` (corrected eq. 43), m/s; broadcast of the inputs."""
-        return self.lever_m(knee_rad) * _array("knee_rate_rad_s", knee_rate_rad_s)
+        return self.lever_m(knee_rad) * finite_array("knee_rate_rad_s", knee_rate_rad_s)
 
     def knee_rate_rad_s(self, knee_rad: Any, screw_velocity_m_s: Any) -> np.ndarray:
         """Knee rate from the screw velocity (inverse of eq. 43), rad/s.
@@ -851,7 +829,7 @@ class KneeESCM:
         Raises:
             InputError: at a dead point.
         """
-        return _array("screw_velocity_m_s", screw_velocity_m_s) / self._drivable_lever(knee_rad)
+        return finite_array("screw_velocity_m_s", screw_velocity_m_s) / self._drivable_lever(knee_rad)
 
     def knee_from_screw(self, screw_m: Any) -> np.ndarray:
         """Knee angle for a screw working length (inverse of eq. 29/42), radians.
@@ -862,7 +840,7 @@ class KneeESCM:
         Raises:
             InputError: a length outside ``[|R - c2|, R + c2]``.
         """
-        L = _array("screw_m", screw_m)
+        L = finite_array("screw_m", screw_m)
         R, c = self.rho_m, self.c2_m
         lo, hi = abs(R - c), R + c
         tol = 1e-12 * hi
@@ -876,8 +854,8 @@ class KneeESCM:
     # -- statics -----------------------------------------------------------------------
     def transmission_ratio(self, knee_rad: Any, belt_ratio: float, lead_m: float) -> np.ndarray:
         """Knee torque over motor torque, ``2 pi r_belt lever / e`` (eq. 2 for the knee)."""
-        br = _number("belt_ratio", belt_ratio, positive=True)
-        e = _number("lead_m", lead_m, positive=True)
+        br = number("belt_ratio", belt_ratio, lo=0.0, lo_open=True)
+        e = number("lead_m", lead_m, lo=0.0, lo_open=True)
         return 2.0 * math.pi * br * self.lever_m(knee_rad) / e
 
     def torque_nm(self, knee_rad: Any, force_n: Any) -> np.ndarray:
@@ -887,7 +865,7 @@ class KneeESCM:
         inputs.  Virtual work: ``tau dq = F d(d_LS2)``.  Seed 000 Fig. 6: 1000 N gives
         99.68 N m at -100 deg and 49.03 N m at -20 deg.
         """
-        return _array("force_n", force_n) * self.lever_m(knee_rad)
+        return finite_array("force_n", force_n) * self.lever_m(knee_rad)
 
     def force_n(self, knee_rad: Any, torque_nm: Any) -> np.ndarray:
         """Axial screw force for a knee torque, ``F = tau / lever``, N.
@@ -895,13 +873,13 @@ class KneeESCM:
         Raises:
             InputError: at a dead point.
         """
-        return _array("torque_nm", torque_nm) / self._drivable_lever(knee_rad)
+        return finite_array("torque_nm", torque_nm) / self._drivable_lever(knee_rad)
 
     def _drivable_lever(self, knee_rad: Any) -> np.ndarray:
         lever = self.lever_m(knee_rad)
         dead = np.abs(lever) < _DEAD_LEVER_M
         if np.any(dead):
-            q = np.broadcast_to(_array("knee_rad", knee_rad), lever.shape)[dead].ravel()[0]
+            q = np.broadcast_to(finite_array("knee_rad", knee_rad), lever.shape)[dead].ravel()[0]
             raise InputError("knee_rad", float(q), "angles where the knee lever is not zero",
                              f"knee {math.degrees(q):g} deg is a dead point of the knee ESCM "
                              "(the screw passes through the knee axis)")
@@ -935,7 +913,7 @@ class KneeESCM:
     def torque_range_nm(self, knee_min_rad: float, knee_max_rad: float,
                         force_n: float) -> Extremes:
         """Extremes of the torque of a constant screw force over the range, N m."""
-        f = _number("force_n", force_n)
+        f = finite("force_n", force_n)
         e = self.lever_range_m(knee_min_rad, knee_max_rad)
         if f >= 0:
             return Extremes(f * e.min, e.argmin_rad, f * e.max, e.argmax_rad)
@@ -956,5 +934,5 @@ class KneeESCM:
 
     def points_m(self, knee_rad: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Points C1, B2, C2, D2, E2, F2 in the frame of seed 000 Fig. 4b, metres."""
-        q = _array("knee_rad", knee_rad)
+        q = finite_array("knee_rad", knee_rad)
         return knee_points_m(*self._args(), self.thigh_m, self.lead_screw_m, q)

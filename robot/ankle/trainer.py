@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from .. import bounds as _bounds
+from .._checks import in_span
 from ..errors import InputError, format_value
 from ..validation.report import AnkleCheck, AnkleViolation, Verdicts, runs, worst_runs
 from . import kinematics
@@ -99,21 +100,6 @@ def _ro(a: Any, dtype: Any = float) -> np.ndarray:
     return out
 
 
-def _num(fieldname: str, value: Any, *, lo: float | None = None, hi: float | None = None,
-         unit: str = "") -> float:
-    allowed = "a finite number"
-    if lo is not None and hi is not None:
-        allowed = f"{lo:g}..{hi:g}{' ' + unit if unit else ''}"
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(fieldname, value, allowed, f"{fieldname} must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InputError(fieldname, v, allowed, f"{fieldname} must be finite, got {format_value(v)}")
-    if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise InputError(fieldname, v, allowed, f"{fieldname} = {v:g} is outside {allowed}")
-    return v
-
-
 # --------------------------------------------------------------------------------------
 # range of motion
 # --------------------------------------------------------------------------------------
@@ -133,7 +119,7 @@ class AnkleROM:
 
     def __post_init__(self) -> None:
         for name in ("psi_min_deg", "psi_max_deg", "theta_min_deg", "theta_max_deg"):
-            object.__setattr__(self, name, _num(f"rom.{name}", getattr(self, name),
+            object.__setattr__(self, name, in_span(f"rom.{name}", getattr(self, name),
                                                 lo=-MAX_ANGLE_DEG, hi=MAX_ANGLE_DEG, unit="deg"))
         for axis in ("psi", "theta"):
             lo, hi = getattr(self, f"{axis}_min_deg"), getattr(self, f"{axis}_max_deg")
@@ -285,7 +271,7 @@ class AnklePath:
 
 
 def _sample_hz(sample_hz: Any) -> float:
-    return _num("sample_hz", sample_hz, lo=1.0, hi=1000.0, unit="Hz")
+    return in_span("sample_hz", sample_hz, lo=1.0, hi=1000.0, unit="Hz")
 
 
 def _times(duration_s: float, sample_hz: float) -> np.ndarray:
@@ -312,8 +298,8 @@ def _pair_deg(fieldname: str, value: Any, *, positive: bool = False) -> tuple[fl
         raise InputError(fieldname, value, "[theta_deg, psi_deg]",
                          f"{fieldname} must be a pair [theta, psi] in degrees") from None
     lo = 0.0 if positive else -MAX_ANGLE_DEG
-    out = (_num(f"{fieldname}[0]", a, lo=lo, hi=MAX_ANGLE_DEG, unit="deg"),
-           _num(f"{fieldname}[1]", b, lo=lo, hi=MAX_ANGLE_DEG, unit="deg"))
+    out = (in_span(f"{fieldname}[0]", a, lo=lo, hi=MAX_ANGLE_DEG, unit="deg"),
+           in_span(f"{fieldname}[1]", b, lo=lo, hi=MAX_ANGLE_DEG, unit="deg"))
     return out
 
 
@@ -565,13 +551,13 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
             design whose eq. 9 range is empty when ``r`` is not given.
     """
     rom = DEFAULT_ROM if rom is None else rom
-    k_min = _num("k_min", k_min, lo=0.0, hi=1.0)
-    vmax = _num("max_speed_dps", max_speed_dps, lo=1e-3, hi=1000.0, unit="deg/s")
-    amax = _num("max_accel_dps2", max_accel_dps2, lo=1e-3, hi=100000.0, unit="deg/s^2")
-    a1 = _num("a1_mm", a1_mm, lo=_lift.A1_MM_RANGE[0], hi=_lift.A1_MM_RANGE[1], unit="mm")
-    lvmax = _num("max_lift_speed_mm_s", max_lift_speed_mm_s, lo=1e-3,
+    k_min = in_span("k_min", k_min, lo=0.0, hi=1.0)
+    vmax = in_span("max_speed_dps", max_speed_dps, lo=1e-3, hi=1000.0, unit="deg/s")
+    amax = in_span("max_accel_dps2", max_accel_dps2, lo=1e-3, hi=100000.0, unit="deg/s^2")
+    a1 = in_span("a1_mm", a1_mm, lo=_lift.A1_MM_RANGE[0], hi=_lift.A1_MM_RANGE[1], unit="mm")
+    lvmax = in_span("max_lift_speed_mm_s", max_lift_speed_mm_s, lo=1e-3,
                  hi=_lift.DEFAULT_MAX_LIFT_SPEED_MM_S, unit="mm/s")
-    lamax = _num("max_lift_accel_mm_s2", max_lift_accel_mm_s2, lo=1e-3,
+    lamax = in_span("max_lift_accel_mm_s2", max_lift_accel_mm_s2, lo=1e-3,
                  hi=_lift.DEFAULT_MAX_LIFT_ACCEL_MM_S2, unit="mm/s^2")
     r_range = kinematics.feasible_r_range(design)
     lifted = path.r_a1 is not None
@@ -584,7 +570,7 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
         rv = np.asarray(path.r_a1, dtype=float)
         rr = float(rv[0])
     else:
-        rr = kinematics.mid_r(design) if r is None else _num("r", r, lo=0.0, hi=100.0,
+        rr = kinematics.mid_r(design) if r is None else in_span("r", r, lo=0.0, hi=100.0,
                                                              unit="(units of a1)")
         rv = np.full(n, rr)
     th_d, ps_d = np.degrees(th), np.degrees(ps)

@@ -40,7 +40,6 @@ arguments give the same result.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import count, finite, interval, number
 from ..errors import InputError
 
 __all__ = ["PSOResult", "pso", "inertia_weights"]
@@ -102,20 +102,6 @@ def inertia_weights(iterations: int, w_max: float = 0.95, w_min: float = 0.4) ->
     return w_max - (w_max - w_min) * i / (iterations - 1)
 
 
-def _int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise InputError(name, value, f"an integer >= {lo}", f"{name} must be an integer >= {lo}")
-    return int(value)
-
-
-def _float(name: str, value: Any, lo: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(value)) or (lo is not None and float(value) < lo):
-        allowed = "a finite number" + (f" >= {lo:g}" if lo is not None else "")
-        raise InputError(name, value, allowed, f"{name} must be {allowed}")
-    return float(value)
-
-
 def _bounds(bounds: Any) -> np.ndarray:
     try:
         b = np.asarray(bounds, dtype=float)
@@ -126,9 +112,7 @@ def _bounds(bounds: Any) -> np.ndarray:
         raise InputError("bounds", None, "a sequence of (low, high) pairs",
                          "bounds must be a non-empty sequence of (low, high) pairs")
     for i, (lo, hi) in enumerate(b):
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise InputError(f"bounds[{i}]", [float(lo), float(hi)], "finite low < high",
-                             f"bounds[{i}] = ({lo:g}, {hi:g}) is not an interval")
+        interval(f"bounds[{i}]", lo, hi)
     return b
 
 
@@ -188,13 +172,13 @@ def pso(
     t0 = time.perf_counter()
     b = _bounds(bounds)
     d = b.shape[0]
-    n = _int("particles", particles, 1)
-    iters = _int("iterations", iterations, 1)
-    w_max_v, w_min_v = _float("w_max", w_max), _float("w_min", w_min)
-    c1_v, c2_v = _float("c1", c1, 0.0), _float("c2", c2, 0.0)
-    vmax_frac = _float("max_velocity", max_velocity, 0.0)
-    stall = None if stall_iterations is None else _int("stall_iterations", stall_iterations, 1)
-    tol = _float("tolerance", tolerance, 0.0)
+    n = count("particles", particles, lo=1)
+    iters = count("iterations", iterations, lo=1)
+    w_max_v, w_min_v = finite("w_max", w_max), finite("w_min", w_min)
+    c1_v, c2_v = number("c1", c1, lo=0.0), number("c2", c2, lo=0.0)
+    vmax_frac = number("max_velocity", max_velocity, lo=0.0)
+    stall = None if stall_iterations is None else count("stall_iterations", stall_iterations, lo=1)
+    tol = number("tolerance", tolerance, lo=0.0)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     f_obj = objective if vectorised else _rowwise(objective)
     f_con = None if constraints is None else (constraints if vectorised else
