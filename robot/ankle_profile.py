@@ -28,7 +28,8 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import InputError, format_value
+from ._checks import count, finite
+from .errors import InputError
 
 __all__ = ["AnkleProfile", "ANKLE_MODES", "MAX_ANKLE_CYCLES"]
 
@@ -38,10 +39,7 @@ _HALF_PI = 0.5 * math.pi
 
 
 def _angle(name: str, value, lo_deg: float, hi_deg: float, *, lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(name, value, f"a finite number of degrees, {lo_deg:g}..{hi_deg:g} deg",
-                         f"{name} must be a finite number, got {format_value(value)}")
-    deg = math.degrees(float(value))
+    deg = math.degrees(finite(name, value, f"a finite number of degrees, {lo_deg:g}..{hi_deg:g} deg"))
     if not ((lo_deg < deg) if lo_open else (lo_deg - 1e-9 <= deg)) or deg > hi_deg + 1e-9:
         raise InputError(name, round(deg, 9), f"{'>' if lo_open else ''}{lo_deg:g}..{hi_deg:g} deg",
                          f"{name} = {deg:g} deg is outside "
@@ -79,13 +77,8 @@ class AnkleProfile:
         s(self, "amplitude_rad", _angle("amplitude_deg", self.amplitude_rad, 0.0, 90.0,
                                         lo_open=True))
         s(self, "center_rad", _angle("center_deg", self.center_rad, -90.0, 90.0))
-        c = self.cycles
-        if isinstance(c, bool) or not isinstance(c, (int, np.integer)) \
-                or not 1 <= int(c) <= MAX_ANKLE_CYCLES:
-            raise InputError("cycles", c, f"a whole number 1..{MAX_ANKLE_CYCLES}",
-                             f"cycles must be a whole number 1..{MAX_ANKLE_CYCLES}, got "
-                             f"{format_value(c)}")
-        s(self, "cycles", int(c))
+        s(self, "cycles", count("cycles", self.cycles, lo=1, hi=MAX_ANKLE_CYCLES,
+                                allowed=f"a whole number 1..{MAX_ANKLE_CYCLES}"))
 
     @property
     def follows_leg(self) -> bool:

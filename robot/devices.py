@@ -30,6 +30,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from ._checks import finite
 from .errors import InputError, UnknownDeviceError
 
 __all__ = [
@@ -73,10 +74,7 @@ class Limit:
                 str(raw.get("basis", ""))
         else:
             value, assumed, basis = raw, False, ""
-        if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                or not math.isfinite(value):
-            raise InputError(where, value, "a finite number", f"{where} must be a finite number")
-        return cls(float(value), assumed, basis)
+        return cls(finite(where, value), assumed, basis)
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"value": self.value, "assumed": self.assumed}

@@ -26,9 +26,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
-from ..errors import InputError, format_value
+from .._checks import finite
+from ..errors import InputError
 
 __all__ = [
     "AnkleDesign",
@@ -94,12 +93,7 @@ class AnkleDesign:
             lo, hi = LAMBDA_BOUNDS[i]
             value = getattr(self, name)
             allowed = f"{lo:g}..{hi:g} (eq. 24, {name} = {LAMBDA_NAMES[i]})"
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InputError(f"lambdas[{i}]", value, allowed, f"lambdas[{i}] must be a number")
-            v = float(value)
-            if not math.isfinite(v):
-                raise InputError(f"lambdas[{i}]", v, allowed,
-                                 f"lambdas[{i}] must be finite, got {format_value(v)}")
+            v = finite(f"lambdas[{i}]", value, allowed)
             if not lo <= v <= hi:
                 raise InputError(f"lambdas[{i}]", v, allowed,
                                  f"lambdas[{i}] ({name}) = {v:g} is outside eq. 24's bounds")

@@ -34,13 +34,13 @@ a stroke of 1.92 a1 = 134 mm at 70 mm; section 2's 200 mm needs a1 >= 104 mm.
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .._checks import count, in_span
 from ..errors import InputError
 
 __all__ = [
@@ -72,13 +72,7 @@ R_MAX = 100.0
 
 
 def _r_value(fieldname: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(fieldname, value, f"0..{R_MAX:g} (units of a1)", f"{fieldname} must be a number")
-    v = float(value)
-    if not (math.isfinite(v) and 0.0 <= v <= R_MAX):
-        raise InputError(fieldname, v, f"0..{R_MAX:g} (units of a1)",
-                         f"{fieldname} = {v:g} is outside 0..{R_MAX:g} (units of a1)")
-    return v
+    return in_span(fieldname, value, 0.0, R_MAX, note="units of a1")
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,8 +129,7 @@ def sweep_lift(r_from: float, r_to: float, duration_s: float, *, back: bool = Tr
     if abs(b - a) < 1e-6:
         raise InputError("lift.r_to", b, f"a lift other than r_from = {a:g} (or a constant lift)",
                          "r_to equals r_from: a sweep needs two different lifts")
-    if not isinstance(cycles, (int, np.integer)) or isinstance(cycles, bool) or not 1 <= cycles <= 1000:
-        raise InputError("lift.cycles", cycles, "a whole number 1..1000", "lift.cycles must be 1..1000")
+    count("lift.cycles", cycles, lo=1, hi=1000, allowed="a whole number 1..1000")
     if not back and cycles != 1:
         raise InputError("lift.cycles", int(cycles), "1 for a one-way sweep (back = false)",
                          "a one-way sweep runs once over the exercise")

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import finite, interval
 from ..errors import InputError
 from ..mechanism import (
     HipESCM,
@@ -100,10 +101,7 @@ def _bounds(defaults: Mapping[str, tuple[float, float]], given: Mapping[str, Any
             except (TypeError, ValueError):
                 raise InputError(f"{where}.{key}", None, "a (low, high) pair of numbers",
                                  f"{where}.{key} must be a (low, high) pair") from None
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise InputError(f"{where}.{key}", [lo, hi], "finite low < high",
-                                 f"{where}.{key} = ({lo:g}, {hi:g}) is not an interval")
-            merged[key] = (lo, hi)
+            merged[key] = interval(f"{where}.{key}", lo, hi)
     return np.array([[_to_si(k, v[0]), _to_si(k, v[1])] for k, v in merged.items()])
 
 
@@ -154,8 +152,7 @@ def knee_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
 
 def _joint_range(lo: float, hi: float, name: str) -> tuple[float, float]:
     for label, v in ((f"{name}_min_rad", lo), (f"{name}_max_rad", hi)):
-        if not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise InputError(label, v, "a finite angle", f"{label} must be finite")
+        finite(label, v, "a finite angle")
     if not lo < hi or hi - lo >= math.pi:
         raise InputError(f"{name}_max_rad", hi, f"{lo:g} < max < {lo:g} + pi",
                          f"the {name} range must be a non-empty interval shorter than 180 deg")

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar
 
+from .._checks import finite_vector
 from ..devices import Device
 
 __all__ = [
@@ -31,10 +32,9 @@ Triple = tuple[float, float, float]
 
 
 def _triple(name: str, v: Any, *, lo: float = 0.0) -> Triple:
-    t = tuple(float(x) for x in v)
-    if len(t) != 3 or not all(math.isfinite(x) and x >= lo for x in t):
-        raise ValueError(f"{name}: three finite values >= {lo:g} (hip, knee, ankle), got {v!r}")
-    return t  # type: ignore[return-value]
+    at_least = f" >= {lo:g}" if math.isfinite(lo) else ""
+    return finite_vector(name, v, length=3, lo=lo,  # type: ignore[return-value]
+                         allowed=f"three finite values{at_least} (hip, knee, ankle)")
 
 
 class _Checked:

@@ -13,8 +13,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from .._checks import finite
 from ..devices import Device
-from ..errors import InputError, format_value
+from ..errors import InputError
 
 __all__ = ["JOINTS", "LIMIT_FIELDS", "Limits", "make_limits"]
 
@@ -113,10 +114,7 @@ def _checked_value(key: str, value: Any, fname: str, device: Device,
                    device_value: Mapping[str, float]) -> float:
     """A request's limit ``key``, refused unless finite, in range, and tightening."""
     lo, hi, unit = LIMIT_FIELDS[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(fname, value, f"a finite number in {unit}",
-                         f"{fname} must be a finite number, got {format_value(value)}")
-    v = float(value)
+    v = finite(fname, value, f"a finite number in {unit}")
     if key in device_value:
         dv = device_value[key]
         if not 0 < v <= dv * (1 + 1e-12):
