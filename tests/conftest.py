@@ -212,12 +212,7 @@ def browser():
     """Headless Debian chromium (per module: Playwright's sync API holds an event loop).
 
     Skipped where playwright or chromium is missing, except in CI (``CI`` set), where
-    that is an error: ``.ci/run`` installs both.
-
-    The browser tests are in two xdist groups, ``browser`` and ``browser-2`` (a whole
-    file in one or the other, about half the group's time each), so that under
-    ``--dist loadgroup`` both workers drive pages instead of one worker running them all
-    in a row; each worker then has a chromium and a ``live_server`` of its own."""
+    that is an error: ``.ci/run`` installs both."""
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:

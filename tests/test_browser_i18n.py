@@ -10,7 +10,7 @@ import pytest
 
 from .test_browser import halt_all
 
-pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser-2")]
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 T = 60_000
 PAGES = {"console": ("/", "#arc-S1"), "login": ("/static/login.html", "#login-form"),

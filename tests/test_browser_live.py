@@ -21,7 +21,7 @@ import pytest
 from .conftest import SIM_LEG
 from .test_browser import halt_all
 
-pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser-2")]
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 T = 60_000  # ms: a condition a loaded 2-core machine reaches in time
 PAGES = {"console": "/", "mechanism": "/static/mechanism.html", "ankle": "/static/ankle.html"}

@@ -13,7 +13,7 @@ from app.i18n import text
 
 from .test_browser import halt_all
 
-pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser-2")]
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 T = 90_000
 SIZES = [(1440, 900), (1024, 768), (390, 844)]

@@ -144,7 +144,7 @@ def _wait_for_3d(pg, seen: dict, suffix: str, timeout_s: float = 90) -> int:
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_console_page_and_its_3d_view_pass_their_policies(browser, live_server):
     ctx, pg, seen = _open(browser, live_server, "/")
     try:
@@ -166,7 +166,7 @@ def test_the_console_page_and_its_3d_view_pass_their_policies(browser, live_serv
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_mechanism_studio_passes_its_policy(browser, live_server):
     ctx, pg, seen = _open(browser, live_server, "/static/mechanism.html")
     try:
@@ -182,7 +182,7 @@ def test_the_mechanism_studio_passes_its_policy(browser, live_server):
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_ankle_trainer_and_its_3d_view_pass_their_policies(browser, live_server):
     ctx, pg, seen = _open(browser, live_server, "/static/ankle.html")
     try:
@@ -203,7 +203,7 @@ def test_the_ankle_trainer_and_its_3d_view_pass_their_policies(browser, live_ser
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_docs_lists_the_operations_with_no_network_but_the_console(browser, live_server):
     """Offline: every request to anything but the console's origin is blocked (and
     recorded); Swagger UI still loads and lists the operations, within its policy."""
@@ -223,7 +223,7 @@ def test_docs_lists_the_operations_with_no_network_but_the_console(browser, live
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_a_page_elsewhere_cannot_frame_the_console(browser, live_server):
     """A page at another origin that puts a console page in an iframe gets an error page
     in the frame (frame-ancestors 'self'); the same iframe in a page of the console's own

@@ -280,7 +280,7 @@ def open_page(browser, pages_server):
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_mechanism_studio_plots_optimises_and_saves_a_device(open_page, pages_server, artifacts):
     pg, _ = open_page("/static/mechanism.html")
     pg.wait_for_function("window.__mech && window.__mech.ready && window.__mech.state.refreshes >= 1",
@@ -361,7 +361,7 @@ def test_the_mechanism_studio_plots_optimises_and_saves_a_device(open_page, page
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_studio_says_a_saved_devices_warnings_and_a_refused_delete_in_chinese(
         open_page, pages_server, artifacts):
     """The unoptimised knee misses its d2 and screw limits: saved, and said from the
@@ -404,7 +404,7 @@ def test_the_studio_says_a_saved_devices_warnings_and_a_refused_delete_in_chines
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
     pg, _ = open_page("/static/ankle.html", without_3d=True)
     pg.wait_for_function("window.__ankle && window.__ankle.state.validations >= 1", timeout=30_000)
@@ -519,7 +519,7 @@ def test_the_ankle_trainer_maps_k_validates_and_animates(open_page, artifacts):
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, artifacts):
     """Play on a valid exercise streams the platform to the embedded 3D view
     (/ankle-viewer/, its own viser scene); an invalid exercise is not played in 3D."""
@@ -620,7 +620,7 @@ def test_the_ankle_trainer_plays_the_platform_in_3d(open_page, pages_server, art
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_the_ankle_page_shows_the_r_reading_and_fig_7s_six_curves(open_page, artifacts):
     pg, _ = open_page("/static/ankle.html", without_3d=True)
     pg.wait_for_function("document.querySelectorAll('#fig7-plots .uplot').length === 6",

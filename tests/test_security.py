@@ -329,7 +329,7 @@ def test_the_page_gets_a_viewer_cookie_for_the_websocket(remote):
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_remote_mode_in_a_browser_asks_once_and_the_3d_view_connects(remote, browser, artifacts):
     """The page in remote mode, as a therapist uses it: it asks for the token once (however
     many requests were refused), the workspace appears, a plan validates and plays, and

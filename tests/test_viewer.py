@@ -408,7 +408,7 @@ def test_viewer_can_be_disabled():
 # -- browser --------------------------------------------------------------------------------
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 @pytestmark_http
 def test_browser_renders_the_orthosis(viewer_server, leg, artifacts, browser):
     from app.routes.viewer import start_playback

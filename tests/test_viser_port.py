@@ -115,7 +115,7 @@ def test_the_guard_is_on_viser_only_and_a_server_built_around_it_is_refused(monk
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser-2")
+@pytest.mark.xdist_group("browser")
 def test_a_page_in_the_browser_cannot_open_viser_port_itself(console, browser):
     """A page (here the console's own, which a hostile page could only do worse than) that
     opens viser's port directly gets no connection; the embedded view, through the proxy,
