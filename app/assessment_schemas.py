@@ -75,8 +75,9 @@ class FuglMeyerValues(In):
 class ScoredTestValues(In):
     name: str = Field(min_length=1, max_length=100, pattern=r"^[^\x00-\x1f\x7f]*$",
                       description="the test's name, e.g. 'Berg balance'")
-    score: float = Field(strict=False, ge=0, le=1_000_000)
-    max: float = Field(strict=False, gt=0, le=1_000_000, description="the best possible score")
+    # strict, as every input: a whole number is a number, a bool is not (false was stored as 0)
+    score: float = Field(ge=0, le=1_000_000)
+    max: float = Field(gt=0, le=1_000_000, description="the best possible score")
 
     @model_validator(mode="after")
     def _score_at_most_max(self):

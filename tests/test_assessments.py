@@ -82,6 +82,14 @@ def test_fugl_meyer_scores_0_and_34_and_a_scored_test_are_stored_as_given(c):
                             json={"date": "2025-03-15", "kind": "scored-test",
                                   "values": {"name": "Berg", "score": 57, "max": 56}}))
     assert e["field"] == "values" and "above max" in e["msg"]
+    # a bool or a text is not a score (schemathesis found false stored as 0.0)
+    for bad in ({"score": False}, {"max": True}, {"score": "41"}):
+        r = c.post(f"/api/patients/{p['id']}/assessments",
+                   json={"date": "2025-03-15", "kind": "scored-test",
+                         "values": {"name": "Berg", "score": 41, "max": 56, **bad}})
+        assert r.status_code == 422, (bad, r.text)
+        assert _field_error(r)["field"] == f"values.{next(iter(bad))}", r.text
+    assert len(c.get(f"/api/patients/{p['id']}/assessments?kind=scored-test").json()) == 1
 
 
 def test_a_bad_date_kind_or_empty_rom_is_a_422_naming_the_field(c):
