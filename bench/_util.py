@@ -44,16 +44,21 @@ def table(title: str, header: list[str], rows: list[list[str]]) -> None:
 
 
 @contextlib.contextmanager
-def live_server(tmp: Path, env: dict | None = None):
+def live_server(tmp: Path, env: dict | None = None, root: Path = ROOT):
+    """A console server on a free port with its data in ``tmp``; ``root``: another
+    checkout whose code it runs (its cwd and PYTHONPATH), this one by default."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
+    extra = dict(env or {})
+    if Path(root).resolve() != Path(ROOT).resolve():
+        extra["PYTHONPATH"] = str(root)
     proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
-                             "--data-dir", str(tmp), "--log-level", "warning"], cwd=ROOT,
-                            env=None if env is None else {**os.environ, **env})
+                             "--data-dir", str(tmp), "--log-level", "warning"], cwd=root,
+                            env={**os.environ, **extra} if extra else None)
     base = f"http://127.0.0.1:{port}"
     try:
-        for _ in range(300):
+        for _ in range(600):
             try:
                 if httpx.get(base + "/api/health", timeout=1).status_code == 200:
                     break

@@ -25,13 +25,8 @@ run (a server of its own code, the same browser), and prints the p50 ratios.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
-import socket
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import httpx
@@ -98,30 +93,6 @@ async () => {
 
 def _stats(xs: list[float]) -> list[str]:
     return [str(len(xs)), f"{percentile(xs, 50):.1f}", f"{percentile(xs, 90):.1f}", f"{max(xs):.1f}"]
-
-
-@contextlib.contextmanager
-def _server_of(root: Path, tmp: Path):
-    """A server of the tree at ``root`` (its own code: cwd and PYTHONPATH there), as
-    ``live_server`` starts this tree's."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = {**os.environ, "PYTHONPATH": str(root)}
-    proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
-                             "--data-dir", str(tmp), "--log-level", "warning"], cwd=root, env=env)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(600):
-            try:
-                if httpx.get(base + "/api/health", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
-        yield base
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
 
 
 def _warm(base: str) -> None:
@@ -215,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
             ours = _measure(b, base, args)
             if args.against is not None:
                 with tempfile.TemporaryDirectory() as tmp2, \
-                        _server_of(args.against.resolve(), Path(tmp2)) as other:
+                        live_server(Path(tmp2), root=args.against.resolve()) as other:
                     theirs = _measure(b, other, args)
         finally:
             b.close()
