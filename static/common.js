@@ -364,7 +364,13 @@ export function installRunBar() {
   live.on((msg) => {
     if (msg.type === "event" && msg.event === "refused") { renderBar(); say(msg.source, t("runbar.refused", { message: msg.error ? plainError(msg.error) : msg.message })); return; }
     if (msg.type === "event") { renderBar(); return; } // transitions at once
-    if (!queued) { queued = true; requestAnimationFrame(() => { queued = false; renderBar(); }); }
+    // at most once per frame; a background tab runs no frames (and a headless one may not
+    // run them even when brought to the front), so a timer draws it there
+    if (!queued) {
+      queued = true;
+      const go = () => { if (queued) { queued = false; renderBar(); } };
+      requestAnimationFrame(go); setTimeout(go, 250);
+    }
   });
   renderBar();
   connectLive();
