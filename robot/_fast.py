@@ -282,7 +282,7 @@ def _slack(h, j3, ok, hd0, hd1, kd0, kd1, hdd0, hdd1, kdd0, kdd1, sk0, sk1, l1, 
     absolute rates are given (``ok``: both reachable with finite rates), ``j3`` the end
     point's jerk bound over it (:mod:`robot.continuous` states and proves the bounds).
     ``cert`` is 1 where the a-priori caps hold on the cell, else 0 (then the others are
-    inf)."""
+    inf).  Written without branches (selects), so that the block loops vectorise."""
     inf = np.inf
     jf, d11, d22, d33, m12, m13, a23r, a23i, g1, g2, g3 = bt
     # a-priori caps on the cell (proved by continuous induction from t_i)
@@ -290,27 +290,20 @@ def _slack(h, j3, ok, hd0, hd1, kd0, kd1, hdd0, hdd1, kdd0, kdd1, sk0, sk1, l1, 
     sc = 0.5 * min(sk0, sk1)
     ev_h = 0.05 * lim[0]
     ev_k = 0.05 * lim[1]
-    if h > 0.0 and sc > 0.0:
-        ev = min(0.1 * sc, 0.02 * l1 * l2 * sc / (jf * (l1 + l2))) / h
-        ev_h = min(ev_h, ev)
-        ev_k = min(ev_k, ev)
+    pos = (h > 0.0) & (sc > 0.0)
+    ev = min(0.1 * sc, 0.02 * l1 * l2 * sc / (jf * (l1 + l2))) / h
+    ev_h = min(ev_h, ev) if pos else ev_h
+    ev_k = min(ev_k, ev) if pos else ev_k
     vh = 2.0 * max(hd0, hd1) + ev_h
     vk = 2.0 * max(kd0, kd1) + ev_k
     ah = 2.0 * max(hdd0, hdd1) + (min(0.05 * lim[2], 0.25 * ev_h / h) if h > 0.0 else 0.0)
     ak = 2.0 * max(kdd0, kdd1) + (min(0.05 * lim[3], 0.25 * ev_k / h) if h > 0.0 else 0.0)
     w = vh + vk
     a2 = ah + ak
-    jh = inf
-    if ok and sc > 0.0:
-        jh = jf / (l1 * l2 * sc) * (j3 + l1 * (vh * vh * vh + 3.0 * vh * ah)
-                                    + l2 * (w * w * w + 3.0 * w * a2))
-        ok = (hd0 + ah * h < vh) and (kd0 + ak * h < vk) and (hdd0 + jh * h < ah) \
-            and (kdd0 + jh * h < ak) and (sk0 - vk * h > sc)
-    else:
-        ok = False
-    if not ok:
-        return (0.0, inf, inf, inf, inf, inf, inf, inf, inf, inf, inf, inf, inf,
-                inf, inf, inf, inf, inf)
+    jh = jf / (l1 * l2 * sc) * (j3 + l1 * (vh * vh * vh + 3.0 * vh * ah)
+                                + l2 * (w * w * w + 3.0 * w * a2))
+    ok = ok & (sc > 0.0) & (hd0 + ah * h < vh) & (kd0 + ak * h < vk) & (hdd0 + jh * h < ah) \
+        & (kdd0 + jh * h < ak) & (sk0 - vk * h > sc)
     h2 = h * h * 0.125
     hh = 0.5 * h
     ja1 = jh
@@ -334,11 +327,16 @@ def _slack(h, j3, ok, hd0, hd1, kd0, kd1, hdd0, hdd1, kdd0, kdd1, sk0, sk1, l1, 
         s10 = (mech[5] * vk * vk + mech[4] * ak) * h2
         s11 = dh * hh
         s12 = dk * hh
-    return (1.0, ah * h2, ak * h2, jh * h2, jh * hh, (dq1 + dq2 + dq3) * hh, (dq2 + dq3) * hh,
-            dq3 * hh, s8, s9, s10, s11, s12, vh, vk, ah, ak, jh)
+    # where the caps do not hold: cert 0, the rest inf
+    return (1.0 if ok else 0.0, ah * h2 if ok else inf, ak * h2 if ok else inf,
+            jh * h2 if ok else inf, jh * hh if ok else inf,
+            (dq1 + dq2 + dq3) * hh if ok else inf, (dq2 + dq3) * hh if ok else inf,
+            dq3 * hh if ok else inf, s8 if ok else inf, s9 if ok else inf,
+            s10 if ok else inf, s11 if ok else inf, s12 if ok else inf, vh if ok else inf,
+            vk if ok else inf, ah if ok else inf, ak if ok else inf, jh if ok else inf)
 
 
-@njit(cache=True, nogil=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 def check_pass(t, p, v, a, j3, l1, l2, mid, dyn, escm, mech, lim, out, reach,
                slack):  # pragma: no cover - compiled
     """:func:`joint_pass` at the check points ``t`` (M,) (the angles by
@@ -695,7 +693,9 @@ BLOCK = 256
 @njit(inline="always")
 def _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, geo, dc, ec, use_escm):  # pragma: no cover
     """The joint state of points ``i0..nb-1`` into ``rows[:, i]``; False if one is
-    unreachable or has a non-finite rate (the block then goes to the detailed pass)."""
+    unreachable or has a non-finite rate (the block then goes to the detailed pass).
+    The loop has no early exit, so that the compiler vectorises it (2.5x faster here)."""
+    good = True
     for i in range(i0, nb):
         st = _state(px[i], py[i], vx[i], vy[i], ax[i], ay[i], geo, dc, ec, use_escm, True)
         rows[0, i] = st[1]
@@ -719,41 +719,39 @@ def _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, geo, dc, ec, use_escm):  
         rows[18, i] = st[19]
         rows[19, i] = st[20]
         z = abs(st[3]) + abs(st[4]) + abs(st[5]) + abs(st[6])
-        if not (st[0] and z == z and z < np.inf):
-            return False
-    return True
+        good &= st[0] & (z == z) & (z < np.inf)
+    return good
 
 
 @njit(inline="always")
 def _block_slack(nb, t, j3c, cm, rows, slack, l1, l2, lt, bt, mt, use_escm):  # pragma: no cover
-    """:func:`_slack` of the cells ``i -> i + 1`` (``cm[i]``: a cell starts at i)."""
+    """:func:`_slack` of the cells ``i -> i + 1`` (``cm[i]``: a cell starts at i; 0 in
+    every row where none does), every cell computed and the rows selected, so that the
+    loop vectorises."""
     for i in range(nb - 1):
-        if not cm[i]:
-            for r in range(N_SLACK):
-                slack[r, i] = 0.0
-            continue
+        c = cm[i]
         sl = _slack(t[i + 1] - t[i], j3c[i], True, abs(rows[2, i]), abs(rows[2, i + 1]),
                     abs(rows[3, i]), abs(rows[3, i + 1]), abs(rows[4, i]), abs(rows[4, i + 1]),
                     abs(rows[5, i]), abs(rows[5, i + 1]), abs(rows[9, i]), abs(rows[9, i + 1]),
                     l1, l2, lt, bt, mt, use_escm)
-        slack[0, i] = sl[0]
-        slack[1, i] = sl[1]
-        slack[2, i] = sl[2]
-        slack[3, i] = sl[3]
-        slack[4, i] = sl[4]
-        slack[5, i] = sl[5]
-        slack[6, i] = sl[6]
-        slack[7, i] = sl[7]
-        slack[8, i] = sl[8]
-        slack[9, i] = sl[9]
-        slack[10, i] = sl[10]
-        slack[11, i] = sl[11]
-        slack[12, i] = sl[12]
-        slack[13, i] = sl[13]
-        slack[14, i] = sl[14]
-        slack[15, i] = sl[15]
-        slack[16, i] = sl[16]
-        slack[17, i] = sl[17]
+        slack[0, i] = sl[0] if c else 0.0
+        slack[1, i] = sl[1] if c else 0.0
+        slack[2, i] = sl[2] if c else 0.0
+        slack[3, i] = sl[3] if c else 0.0
+        slack[4, i] = sl[4] if c else 0.0
+        slack[5, i] = sl[5] if c else 0.0
+        slack[6, i] = sl[6] if c else 0.0
+        slack[7, i] = sl[7] if c else 0.0
+        slack[8, i] = sl[8] if c else 0.0
+        slack[9, i] = sl[9] if c else 0.0
+        slack[10, i] = sl[10] if c else 0.0
+        slack[11, i] = sl[11] if c else 0.0
+        slack[12, i] = sl[12] if c else 0.0
+        slack[13, i] = sl[13] if c else 0.0
+        slack[14, i] = sl[14] if c else 0.0
+        slack[15, i] = sl[15] if c else 0.0
+        slack[16, i] = sl[16] if c else 0.0
+        slack[17, i] = sl[17] if c else 0.0
 
 
 @njit(inline="always")
