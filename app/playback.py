@@ -40,6 +40,15 @@ States::
     :class:`PlaybackStateError` (HTTP 409); a loop, speed, resume or seek the motion
     cannot take within the limits raises :class:`PlaybackRefused` (HTTP 409, with why).
 
+Planning.  A transition (start, speed, pause, stop, resume, seek) is chosen and checked
+outside the lock, so that the ticks go on meanwhile: checking its played stretch takes
+milliseconds to hundreds of milliseconds on a loaded machine, and a device sent no new
+pose that long holds a moving pose (an abrupt stop, then a jump).  The transition starts
+at ``now`` plus the planning time the player has learned (0 until a plan has taken any
+time on its clock); if the clock has passed that start when the plan is ready (the ticks
+have played past it), or another control changed the run meanwhile, it is planned again,
+later (``PLAN_TRIES`` times, then under the lock).
+
 Pacing.  The thread ticks at ``rate_hz`` (30..240, default 60) on the monotonic clock
 with absolute deadlines; a late tick shows the pose of its own time; every tick sleeps at
 least ``MIN_SLEEP_S`` (an unpaced loop starves viser's thread).  The clock is injectable,
@@ -102,6 +111,9 @@ MAX_SEEK_S = 120.0
 STOP_SEARCH_S = 0.4
 STOP_STEP_S = 0.05
 SPEED_SEARCH_S = 0.2
+#: A transition planned outside the lock is planned again at most this many times (the
+#: clock passed its start, or the run changed meanwhile) before it is planned under it.
+PLAN_TRIES = 5
 #: A checked stretch goes this far past the end of its ramp (the pose held, or the new rate).
 HOLD_S = 0.05
 #: Ramp durations tried, each this much longer than the last, up to the proven one (or
@@ -238,6 +250,7 @@ class Player:
         self._thread: threading.Thread | None = None
         self._context: contextvars.Context | None = None
         self._plan: _Plan | None = None
+        self._lead = 0.0  # how long planning a transition takes here (learned, s)
         self._snapshot: dict = {}
         self._snapshot = self._state_locked(self._clock())
 
@@ -311,14 +324,17 @@ class Player:
         if loop and loopable is not None:
             raise PlaybackRefused("loop", f"this motion cannot loop: {loopable}")
         context = contextvars.copy_context()  # the caller's (its app's device folder, ...)
-        with self._cond:
+
+        def decide(now):
             self._check_open()
             if self._state in MOVING:
                 raise PlaybackStateError("play", self._state, "idle, paused or finished",
                                          "stop it first: a new run never replaces a moving one")
-            now = self._clock()
             plan = _Plan(motion, d, loopable is None, amax, check, self.rate_hz)
-            start, law, rest_end = plan.start(now, sp, loop)
+            return (lambda t0: plan.start(t0, sp, loop)), lambda got, t0, now: commit(plan, got, now)
+
+        def commit(plan, got, now):
+            start, law, rest_end = got
             if on_start is not None:
                 on_start()
             ended = self._end_run_locked()
@@ -338,78 +354,66 @@ class Player:
             self._pending_frame = True
             self._ensure_thread()
             self._cond.notify_all()
-            st = self._publish_locked(now)
-            listeners = list(self._state_listeners)
-        self._fire(ended)
-        self._tell(listeners, "started", st)
-        return st
+            return self._publish_locked(now), "started", ended
+
+        return self._planned(decide)
 
     def pause(self) -> dict:
         """Decelerate to rest (``pausing``, then ``paused``); a no-op while paused,
         pausing or stopping."""
-        with self._cond:
-            now = self._clock()
-            self._advance_locked(now)
+        def decide(now):
             if self._state in (PAUSED, PAUSING, STOPPING):
-                return self._publish_locked(now)
+                return ((self._publish_locked(now), None, None),)
             if self._state not in (PLAYING, SEEKING):
                 raise PlaybackStateError("pause", self._state, "playing, pausing or paused")
-            self._decelerate_locked(now, PAUSING)
-            st = self._publish_locked(now)
-            listeners = list(self._state_listeners)
-        self._tell(listeners, "pausing", st)
-        return st
+            return self._deceleration(PAUSING, "pausing")
+
+        return self._planned(decide)
 
     def resume(self) -> dict:
         """Ramp up from rest (or from the rate of a pause in progress) to the speed."""
-        with self._cond:
-            now = self._clock()
-            self._advance_locked(now)
+        def decide(now):
             if self._state == PLAYING:
-                return self._publish_locked(now)
+                return ((self._publish_locked(now), None, None),)
             if self._state not in (PAUSED, PAUSING):
                 raise PlaybackStateError("resume", self._state, "paused, pausing or playing",
                                          "wait until it is at rest" if self._state in MOVING else "")
-            piece = self._plan.ramp(self._law, now, self._speed, self._end, "resume")
-            law = self._law.since(now).then(piece)
-            law = self._plan.with_end_ramp(law, self._end, self._rest_end, "resume")
-            self._law = law
-            self._state = PLAYING
-            self._transition = ("resume", piece.end_s)
-            self._pending_frame = True
-            self._cond.notify_all()
-            st = self._publish_locked(now)
-            listeners = list(self._state_listeners)
-        self._tell(listeners, "resumed", st)
-        return st
+            plan, law, speed, end, rest_end = self._plan, self._law, self._speed, self._end, self._rest_end
+
+            def planned(t0):
+                piece = plan.ramp(law, t0, speed, end, "resume")
+                return piece, plan.with_end_ramp(law.since(t0).then(piece), end, rest_end, "resume")
+
+            def commit(got, t0, now):
+                piece, new = got
+                self._law = _splice(self._law, now, new, t0)
+                self._state = PLAYING
+                self._transition = ("resume", piece.end_s)
+                self._pending_frame = True
+                self._cond.notify_all()
+                return self._publish_locked(now), "resumed", None
+
+            return planned, commit
+
+        return self._planned(decide)
 
     def stop(self) -> dict:
         """Decelerate to rest, then idle (at once when at rest already); idempotent."""
-        with self._cond:
-            now = self._clock()
-            self._advance_locked(now)
-            ended = None
-            event = "stopping"
+        def decide(now):
             if self._state in (PLAYING, PAUSING, SEEKING):
-                self._decelerate_locked(now, STOPPING)
-            elif self._state in (PAUSED, FINISHED):
+                return self._deceleration(STOPPING, "stopping")
+            if self._state in (PAUSED, FINISHED):
                 ended = self._end_run_locked()
                 self._to_idle_locked()
-                event = "stopped"
-            elif self._state == IDLE:
-                return self._publish_locked(now)
-            st = self._publish_locked(now)
-            listeners = list(self._state_listeners)
-        self._fire(ended)
-        self._tell(listeners, event, st)
-        return st
+                return ((self._publish_locked(now), "stopped", ended),)
+            return ((self._publish_locked(now), None, None),)  # idle, or stopping already
+
+        return self._planned(decide)
 
     def seek(self, t_s: float) -> dict:
         """Move along the path to ``t_s`` of this pass (0..duration_s, else ValueError),
         rest to rest, then pause there; refused while moving (pause first)."""
-        with self._cond:
-            now = self._clock()
-            self._advance_locked(now)
+        def decide(now):
             if self._state == IDLE or self._motion is None:
                 raise PlaybackStateError("seek", self._state, "paused or finished")
             if self._state in MOVING:
@@ -423,39 +427,51 @@ class Player:
             base = tau_a - self._cycle_time(tau_a)
             tau_b = base + t
             if abs(tau_b - tau_a) <= 1e-12 * max(d, 1.0):
-                return self._publish_locked(now)
-            law, t_end = self._plan.traverse(now, tau_a, tau_b, self._speed)
-            self._law = law
-            self._state = SEEKING
-            self._seek_target, self._seek_tau = t, tau_b
-            self._transition = ("seek", t_end)
-            self._pending_frame = True
-            self._ensure_thread()
-            self._cond.notify_all()
-            st = self._publish_locked(now)
-            listeners = list(self._state_listeners)
-        self._tell(listeners, "seeking", st)
-        return st
+                return ((self._publish_locked(now), None, None),)
+            plan, speed = self._plan, self._speed
+
+            def commit(got, t0, now):
+                law, t_end = got
+                self._law = _splice(self._law, now, law, t0)
+                self._state = SEEKING
+                self._seek_target, self._seek_tau = t, tau_b
+                self._transition = ("seek", t_end)
+                self._pending_frame = True
+                self._ensure_thread()
+                self._cond.notify_all()
+                return self._publish_locked(now), "seeking", None
+
+            return (lambda t0: plan.traverse(t0, tau_a, tau_b, speed)), commit
+
+        return self._planned(decide)
 
     def set_speed(self, speed: float) -> dict:
         """The speed factor in force from now: while playing, a ramp to it (checked; else
         :class:`PlaybackRefused` and the speed stays); otherwise it applies at resume."""
         sp = _speed(speed)
-        with self._cond:
-            now = self._clock()
-            self._advance_locked(now)
+
+        def decide(now):
             if sp == self._speed:
-                return self._publish_locked(now)
-            if self._state == PLAYING:
-                piece = self._plan.ramp_soon(self._law, now, sp, self._end, "speed")
-                law = self._law.since(now).then(piece)
-                self._law = self._plan.with_end_ramp(law, self._end, self._rest_end, "speed")
+                return ((self._publish_locked(now), None, None),)
+            if self._state != PLAYING:
+                self._speed = sp
+                return ((self._publish_locked(now), "speed", None),)
+            plan, law, end, rest_end = self._plan, self._law, self._end, self._rest_end
+
+            def planned(t0):
+                piece = plan.ramp_soon(law, t0, sp, end, "speed")
+                return piece, plan.with_end_ramp(law.since(t0).then(piece), end, rest_end, "speed")
+
+            def commit(got, t0, now):
+                piece, new = got
+                self._law = _splice(self._law, now, new, t0)
                 self._transition = ("speed", piece.end_s)
-            self._speed = sp
-            st = self._publish_locked(now)
-            listeners = list(self._state_listeners)
-        self._tell(listeners, "speed", st)
-        return st
+                self._speed = sp
+                return self._publish_locked(now), "speed", None
+
+            return planned, commit
+
+        return self._planned(decide)
 
     def set_loop(self, loop: bool) -> dict:
         """Loop on (only a motion that returns to its start at rest, else
@@ -561,23 +577,85 @@ class Player:
         return PlayedMotion(self._motion, self._law, period_s=self._D if self._loopable is None else None,
                             end_s=self._end)
 
-    def _decelerate_locked(self, now: float, target: str) -> None:
-        """Bring the motion to rest from now (``target`` PAUSING or STOPPING)."""
-        piece = self._plan.decelerate(self._law, now, self._end, self._rest_end)
-        if piece is None:  # no ramp passes: run to the end of this pass (at rest there)
-            tau = self._law.state_at(now)[0]
-            if self._loopable is None and math.isinf(self._end):
-                self._end = (math.floor(tau / self._D) + 1) * self._D
-            self._transition = ("end of the pass", math.nan)
-        elif piece is not False:
-            self._law = self._law.since(now).then(piece)
-            self._transition = ("pause" if target == PAUSING else "stop", piece.end_s)
-            self._seek_target = None
-        self._state = target
-        if target == STOPPING:
-            self._seek_target = None
-        self._pending_frame = True
-        self._cond.notify_all()
+    def _deceleration(self, target: str, event: str):
+        """``(plan, commit)`` of :meth:`_planned` bringing the motion to rest (``target``
+        PAUSING or STOPPING)."""
+        plan, law, end, rest_end = self._plan, self._law, self._end, self._rest_end
+
+        def commit(piece, t0, now):
+            if piece is None:  # no ramp passes: run to the end of this pass (at rest there)
+                tau = self._law.state_at(t0)[0]
+                if self._loopable is None and math.isinf(self._end):
+                    self._end = (math.floor(tau / self._D) + 1) * self._D
+                self._transition = ("end of the pass", math.nan)
+            elif piece is not False:
+                self._law = self._law.since(now).then(piece)
+                self._transition = ("pause" if target == PAUSING else "stop", piece.end_s)
+                self._seek_target = None
+            self._state = target
+            if target == STOPPING:
+                self._seek_target = None
+            self._pending_frame = True
+            self._cond.notify_all()
+            return self._publish_locked(now), event, None
+
+        return (lambda t0: plan.decelerate(law, t0, end, rest_end)), commit
+
+    def _run_key(self) -> tuple:
+        """What a transition was planned from: it is applied only if this is the same."""
+        return (self._run_id, self._state, self._end, self._speed, self._loop, self._law)
+
+    def _planned(self, decide) -> dict:
+        """One control whose transition is planned outside the lock (the module
+        docstring, "Planning").
+
+        ``decide(now)`` runs under the lock, the law advanced to ``now``: it returns
+        ``(answer,)`` when there is nothing to plan, or ``(plan, commit)``: ``plan(t0)``
+        runs outside the lock and plans a transition that starts at wall time ``t0``;
+        ``commit(planned, t0, now)`` applies it under the lock.  Answers are
+        ``(state, event or None, the run ended or None)``.
+        """
+        lead = self._lead
+        answer = None
+        for _ in range(PLAN_TRIES):
+            with self._cond:
+                now = self._clock()
+                self._advance_locked(now)
+                got = decide(now)
+                if len(got) == 1:
+                    answer = got[0]
+                    listeners = list(self._state_listeners)
+                    break
+                plan, commit = got
+                key = self._run_key()
+            t0 = now + lead
+            planned = plan(t0)
+            with self._cond:
+                later = self._clock()
+                spent = later - now
+                same = self._run_key()
+                if same[:-1] == key[:-1] and same[-1] is key[-1]:
+                    if later <= t0:
+                        self._lead = max(0.8 * self._lead,
+                                         1.5 * spent + (self._period if spent > 0 else 0.0))
+                        answer = commit(planned, t0, later)
+                        listeners = list(self._state_listeners)
+                        break
+                    # the ticks have played past t0: plan again, that much later
+                    lead = 2.0 * spent + self._period
+                    self._lead = max(self._lead, lead)
+        else:  # the last resort: plan under the lock (the ticks wait meanwhile)
+            with self._cond:
+                now = self._clock()
+                self._advance_locked(now)
+                got = decide(now)
+                answer = got[0] if len(got) == 1 else got[1](got[0](now), now, now)
+                listeners = list(self._state_listeners)
+        st, event, ended = answer
+        self._fire(ended)
+        if event is not None:
+            self._tell(listeners, event, st)
+        return st
 
     def _advance_locked(self, now: float) -> list[tuple]:
         """Apply what time has brought by ``now``: the end, a transition at rest, cycles.
@@ -779,6 +857,16 @@ class Player:
                     return
                 if self._state in MOVING and not self._pending_frame:
                     self._cond.wait(delay)
+
+
+def _splice(law: TimeLaw, now: float, planned: TimeLaw, t0: float) -> TimeLaw:
+    """``law`` from ``now`` until ``t0``, then the pieces of ``planned`` that start at
+    ``t0`` or later (``planned`` was made from ``law`` for a transition at ``t0``)."""
+    out = law.since(now)
+    for piece in planned.pieces:
+        if piece.t0_s >= t0:
+            out = out.then(piece)
+    return out
 
 
 class _Plan:

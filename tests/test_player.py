@@ -319,6 +319,57 @@ def test_a_pause_decelerates_instead_of_freezing_the_pose(leg, limits):
     assert np.all(np.abs(qd[-1]) == 0.0)
 
 
+@pytest.mark.parametrize("control", ["pause", "stop", "speed"])
+def test_the_ticks_go_on_while_a_transition_is_planned_and_it_starts_after_the_last_frame(
+        leg, limits, control):
+    """Checking a transition's played stretch takes time (hundreds of ms on a loaded
+    machine).  Here every check takes 40 ms of the clock, and at each one another thread
+    ticks: it must get its frame (the planning holds no lock; a player that planned under
+    its lock would block it, and a device would hold a moving pose meanwhile).  The
+    transition then starts after the last frame played before it was applied: the frames
+    at 1 ms around that moment, together with the coarse ones played during planning, stay
+    within the limits by finite differences (one planned from a start already played
+    past would kink the frames by about a_max * 40 ms per ms)."""
+    import threading
+
+    r = Run(leg, limits)
+    base = r.kw["check"]
+    ticked, blocked = [], []
+
+    def slow_check(played, t0, t1):
+        r.clock.t += 0.04
+        if not blocked:
+            th = threading.Thread(target=lambda: ticked.append(r.player.step()), daemon=True)
+            th.start()
+            th.join(5.0)
+            if th.is_alive():
+                blocked.append(r.clock.t)
+        return base(played, t0, t1)
+
+    r.play(CIRCLE)
+    r.run(2.9, 1 / 60)
+    r.run(0.1, 1e-3)  # full speed
+    r.player._plan.check = slow_check  # the run's checks from now on take clock time
+    k0 = len(r.frames)
+    if control == "pause":
+        st = r.player.pause()
+        assert st["state"] == PAUSING
+    elif control == "stop":
+        st = r.player.stop()
+        assert st["state"] == STOPPING
+    else:
+        st = r.player.set_speed(0.6)
+        assert st["speed"] == 0.6 and st["transition"]["kind"] == "speed"
+    assert not blocked, "a tick waited for the planning"
+    assert len(ticked) >= 2 and all(f is not None for f in ticked)
+    assert len(r.frames) - k0 == len(ticked)  # the frames played during planning
+    r.run(0.3, 1e-3)
+    if control != "speed":
+        r.until_one_of((PAUSED, IDLE), 1e-3)
+    t, q, _, _ = r.arrays(k0 - 5)
+    assert_within_limits(t, q, limits, what=f"{control} planned over {len(ticked)} checks")
+
+
 def test_stop_from_rest_is_at_once_and_a_stopped_run_is_told_once(leg, limits):
     r = Run(leg, limits)
     r.play(CIRCLE)
