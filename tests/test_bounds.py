@@ -28,8 +28,16 @@ def rss_bytes(pid: int, key: str = "VmRSS") -> int:
 
 def test_four_heaviest_requests_at_once_stay_under_the_memory_budget_and_health_answers(
         bounds_server):
+    """... and a motion playing meanwhile is stopped by POST /api/playback/stop while they
+    still run (Stop does not wait behind them), and comes to rest."""
     base, proc = bounds_server
     results: dict[int, httpx.Response] = {}
+    c = httpx.post(base + "/api/plans/circles", json={"leg": LEG}, timeout=60).json()["largest"]
+    play = {"leg": LEG, "trajectory": {"kind": "circle", "center_mm": c["center_mm"],
+                                       "radius_mm": 0.8 * c["radius_mm"], "period_s": 8.0,
+                                       "cycles": 20}}
+    r = httpx.post(base + "/api/playback", json=play, timeout=60)
+    assert r.status_code == 200 and r.json()["state"] == "playing", r.text
 
     def run(i, path, body):
         with httpx.Client(base_url=base, timeout=300) as c:
@@ -41,11 +49,15 @@ def test_four_heaviest_requests_at_once_stay_under_the_memory_budget_and_health_
         th.start()
     peak = 0
     answered = 0
+    stopped = None  # (the answer, whether a heavy request still ran when it came)
     with httpx.Client(base_url=base, timeout=30) as c:
         while any(th.is_alive() for th in threads):
             peak = max(peak, rss_bytes(proc.pid))
             if c.get("/api/health").status_code == 200:
                 answered += 1
+            if stopped is None and answered >= 2:
+                r = c.post("/api/playback/stop")
+                stopped = (r, any(th.is_alive() for th in threads))
             time.sleep(0.05)
     for th in threads:
         th.join()
@@ -55,6 +67,14 @@ def test_four_heaviest_requests_at_once_stay_under_the_memory_budget_and_health_
     assert peak < MEMORY_BUDGET_BYTES, f"peak RSS {peak / 1e6:.0f} MB"
     for i, r in results.items():
         assert r.status_code == 200, (i, r.text[:300])
+    assert stopped is not None, "the four ended before Stop was sent"
+    r, during = stopped
+    assert r.status_code == 200 and r.json()["state"] in ("stopping", "idle"), r.text
+    assert during, "Stop answered only after the four heaviest requests had ended"
+    deadline = time.monotonic() + 60
+    while httpx.get(base + "/api/playback", timeout=30).json()["state"] != "idle":
+        assert time.monotonic() < deadline, "the stopped motion never came to rest"
+        time.sleep(0.1)
     circle = results[0].json()
     assert circle["n_samples"] == MAX_RETURNED_SAMPLES
     assert results[2].json()["checked"]["points"] > 1_000_000
