@@ -77,7 +77,10 @@ def connected(demo, domain, **kw) -> tuple[Ros2Link, TraceRecorder]:
 def test_a_plan_runs_to_completion_on_the_sim_robot_and_its_trace_equals_the_in_process_simulation(
         demo, jt):
     domain = fresh_domain()
-    with sim_robot(domain, demo.leg, initial_q=jt.start_rad) as robot:
+    # what this test compares is the trace, not the watchdog (test_ros2_heartbeat): a
+    # longer watchdog, since on a loaded machine this process once went 1.5 s without
+    # running its heartbeat thread and the robot released it mid-run
+    with sim_robot(domain, demo.leg, initial_q=jt.start_rad, watchdog_s=5.0) as robot:
         link, rec = connected(demo, domain)
         try:
             st = link.status()
