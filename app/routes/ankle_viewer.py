@@ -54,7 +54,7 @@ def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
     """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
     (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
     checks and the violations (422 for malformed input)."""
-    return state_answer(request, play_ankle(request, req), "ankle", redacted=False)
+    return state_answer(request, play_ankle(request, req), "ankle")
 
 
 add_playback_controls(router, "/api/ankle/playback", ankle_view, "ankle trainer",

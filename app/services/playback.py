@@ -373,11 +373,9 @@ def play_trajectory(request: Any, leg: Any, traj: Any, lim: Any, *, ankle: Any =
         raise refusal_409(e) from None
 
 
-def state_answer(request: Request, state: dict, source: str = "leg", *,
-                 redacted: bool = True) -> FastJSON:
+def state_answer(request: Request, state: dict, source: str = "leg") -> FastJSON:
     """The answer of a started playback: its state in REST units, redacted for a caller
-    without the token (``redacted`` false: as is; the ankle's start answers so, its
-    exercises name no patient)."""
+    without the token, as every control's answer is (:func:`redact`)."""
     view = state_of(request).leg_view if source == "leg" else state_of(request).ankle_view
     st = format_state(state, source, view.scene is not None)
-    return FastJSON(redact(st, request) if redacted else st)
+    return FastJSON(redact(st, request))
