@@ -154,6 +154,12 @@ def drive_value(device: Device, joint: str, key: str) -> Limit | None:
 class Device:
     """One device preset. Lengths in metres, angles in radians."""
 
+    def __repr__(self) -> str:  # its id says which: a Leg's repr stays readable in reports
+        return f"Device(id={self.id!r})"
+
+    def _repr_pretty_(self, p, cycle) -> None:  # hypothesis' and IPython's printers
+        p.text(repr(self))
+
     id: str
     name: str
     source: str

@@ -124,3 +124,15 @@ def test_a_posture_cap_equal_to_the_entered_hip_maximum_does_not_cap_it():
                      knee_min_deg=-120, knee_max_deg=-10, device="llr-ro-2018",
                      posture="sitting", backrest_deg=119.9, safety_angle_deg=40)
     assert lower.hip_capped and "79.9" in lower.posture_note()
+
+
+def test_a_leg_prints_readably_in_a_test_report():
+    """A failing property test prints its Leg: the device by its id, not its whole file
+    (hypothesis' printer once showed ``leg=,``)."""
+    from hypothesis.vendor.pretty import pretty
+
+    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
+                   knee_min_deg=-130, knee_max_deg=-10)
+    for text in (repr(leg), pretty(leg)):
+        assert "device=Device(id='orthosis-2014')" in text and "thigh_m=0.35" in text
+        assert len(text) < 800, len(text)
