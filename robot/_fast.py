@@ -124,7 +124,7 @@ def atan2_fast(y, x):  # pragma: no cover - compiled
 
 
 @njit(inline="always")
-def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm):  # pragma: no cover
+def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no cover
     """``(reach, hip, knee, hd, kd, hdd, kdd, c1, s1, ck, sk, tau_hip, tau_knee, tau_ankle,
     hip_screw, hip_lever, knee_screw, knee_lever, knee_d2, hip_force, knee_force)`` of the
     end point ``(x, y)`` moving at ``(vx, vy)``, ``(ax_, ay_)`` (rows of :data:`OUT`
@@ -146,9 +146,12 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm):  # pragma: no cover
     else:
         c1 = nan
         s1 = nan
-    if ok:  # acos(ck) = atan2(sqrt((1 - ck)(1 + ck)), ck), without library calls
+    if ok and fast:  # acos(ck) = atan2(sqrt((1 - ck)(1 + ck)), ck), without library calls
         hip = mid + atan2_fast(s1 * cm - c1 * sm, c1 * cm + s1 * sm)
         knee = -atan2_fast(math.sqrt((1.0 - ck) * (1.0 + ck)), ck)
+    elif ok:
+        hip = mid + math.atan2(s1 * cm - c1 * sm, c1 * cm + s1 * sm)
+        knee = -math.acos(ck)
     else:
         hip = nan
         knee = nan
@@ -227,15 +230,9 @@ def joint_pass(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: 
     ``dyn``: (d11, d22, d33, a12r, a12i, a13r, a13i, a23r, a23i, gb1r, gb1i, gb2r, gb2i,
     gb3r, gb3i) of :class:`robot.model._Consts`.  ``escm``: (use, cb1, sb1, a1, b1, r1,
     a2, b2, c2, cb2, sb2, lead) with ``use`` 0 to skip the screws (their rows are 0).
-    The angles come from :func:`atan2_fast` (within 2 ulp of the library).
+    The angles come from :func:`atan2_fast` (within 2 ulp of the library).  In blocks of
+    :data:`BLOCK` samples copied to contiguous buffers, so that the loops vectorise.
     """
-    _fill_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1)
-
-
-@njit(inline="always")
-def _fill_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: no cover
-    """:func:`joint_pass`'s work: in blocks of :data:`BLOCK` samples copied to contiguous
-    buffers (:func:`_rows_of`), so that the loops vectorise."""
     geo = _geo_tuple(l1, l2, mid)
     dc = _dyn_tuple(dyn)
     ec = _escm_tuple(escm)
@@ -259,7 +256,7 @@ def _fill_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: 
             vy[i] = v[b0 + i, 1]
             ax[i] = a[b0 + i, 0]
             ay[i] = a[b0 + i, 1]
-        _rows_of(nb, 0, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm)
+        _rows_of(nb, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm, True)
         for r in range(N_OUT - 1):
             for i in range(nb):
                 out[r, b0 + i] = rows[r, i]
@@ -276,12 +273,11 @@ def _fill_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: 
 
 
 @njit(inline="always")
-def _rows_of(nb, i0, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm):  # pragma: no cover
-    """:func:`_state` of points ``i0..nb-1`` (angles by :func:`atan2_fast`) into
-    ``rows[:, i]`` (every row of :data:`OUT` but ``step``) and ``ok[i]`` (reachable).
-    No branch on the result, so that the loop vectorises."""
-    for i in range(i0, nb):
-        st = _state(px[i], py[i], vx[i], vy[i], ax[i], ay[i], geo, dc, ec, use_escm)
+def _rows_of(nb, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm, fast):  # pragma: no cover
+    """:func:`_state` of points ``0..nb-1`` into ``rows[:, i]`` (every row of :data:`OUT`
+    but ``step``) and ``ok[i]`` (reachable)."""
+    for i in range(nb):
+        st = _state(px[i], py[i], vx[i], vy[i], ax[i], ay[i], geo, dc, ec, use_escm, fast)
         ok[i] = st[0]
         rows[0, i] = st[1]
         rows[1, i] = st[2]
@@ -303,6 +299,44 @@ def _rows_of(nb, i0, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm):  
         rows[17, i] = st[18]
         rows[18, i] = st[19]
         rows[19, i] = st[20]
+
+
+@njit(inline="always")
+def _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, fast, i0, i1):  # pragma: no cover
+    geo = _geo_tuple(l1, l2, mid)
+    dc = _dyn_tuple(dyn)
+    ec = _escm_tuple(escm)
+    use_escm = escm[0] != 0.0
+    for i in range(i0, i1):
+        st = _state(p[i, 0], p[i, 1], v[i, 0], v[i, 1], a[i, 0], a[i, 1], geo, dc, ec,
+                    use_escm, fast)
+        reach[i] = st[0]
+        out[0, i] = st[1]
+        out[1, i] = st[2]
+        out[2, i] = st[3]
+        out[3, i] = st[4]
+        out[4, i] = st[5]
+        out[5, i] = st[6]
+        out[6, i] = st[7]
+        out[7, i] = st[8]
+        out[8, i] = st[9]
+        out[9, i] = st[10]
+        out[10, i] = st[11]
+        out[11, i] = st[12]
+        out[12, i] = st[13]
+        out[13, i] = st[14]
+        out[14, i] = st[15]
+        out[15, i] = st[16]
+        out[16, i] = st[17]
+        out[17, i] = st[18]
+        out[18, i] = st[19]
+        out[19, i] = st[20]
+        if i > 0:
+            dx = p[i, 0] - p[i - 1, 0]
+            dy = p[i, 1] - p[i - 1, 1]
+            out[20, i] = math.sqrt(dx * dx + dy * dy)
+        else:
+            out[20, i] = 0.0
 
 
 # -- the bounds on one cell --------------------------------------------------------------
@@ -381,7 +415,7 @@ def check_pass(t, p, v, a, j3, l1, l2, mid, dyn, escm, mech, lim, out, reach,
     lever / dk|, max |d d2 / dk|, max |d^2 d2 / dk^2|).  ``lim``: the speed and
     acceleration limits (hip, knee, hip, knee) that scale the a-priori caps' floor.
     """
-    _fill_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, 0, p.shape[0])
+    _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, True, 0, p.shape[0])
     m = t.shape[0]
     inf = np.inf
     use_escm = escm[0] != 0.0
@@ -723,15 +757,35 @@ BLOCK = 256
 
 
 @njit(inline="always")
-def _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm):  # pragma: no cover
-    """The joint state of points ``i0..nb-1`` into ``rows[:, i]`` (:func:`_rows_of`); False
-    if one is unreachable or has a non-finite rate (the block then goes to the detailed
-    pass).  No early exit, so that the compiler vectorises the loops (2.5x faster here)."""
-    _rows_of(nb, i0, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm)
+def _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, geo, dc, ec, use_escm):  # pragma: no cover
+    """The joint state of points ``i0..nb-1`` into ``rows[:, i]``; False if one is
+    unreachable or has a non-finite rate (the block then goes to the detailed pass).
+    The loop has no early exit, so that the compiler vectorises it (2.5x faster here)."""
     good = True
     for i in range(i0, nb):
-        z = abs(rows[2, i]) + abs(rows[3, i]) + abs(rows[4, i]) + abs(rows[5, i])
-        good &= ok[i] & (z == z) & (z < np.inf)
+        st = _state(px[i], py[i], vx[i], vy[i], ax[i], ay[i], geo, dc, ec, use_escm, True)
+        rows[0, i] = st[1]
+        rows[1, i] = st[2]
+        rows[2, i] = st[3]
+        rows[3, i] = st[4]
+        rows[4, i] = st[5]
+        rows[5, i] = st[6]
+        rows[6, i] = st[7]
+        rows[7, i] = st[8]
+        rows[8, i] = st[9]
+        rows[9, i] = st[10]
+        rows[10, i] = st[11]
+        rows[11, i] = st[12]
+        rows[12, i] = st[13]
+        rows[13, i] = st[14]
+        rows[14, i] = st[15]
+        rows[15, i] = st[16]
+        rows[16, i] = st[17]
+        rows[17, i] = st[18]
+        rows[18, i] = st[19]
+        rows[19, i] = st[20]
+        z = abs(st[3]) + abs(st[4]) + abs(st[5]) + abs(st[6])
+        good &= st[0] & (z == z) & (z < np.inf)
     return good
 
 
@@ -870,7 +924,6 @@ def fused_spans(kind, fp, coef, knots, t0s, t1s, ns, j3s, l1, l2, mid, dyn, escm
     cm = np.zeros(B, dtype=np.bool_)
     undf = np.zeros(B, dtype=np.bool_)
     g = np.zeros(B)
-    okb = np.zeros(B, dtype=np.bool_)
     px = np.zeros(B)
     py = np.zeros(B)
     vx = np.zeros(B)
@@ -903,7 +956,7 @@ def fused_spans(kind, fp, coef, knots, t0s, t1s, ns, j3s, l1, l2, mid, dyn, escm
                 k = 0
             nb += 1
         piece = _eval_block(kind, fp, coef, knots, t, i0, nb, px, py, vx, vy, ax, ay, piece)
-        if not _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, okb, geo, dc, ec, use_escm):
+        if not _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, geo, dc, ec, use_escm):
             return 1, n_und, points
         _block_slack(nb, t, j3c, cm, rows, slack, l1, l2, lt, bt, mt, use_escm)
         for i in range(nb):
@@ -952,7 +1005,6 @@ def fused_points(t_all, j3, p, v, a, l1, l2, mid, dyn, escm, mech, lim, spec, li
     cm = np.zeros(B, dtype=np.bool_)
     undf = np.zeros(B, dtype=np.bool_)
     g = np.zeros(B)
-    okb = np.zeros(B, dtype=np.bool_)
     px = np.zeros(B)
     py = np.zeros(B)
     vx = np.zeros(B)
@@ -982,7 +1034,7 @@ def fused_points(t_all, j3, p, v, a, l1, l2, mid, dyn, escm, mech, lim, spec, li
             vy[i] = v[q, 1]
             ax[i] = a[q, 0]
             ay[i] = a[q, 1]
-        if not _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, okb, geo, dc, ec, use_escm):
+        if not _block_state(nb, i0, px, py, vx, vy, ax, ay, rows, geo, dc, ec, use_escm):
             return 1, n_und
         _block_slack(nb, t, j3c, cm, rows, slack, l1, l2, lt, bt, mt, use_escm)
         for i in range(nb):
