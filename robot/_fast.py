@@ -221,7 +221,7 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
             hs, hl, ks, kl, d2, hf, kf)
 
 
-@njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=False)
 def joint_pass(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: no cover
     """Fill columns ``i0:i1`` of ``out`` (N_OUT, N) and ``reach`` (N,) for samples
     ``p, v, a`` (N, 2) (each column reads only its own sample and, for the step, the one
@@ -230,75 +230,9 @@ def joint_pass(p, v, a, l1, l2, mid, dyn, escm, out, reach, i0, i1):  # pragma: 
     ``dyn``: (d11, d22, d33, a12r, a12i, a13r, a13i, a23r, a23i, gb1r, gb1i, gb2r, gb2i,
     gb3r, gb3i) of :class:`robot.model._Consts`.  ``escm``: (use, cb1, sb1, a1, b1, r1,
     a2, b2, c2, cb2, sb2, lead) with ``use`` 0 to skip the screws (their rows are 0).
-    The angles come from :func:`atan2_fast` (within 2 ulp of the library).  In blocks of
-    :data:`BLOCK` samples copied to contiguous buffers, so that the loops vectorise.
+    The angles come from the library's ``atan2`` and ``acos``.
     """
-    geo = _geo_tuple(l1, l2, mid)
-    dc = _dyn_tuple(dyn)
-    ec = _escm_tuple(escm)
-    use_escm = escm[0] != 0.0
-    B = BLOCK
-    rows = np.empty((N_OUT, B))
-    ok = np.empty(B, dtype=np.bool_)
-    px = np.empty(B)
-    py = np.empty(B)
-    vx = np.empty(B)
-    vy = np.empty(B)
-    ax = np.empty(B)
-    ay = np.empty(B)
-    b0 = i0
-    while b0 < i1:
-        nb = min(B, i1 - b0)
-        for i in range(nb):
-            px[i] = p[b0 + i, 0]
-            py[i] = p[b0 + i, 1]
-            vx[i] = v[b0 + i, 0]
-            vy[i] = v[b0 + i, 1]
-            ax[i] = a[b0 + i, 0]
-            ay[i] = a[b0 + i, 1]
-        _rows_of(nb, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm, True)
-        for r in range(N_OUT - 1):
-            for i in range(nb):
-                out[r, b0 + i] = rows[r, i]
-        for i in range(nb):
-            reach[b0 + i] = ok[i]
-        b0 += nb
-    for i in range(i0, i1):
-        if i > 0:
-            dx = p[i, 0] - p[i - 1, 0]
-            dy = p[i, 1] - p[i - 1, 1]
-            out[N_OUT - 1, i] = math.sqrt(dx * dx + dy * dy)
-        else:
-            out[N_OUT - 1, i] = 0.0
-
-
-@njit(inline="always")
-def _rows_of(nb, px, py, vx, vy, ax, ay, rows, ok, geo, dc, ec, use_escm, fast):  # pragma: no cover
-    """:func:`_state` of points ``0..nb-1`` into ``rows[:, i]`` (every row of :data:`OUT`
-    but ``step``) and ``ok[i]`` (reachable)."""
-    for i in range(nb):
-        st = _state(px[i], py[i], vx[i], vy[i], ax[i], ay[i], geo, dc, ec, use_escm, fast)
-        ok[i] = st[0]
-        rows[0, i] = st[1]
-        rows[1, i] = st[2]
-        rows[2, i] = st[3]
-        rows[3, i] = st[4]
-        rows[4, i] = st[5]
-        rows[5, i] = st[6]
-        rows[6, i] = st[7]
-        rows[7, i] = st[8]
-        rows[8, i] = st[9]
-        rows[9, i] = st[10]
-        rows[10, i] = st[11]
-        rows[11, i] = st[12]
-        rows[12, i] = st[13]
-        rows[13, i] = st[14]
-        rows[14, i] = st[15]
-        rows[15, i] = st[16]
-        rows[16, i] = st[17]
-        rows[17, i] = st[18]
-        rows[18, i] = st[19]
-        rows[19, i] = st[20]
+    _joint_rows(p, v, a, l1, l2, mid, dyn, escm, out, reach, False, i0, i1)
 
 
 @njit(inline="always")
