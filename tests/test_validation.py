@@ -284,10 +284,12 @@ def test_a_jump_between_samples_fails_continuity():
 
 
 def test_the_api_validates_over_http(live_server):
+    """(Timeouts of 120 s: not a latency test; a server whose compiled passes are not in
+    numba's cache yet compiles them in its first validation, over 10 s on a loaded machine.)"""
     import httpx
 
     c = httpx.post(
-        live_server + "/api/plans/circles", json={"leg": SIM_LEG, "device": "llr-ro-2018"}, timeout=10
+        live_server + "/api/plans/circles", json={"leg": SIM_LEG, "device": "llr-ro-2018"}, timeout=120
     ).json()["largest"]
     body = {
         "leg": SIM_LEG,
@@ -299,12 +301,12 @@ def test_the_api_validates_over_http(live_server):
             "period_s": 20,
         },
     }
-    r = httpx.post(live_server + "/api/validate", json=body, timeout=10)
+    r = httpx.post(live_server + "/api/validate", json=body, timeout=120)
     assert r.status_code == 200 and r.json()["valid"]
     names = {ch["name"] for ch in r.json()["checks"]}
     assert {"workspace", "joint_speed", "joint_acceleration", "actuator_stroke", "joint_torque"} <= names
     fast = dict(body, trajectory=dict(body["trajectory"], period_s=1.0))
-    r = httpx.post(live_server + "/api/validate", json=fast, timeout=10)
+    r = httpx.post(live_server + "/api/validate", json=fast, timeout=120)
     assert r.status_code == 200 and not r.json()["valid"]
     assert r.json()["violations"][0]["message"]
 
