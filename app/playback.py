@@ -378,12 +378,6 @@ class Player:
             if self._state not in (PAUSED, PAUSING):
                 raise PlaybackStateError("resume", self._state, "paused, pausing or playing",
                                          "wait until it is at rest" if self._state in MOVING else "")
-            plan, law, speed, end, rest_end = self._plan, self._law, self._speed, self._end, self._rest_end
-
-            def planned(t0):
-                piece = plan.ramp(law, t0, speed, end, "resume")
-                return piece, plan.with_end_ramp(law.since(t0).then(piece), end, rest_end, "resume")
-
             def commit(got, t0, now):
                 piece, new = got
                 self._law = _splice(self._law, now, new, t0)
@@ -393,7 +387,7 @@ class Player:
                 self._cond.notify_all()
                 return self._publish_locked(now), "resumed", None
 
-            return planned, commit
+            return self._rate_change(self._speed, "resume", soon=False), commit
 
         return self._planned(decide)
 
@@ -456,12 +450,6 @@ class Player:
             if self._state != PLAYING:
                 self._speed = sp
                 return ((self._publish_locked(now), "speed", None),)
-            plan, law, end, rest_end = self._plan, self._law, self._end, self._rest_end
-
-            def planned(t0):
-                piece = plan.ramp_soon(law, t0, sp, end, "speed")
-                return piece, plan.with_end_ramp(law.since(t0).then(piece), end, rest_end, "speed")
-
             def commit(got, t0, now):
                 piece, new = got
                 self._law = _splice(self._law, now, new, t0)
@@ -469,7 +457,7 @@ class Player:
                 self._speed = sp
                 return self._publish_locked(now), "speed", None
 
-            return planned, commit
+            return self._rate_change(sp, "speed", soon=True), commit
 
         return self._planned(decide)
 
@@ -600,6 +588,19 @@ class Player:
             return self._publish_locked(now), event, None
 
         return (lambda t0: plan.decelerate(law, t0, end, rest_end)), commit
+
+    def _rate_change(self, rate: float, control: str, *, soon: bool):
+        """``plan(t0)`` of :meth:`_planned` for a checked ramp to ``rate`` at ``t0``
+        (``soon``: or a little later, as a speed change), with the end ramp after it:
+        ``(piece, new law)``.  Reads the run under the lock (call it from ``decide``)."""
+        plan, law, end, rest_end = self._plan, self._law, self._end, self._rest_end
+        ramp = plan.ramp_soon if soon else plan.ramp
+
+        def planned(t0):
+            piece = ramp(law, t0, rate, end, control)
+            return piece, plan.with_end_ramp(law.since(t0).then(piece), end, rest_end, control)
+
+        return planned
 
     def _run_key(self) -> tuple:
         """What a transition was planned from: it is applied only if this is the same."""
