@@ -62,6 +62,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._arrays import readonly
 from ._threads import submit, threads
 from .bounds import CHECK_CHUNK, MAX_CHECK_POINTS, MAX_REFINE_POINTS
 from .errors import InputError
@@ -132,9 +133,8 @@ class Kernel:
     slack)``."""
 
     def __init__(self, l1, l2, mid, dyn, escm, mech, lim):
-        self.args = (float(l1), float(l2), float(mid), np.ascontiguousarray(dyn, dtype=float),
-                     np.ascontiguousarray(escm, dtype=float),
-                     np.ascontiguousarray(mech, dtype=float), np.ascontiguousarray(lim, dtype=float))
+        self.args = (float(l1), float(l2), float(mid), readonly(dyn), readonly(escm),
+                     readonly(mech), readonly(lim))
 
     def __call__(self, t, p, v, a, j3):
         from ._fast import N_OUT, N_SLACK, check_pass
@@ -143,9 +143,8 @@ class Kernel:
         out = np.empty((N_OUT, m))
         reach = np.empty(m, dtype=np.bool_)
         slack = np.empty((N_SLACK, m))
-        check_pass(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(p, dtype=float),
-                   np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(a, dtype=float),
-                   np.ascontiguousarray(j3, dtype=float), *self.args, out, reach, slack)
+        check_pass(readonly(t), readonly(p), readonly(v), readonly(a), readonly(j3), *self.args,
+                   out, reach, slack)
         return out, reach, slack
 
 
@@ -156,8 +155,10 @@ def compiled_evaluate(form):
 
     kind, fp, coef, knots = form
 
+    fp, coef, knots = readonly(fp), readonly(coef), readonly(knots)
+
     def evaluate(t):
-        t = np.ascontiguousarray(t, dtype=float)
+        t = readonly(t)
         m = t.shape[0]
         p, v, a = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
         eval_points(kind, fp, coef, knots, t, p, v, a)
@@ -215,15 +216,16 @@ class Engine:
                                 SLACK.index(it.slack) if it.slack else -1,
                                 0 if it.combine == "max" else 1] for it in items],
                               dtype=np.int64).reshape(k, 5)
-        self._lims = np.array([[it.c, it.limit, it.tol] for it in items],
-                              dtype=float).reshape(k, 3)
+        self._spec = readonly(self._spec, np.int64)
+        self._lims = readonly(np.array([[it.c, it.limit, it.tol] for it in items],
+                                       dtype=float).reshape(k, 3))
 
     def _skip(self, depth: int) -> np.ndarray:
         """Items whose undecided cells are not refined: those that already fail (refining
         them changes no verdict); none at the last depth (there they are reported)."""
         if depth >= REFINE_DEPTH:
-            return np.zeros(len(self.items), dtype=np.uint8)
-        return np.array([tr.bad > 0 for tr in self.track], dtype=np.uint8)
+            return readonly(np.zeros(len(self.items), dtype=np.uint8), np.uint8)
+        return readonly(np.array([tr.bad > 0 for tr in self.track], dtype=np.uint8), np.uint8)
 
     def _sync(self) -> None:
         for i, tr in enumerate(self.track):
@@ -243,10 +245,9 @@ class Engine:
         und = np.empty(m, dtype=np.int64)
         saved = self.peak.copy(), self.t_peak.copy(), self.h_peak.copy()
         status, n_und = fused_points(
-            np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(j3, dtype=float),
-            np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(v, dtype=float),
-            np.ascontiguousarray(a, dtype=float), *self.kernel.args, self._spec, self._lims,
-            self._skip(depth), depth >= REFINE_DEPTH, self.peak, self.t_peak, self.h_peak, und)
+            readonly(t), readonly(j3), readonly(p), readonly(v), readonly(a), *self.kernel.args,
+            self._spec, self._lims, self._skip(depth), depth >= REFINE_DEPTH, self.peak,
+            self.t_peak, self.h_peak, und)
         if status == 0:
             self.points += m
             return und[:n_und]
@@ -266,8 +267,8 @@ class Engine:
         flags = np.empty((k, m), dtype=np.uint8)
         arg = np.empty(k, dtype=np.int64)
         counts = np.empty((k, 3), dtype=np.int64)
-        judge_pass(out, reach, slack, cell, self._spec, self._lims, flags, self.peak, arg,
-                   counts)
+        judge_pass(readonly(out), readonly(reach, np.bool_), readonly(slack),
+                   readonly(cell, np.bool_), self._spec, self._lims, flags, self.peak, arg, counts)
         undecided = np.zeros(m, dtype=bool)
         for i, (it, tr) in enumerate(zip(self.items, self.track, strict=True)):
             n_nan, n_bad, n_und = counts[i]
@@ -347,7 +348,10 @@ class Engine:
         t0, t1, n, j3 = split_spans(segments)
         groups = span_groups(n)
         # with several threads the fused passes of the next groups run ahead on them
-        # while this thread judges the groups in order (refinement, merging of peaks)
+        # while this thread judges the groups in order (refinement, merging of peaks); the
+        # first group is computed here, so that a check of one group never waits in the
+        # shared pool's queue behind the groups of other requests (a Stop's ramp check
+        # beside four heavy validations)
         window = threads() if threads() > 1 and self.compiled is not None else 0
         ahead: dict[int, tuple] = {}  # group -> (the skip it was computed with, future)
         try:
@@ -355,7 +359,7 @@ class Engine:
                 done = None
                 if self.compiled is not None:
                     skip = self._skip(0)
-                    for h in range(g, min(len(groups), g + window)):
+                    for h in range(g + 1, min(len(groups), g + 1 + window)):
                         if h not in ahead:
                             ahead[h] = (skip, submit(self._fused_group, t0, t1, n, j3,
                                                      *groups[h], skip))
@@ -383,7 +387,8 @@ class Engine:
         peak, t_peak, h_peak = np.full(k, -math.inf), np.full(k, math.nan), np.zeros(k)
         und = np.empty((int(n[gs:ge].sum()), 3))
         status, n_und, pts = fused_spans(
-            kind, fp, coef, knots, t0[gs:ge], t1[gs:ge], n[gs:ge], j3[gs:ge],
+            kind, readonly(fp), readonly(coef), readonly(knots), readonly(t0[gs:ge]),
+            readonly(t1[gs:ge]), readonly(n[gs:ge], np.int64), readonly(j3[gs:ge]),
             *self.kernel.args, self._spec, self._lims, skip, peak, t_peak, h_peak, und)
         return status, und[:n_und], pts, peak, t_peak, h_peak
 

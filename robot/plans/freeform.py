@@ -157,14 +157,15 @@ def sample_times(duration_s: float, sample_hz: float) -> np.ndarray:
 def piecewise(coef: np.ndarray, idx: np.ndarray, tau: np.ndarray):
     """``(p, v, a)``, each ``idx.shape + (2,)``, of ascending-power pieces ``coef`` (S, K, 2)
     at local times ``tau`` of pieces ``idx`` (compiled Horner, one pass)."""
+    from .._arrays import readonly
     from .._fast import piecewise_eval
 
     shape = np.shape(idx)
-    i = np.ascontiguousarray(np.ravel(idx), dtype=np.int64)
-    u = np.ascontiguousarray(np.ravel(tau), dtype=float)
+    i = readonly(np.ravel(idx), np.int64)
+    u = readonly(np.ravel(tau))
     n = i.shape[0]
     p, v, a = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
-    piecewise_eval(np.ascontiguousarray(coef), i, u, p, v, a)
+    piecewise_eval(readonly(coef), i, u, p, v, a)
     return p.reshape(shape + (2,)), v.reshape(shape + (2,)), a.reshape(shape + (2,))
 
 

@@ -89,13 +89,30 @@ def validate(leg: Leg, motion, limits: Limits | None = None, *,
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's cache) the per-sample pass, so the first request
-    does not wait for it.  Safe to call from a background thread."""
+    """Compile (or load from numba's cache) every pass a validation uses, so that no
+    request waits for the compiler: the per-sample pass, the fused passes of a closed form
+    and of spline pieces (a closed curve with its ramp, given samples), and the detailed
+    passes that report a failing motion.  While one request compiles, numba's compiler
+    lock holds every other request that needs a pass it has not loaded yet (a Stop behind
+    a heavy validation, CI).  Safe to call from a background thread."""
+    import math
+
     from ..leg import make_leg
-    from ..plans.trajectory import CircleTrajectory
+    from ..plans.trajectory import CircleTrajectory, from_request
 
     leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
                    knee_max_deg=-10)
     traj = CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.05, period_s=10.0)
     validate_samples(leg, traj.sample(10))
     validate_motion(leg, traj, sample_hz=10)
+    # too fast: the detailed passes of the report
+    validate_motion(leg, CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.05, period_s=0.5),
+                    sample_hz=10)
+    ring = [[450 + 50 * math.cos(a), -250 + 50 * math.sin(a)]
+            for a in (2 * math.pi * i / 24 for i in range(24))]
+    t = [0.1 * i for i in range(40)]
+    given = [[450 + 40 * math.sin(x), -250 + 40 * math.cos(x)] for x in t]
+    for spec in ({"kind": "freeform", "waypoints_mm": ring, "duration_s": 6.0, "closed": True,
+                  "cycles": 2, "ramp_s": 2.0},
+                 {"kind": "samples", "t_s": t, "points_mm": given}):
+        validate_motion(leg, from_request(spec), sample_hz=10)

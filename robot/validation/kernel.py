@@ -45,6 +45,7 @@ def _per_sample(leg: Leg, dev: Device, s: Samples) -> tuple[dict[str, np.ndarray
     by the hip-knee-ankle angle, ``r^2 u = (A x - B y, B x + A y)`` with
     ``A = (r^2 + l1^2 - l2^2) / (2 l1)``, ``B = sqrt(r^2 - A^2)`` (the flexed branch).
     """
+    from .._arrays import readonly
     from .._fast import N_OUT, OUT, joint_pass
     from ..model import _consts, planar_chain
 
@@ -56,9 +57,8 @@ def _per_sample(leg: Leg, dev: Device, s: Samples) -> tuple[dict[str, np.ndarray
     out = np.empty((N_OUT, n))
     reach = np.empty(n, dtype=np.bool_)
     mid = 0.5 * (leg.hip_min_rad + leg.hip_max_rad)
-    args = (np.ascontiguousarray(s.p_m), np.ascontiguousarray(s.v_m_s),
-            np.ascontiguousarray(s.a_m_s2), leg.thigh_m, leg.crus_m, mid, dyn,
-            _escm_params(dev), out, reach)
+    args = (readonly(s.p_m), readonly(s.v_m_s), readonly(s.a_m_s2), leg.thigh_m, leg.crus_m,
+            mid, readonly(dyn), readonly(_escm_params(dev)), out, reach)
     # disjoint column ranges on the shared threads (the pass holds no GIL); the caller
     # fills the first range itself
     pieces = ranges(n, _MIN_PIECE)
