@@ -50,17 +50,19 @@ def test_four_heaviest_requests_at_once_stay_under_the_memory_budget_and_health_
     peak = 0
     answered = 0
     stopped = None  # (the answer, whether a heavy request still ran when it came)
-    with httpx.Client(base_url=base, timeout=30) as c:
-        while any(th.is_alive() for th in threads):
-            peak = max(peak, rss_bytes(proc.pid))
-            if c.get("/api/health").status_code == 200:
-                answered += 1
-            if stopped is None and answered >= 2:
-                r = c.post("/api/playback/stop")
-                stopped = (r, any(th.is_alive() for th in threads))
-            time.sleep(0.05)
-    for th in threads:
-        th.join()
+    try:
+        with httpx.Client(base_url=base, timeout=30) as c:
+            while any(th.is_alive() for th in threads):
+                peak = max(peak, rss_bytes(proc.pid))
+                if c.get("/api/health").status_code == 200:
+                    answered += 1
+                if stopped is None and answered >= 2:
+                    r = c.post("/api/playback/stop")
+                    stopped = (r, any(th.is_alive() for th in threads))
+                time.sleep(0.05)
+    finally:  # the next test finds the server idle even when this one fails
+        for th in threads:
+            th.join()
     peak = max(peak, rss_bytes(proc.pid, "VmHWM"))
     print(f"peak RSS {peak / 1e6:.0f} MB, health answered {answered} times")
     assert answered >= 3  # health kept answering while the four ran
