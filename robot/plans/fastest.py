@@ -97,37 +97,12 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
     lo_bound = float(min_value_s)
     ok, _ = run(v0)
     if ok:
-        hi, lo = v0, v0 / 2
-        while True:
-            if lo <= lo_bound:
-                ok_lo, _ = run(lo_bound)
-                if ok_lo:
-                    hi = lo_bound
-                lo = lo_bound
-                break
-            ok_lo, _ = run(lo)
-            if not ok_lo:
-                break
-            hi, lo = lo, lo / 2
+        lo, hi = _bracket_down(run, v0, lo_bound)
     else:
-        lo, hi = v0, v0 * 2
-        while True:
-            if hi > max_value_s:
-                ok_hi, rep_hi = run(max_value_s)
-                if not ok_hi:
-                    failed = ", ".join(rep_hi.failed) if rep_hi else "the work bounds"
-                    return FastestResult(False, field, None, None, rep_hi,
-                                         f"no {field} up to {max_value_s:g} s passes: "
-                                         f"{failed} still fail(s) when moving slowly",
-                                         reason_code="none_up_to",
-                                         reason_params={"field": field, "max_s": float(max_value_s),
-                                                        "failed": list(rep_hi.failed) if rep_hi else []})
-                hi = max_value_s
-                break
-            ok_hi, _ = run(hi)
-            if ok_hi:
-                break
-            lo, hi = hi, hi * 2
+        bracket, rep_hi = _bracket_up(run, v0, max_value_s)
+        if bracket is None:
+            return _none_up_to(field, max_value_s, rep_hi)
+        lo, hi = bracket
     while hi - lo > _RESOLUTION_S and hi > lo_bound:
         mid = max(0.5 * (lo + hi), lo_bound)
         ok_mid, _ = run(mid)
@@ -146,3 +121,52 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
                          f"no {field} passes at {value:.2f} s", traj,
                          reason_code="shortest" if ok_v else "none_at",
                          reason_params={"field": field, "value_s": float(value)})
+
+
+def _bracket_down(run, v0: float, lo_bound: float) -> tuple[float, float]:
+    """``(lo, hi)`` from a passing ``v0``: halve until a value fails or ``lo_bound`` is
+    reached (``hi`` passes, ``lo`` fails or is ``lo_bound``)."""
+    hi, lo = v0, v0 / 2
+    while True:
+        if lo <= lo_bound:
+            ok_lo, _ = run(lo_bound)
+            if ok_lo:
+                hi = lo_bound
+            lo = lo_bound
+            break
+        ok_lo, _ = run(lo)
+        if not ok_lo:
+            break
+        hi, lo = lo, lo / 2
+    return lo, hi
+
+
+def _bracket_up(run, v0: float, max_value_s: float
+                ) -> tuple[tuple[float, float] | None, Report | None]:
+    """``((lo, hi), None)`` from a failing ``v0``: double until a value passes,
+    ``max_value_s`` at most; ``(None, report)`` when even ``max_value_s`` fails (the
+    report None: it could not be validated)."""
+    lo, hi = v0, v0 * 2
+    while True:
+        if hi > max_value_s:
+            ok_hi, rep_hi = run(max_value_s)
+            if not ok_hi:
+                return None, rep_hi
+            hi = max_value_s
+            break
+        ok_hi, _ = run(hi)
+        if ok_hi:
+            break
+        lo, hi = hi, hi * 2
+    return (lo, hi), None
+
+
+def _none_up_to(field: str, max_value_s: float, rep_hi: Report | None) -> FastestResult:
+    """No timing up to ``max_value_s`` passes: ``rep_hi`` is its report (or None)."""
+    failed = ", ".join(rep_hi.failed) if rep_hi else "the work bounds"
+    return FastestResult(False, field, None, None, rep_hi,
+                         f"no {field} up to {max_value_s:g} s passes: "
+                         f"{failed} still fail(s) when moving slowly",
+                         reason_code="none_up_to",
+                         reason_params={"field": field, "max_s": float(max_value_s),
+                                        "failed": list(rep_hi.failed) if rep_hi else []})
