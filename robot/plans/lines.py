@@ -169,18 +169,10 @@ def _segment_inside(ws: Workspace, a: np.ndarray, b: np.ndarray, n: int = 64) ->
     return ws.contains(pts.reshape(-1, 2)).reshape(len(a), n).all(axis=1)
 
 
-def longest_segment(ws: Workspace, *, candidates: int = 8) -> Line:
-    """The longest straight segment that fits anywhere in the workspace.
-
-    Its ends lie on the boundary.  A search over pairs of boundary points (every 1 deg
-    of arc) keeps the ``candidates`` longest pairs whose segments stay inside; from each,
-    both ends slide along the boundary (pattern search on their outline parameters, the
-    outline at 0.1 deg) while the segment stays inside, and the longest result wins.
-    Each accepted segment is checked at 512 points; the ends are then pulled 1 um
-    inward so the segment lies strictly inside.  The answer is within the outline's
-    resolution of the true longest segment.
-    """
-    o = ws.outline(points_per_rad=180.0 / math.pi)
+def _start_pairs(ws: Workspace, o: np.ndarray, candidates: int) -> list[tuple[int, int]]:
+    """Up to ``candidates`` pairs of outline indices ``(i, j)``, longest first, whose
+    segments stay inside, each more than 6 points (summed over both ends) from those
+    already kept."""
     n = len(o)
     i, j = np.triu_indices(n, k=2)
     length = np.hypot(*(o[j] - o[i]).T)
@@ -197,6 +189,22 @@ def longest_segment(ws: Workspace, *, candidates: int = 8) -> Line:
                 break
         if len(starts) >= candidates:
             break
+    return starts
+
+
+def longest_segment(ws: Workspace, *, candidates: int = 8) -> Line:
+    """The longest straight segment that fits anywhere in the workspace.
+
+    Its ends lie on the boundary.  A search over pairs of boundary points (every 1 deg
+    of arc) keeps the ``candidates`` longest pairs whose segments stay inside; from each,
+    both ends slide along the boundary (pattern search on their outline parameters, the
+    outline at 0.1 deg) while the segment stays inside, and the longest result wins.
+    Each accepted segment is checked at 512 points; the ends are then pulled 1 um
+    inward so the segment lies strictly inside.  The answer is within the outline's
+    resolution of the true longest segment.
+    """
+    o = ws.outline(points_per_rad=180.0 / math.pi)
+    starts = _start_pairs(ws, o, candidates)
     if not starts:  # pragma: no cover - a workspace always holds a chord
         raise InputError("leg", None, "a workspace of positive area", "no segment fits")
     fine = ws.outline(points_per_rad=1800.0 / math.pi)
