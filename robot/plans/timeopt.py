@@ -361,6 +361,23 @@ def _backoff_factor(rep: Report) -> float:
     return min(f, 2.0)
 
 
+def _sample_piece(pc: Piece, law: _Law, w: float, D: float, max_step_m: float):
+    """The smoothed motion of one piece at times ``(0, D]`` and its points there, sampled
+    at ``OUT_HZ`` (at least ``MIN_SAMPLES_PER_PIECE``) and denser until neighbouring
+    points lie within 0.8 ``max_step_m`` (at most about ``MAX_SAMPLES_PER_PIECE``)."""
+    n = max(MIN_SAMPLES_PER_PIECE, int(math.ceil(D * OUT_HZ)))
+    while True:  # samples well within the validator's largest step
+        tt = np.linspace(0.0, D, n + 1)
+        tau, _, _ = smooth_law(law, w, tt)
+        tau[-1] = law.tau[-1]
+        p, _, _ = pc.path.evaluate(pc.tau0 + np.clip(tau, 0.0, law.tau[-1]))
+        step = float(np.max(np.hypot(*np.diff(p, axis=0).T)))
+        if step <= 0.8 * max_step_m or n >= MAX_SAMPLES_PER_PIECE:
+            break
+        n = int(math.ceil(n * min(4.0, 1.05 * step / (0.8 * max_step_m))))
+    return tt[1:], p[1:]
+
+
 def time_optimal(leg: Leg, trajectory, limits: Limits | None = None, *,
                  headroom: float = DEFAULT_HEADROOM, window_s: float | None = None,
                  sample_hz: float = 100.0, max_value_s: float = 600.0) -> TimeOptimalResult:
@@ -418,17 +435,7 @@ def time_optimal(leg: Leg, trajectory, limits: Limits | None = None, *,
             w = float(window_s) if window_s is not None else _window(law.duration_s)
             ws.append(w)
             D = law.duration_s + w
-            n = max(MIN_SAMPLES_PER_PIECE, int(math.ceil(D * OUT_HZ)))
-            while True:  # samples well within the validator's largest step
-                tt = np.linspace(0.0, D, n + 1)
-                tau, _, _ = smooth_law(law, w, tt)
-                tau[-1] = law.tau[-1]
-                p, _, _ = pc.path.evaluate(pc.tau0 + np.clip(tau, 0.0, law.tau[-1]))
-                step = float(np.max(np.hypot(*np.diff(p, axis=0).T)))
-                if step <= 0.8 * lim.max_step_m or n >= MAX_SAMPLES_PER_PIECE:
-                    break
-                n = int(math.ceil(n * min(4.0, 1.05 * step / (0.8 * lim.max_step_m))))
-            tt, p = tt[1:], p[1:]
+            tt, p = _sample_piece(pc, law, w, D, lim.max_step_m)
             ts.append(t_end + tt)
             ps.append(p)
             t_end += D
