@@ -173,24 +173,31 @@ def allowed_for(info: Any) -> str | None:
         pat = getattr(m, "pattern", None)
         if pat:
             parts.append(f"matching {pat}")
-    ann = info.annotation
+    kind = _kind_of(info.annotation)
+    if kind is not None:
+        parts.insert(0, kind)
+    return " and ".join(parts) if parts else None
+
+
+def _kind_of(ann: Any) -> str | None:
+    """What a field's type allows, in words (the first part of :func:`allowed_for`)."""
     lits = _literals(ann)
     if lits:
-        parts.insert(0, "one of " + ", ".join(repr(v) for v in lits))
+        return "one of " + ", ".join(repr(v) for v in lits)
     elif typing.get_origin(_strip_optional(ann)) is dict:
-        parts.insert(0, "a JSON object")
+        return "a JSON object"
     elif typing.get_origin(ann) is list or any(typing.get_origin(a) is list
                                                 for a in typing.get_args(ann)):
-        parts.insert(0, "a list")
+        return "a list"
     elif _has(ann, float):
-        parts.insert(0, "a finite number")
+        return "a finite number"
     elif _has(ann, bool):
-        parts.insert(0, "true or false")
+        return "true or false"
     elif _has(ann, int):
-        parts.insert(0, "an integer")
+        return "an integer"
     elif _has(ann, str):
-        parts.insert(0, "a string")
-    return " and ".join(parts) if parts else None
+        return "a string"
+    return None
 
 
 def _literals(ann: Any) -> list:
