@@ -146,18 +146,7 @@ class LiveHub:
             await ws.close(code=1013, reason=f"at most {self.max_clients} live clients")
             return
         gone = asyncio.Event()
-
-        async def receive() -> None:  # the client sends nothing we need; watch for it leaving
-            try:
-                while True:
-                    msg = await ws.receive()
-                    if msg["type"] == "websocket.disconnect":
-                        break
-            except Exception:
-                pass
-            gone.set()
-
-        reader = asyncio.create_task(receive())
+        reader = asyncio.create_task(self._receive(ws, gone))
         try:
             await self._send(ws, {"type": "hello", "sources": sorted(self._sources),
                                   "state_hz": self.state_hz, "heartbeat_s": self.heartbeat_s})
@@ -199,6 +188,18 @@ class LiveHub:
             reader.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await reader
+
+    @staticmethod
+    async def _receive(ws, gone: asyncio.Event) -> None:
+        """The client sends nothing we need; watch for it leaving (then set ``gone``)."""
+        try:
+            while True:
+                msg = await ws.receive()
+                if msg["type"] == "websocket.disconnect":
+                    break
+        except Exception:
+            pass
+        gone.set()
 
     async def _send(self, ws, msg: dict) -> None:
         msg = {**msg, "seq": next(self._seq)}  # in the order this client gets them
