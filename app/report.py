@@ -196,6 +196,86 @@ th { background: #f1f1f1; }
 """
 
 
+def _tracking_parts(s: dict, trace_cols: dict[str, np.ndarray] | None) -> list[str]:
+    """A run's tracking section: the error table, the end point error, the fault, the curves."""
+    parts: list[str] = []
+    summary = s.get("summary") or {}
+    tracking = s.get("tracking") or {}
+    parts.append("<h2>Tracking (measured − planned)</h2>")
+    if tracking:
+        parts.append(
+            "<table><tr><th>joint</th><th>max |error| (deg)</th><th>RMS (deg)</th><th>at t (s)</th></tr>"
+        )
+        for j in ("hip", "knee", "ankle"):
+            r = tracking.get(j) or {}
+            parts.append(
+                f"<tr><td>{j}</td><td class='num' data-k='{j}-max'>{_num(r.get('max_abs_deg'), 4)}</td>"
+                f"<td>{_num(r.get('rms_deg'), 4)}</td><td>{_num(r.get('max_at_s'), 2)}</td></tr>"
+            )
+        parts.append("</table>")
+    ep = s.get("endpoint_error_mm") or summary.get("endpoint_error_mm") or {}
+    if ep:
+        parts.append(
+            f"<p>End point error: x max {_num(ep.get('x_max_abs'), 3)} mm, "
+            f"y max {_num(ep.get('y_max_abs'), 3)} mm</p>"
+        )
+    if s.get("fault"):
+        f = s["fault"]
+        parts.append(
+            f"<p class='bad'>Fault: {_e(f.get('reason'))} ({_e(f.get('joint'))} "
+            f"{_num(f.get('value'))} {_e(f.get('unit'))}, limit {_num(f.get('limit'))}, "
+            f"t = {_num(f.get('t_s'), 2)} s)</p>"
+        )
+    if trace_cols is not None and len(trace_cols["t_s"]):
+        parts += _trace_plots(trace_cols)
+    else:
+        parts.append("<p>No trace was stored.</p>")
+    return parts
+
+
+def _trace_plots(trace_cols: dict[str, np.ndarray]) -> list[str]:
+    """The stored trace's sample count, planned and measured curves and tracking errors."""
+    parts: list[str] = []
+    t = trace_cols["t_s"]
+    parts.append(f"<p class='muted'>{len(t)} samples stored.</p>")
+    ank = np.asarray(trace_cols.get("ankle_planned_deg", ()), dtype=float)
+    moves = ank.size > 0 and float(np.nanmax(ank) - np.nanmin(ank)) > 0.05  # a profile
+    for j in ("hip", "knee", "ankle") if moves else ("hip", "knee"):
+        parts.append(
+            _svg_plot(
+                [
+                    ("planned", t, trace_cols[f"{j}_planned_deg"], "#1f5fbf", ""),
+                    ("measured", t, trace_cols[f"{j}_measured_deg"], "#d0451b", "3 2"),
+                ],
+                title=f"{j}: planned and measured",
+                ylabel="deg",
+            )
+        )
+    parts.append(
+        _svg_plot(
+            [
+                (
+                    "hip error",
+                    t,
+                    trace_cols["hip_measured_deg"] - trace_cols["hip_planned_deg"],
+                    "#1f5fbf",
+                    "",
+                ),
+                (
+                    "knee error",
+                    t,
+                    trace_cols["knee_measured_deg"] - trace_cols["knee_planned_deg"],
+                    "#d0451b",
+                    "3 2",
+                ),
+            ],
+            title="tracking error (measured − planned)",
+            ylabel="deg",
+        )
+    )
+    return parts
+
+
 def session_report_html(
     *,
     session: dict,
@@ -321,74 +401,8 @@ def session_report_html(
         parts.append("<p>–</p>")
 
     # tracking
-    summary = s.get("summary") or {}
-    tracking = s.get("tracking") or {}
     if s.get("kind") == "run":
-        parts.append("<h2>Tracking (measured − planned)</h2>")
-        if tracking:
-            parts.append(
-                "<table><tr><th>joint</th><th>max |error| (deg)</th><th>RMS (deg)</th><th>at t (s)</th></tr>"
-            )
-            for j in ("hip", "knee", "ankle"):
-                r = tracking.get(j) or {}
-                parts.append(
-                    f"<tr><td>{j}</td><td class='num' data-k='{j}-max'>{_num(r.get('max_abs_deg'), 4)}</td>"
-                    f"<td>{_num(r.get('rms_deg'), 4)}</td><td>{_num(r.get('max_at_s'), 2)}</td></tr>"
-                )
-            parts.append("</table>")
-        ep = s.get("endpoint_error_mm") or summary.get("endpoint_error_mm") or {}
-        if ep:
-            parts.append(
-                f"<p>End point error: x max {_num(ep.get('x_max_abs'), 3)} mm, "
-                f"y max {_num(ep.get('y_max_abs'), 3)} mm</p>"
-            )
-        if s.get("fault"):
-            f = s["fault"]
-            parts.append(
-                f"<p class='bad'>Fault: {_e(f.get('reason'))} ({_e(f.get('joint'))} "
-                f"{_num(f.get('value'))} {_e(f.get('unit'))}, limit {_num(f.get('limit'))}, "
-                f"t = {_num(f.get('t_s'), 2)} s)</p>"
-            )
-        if trace_cols is not None and len(trace_cols["t_s"]):
-            t = trace_cols["t_s"]
-            parts.append(f"<p class='muted'>{len(t)} samples stored.</p>")
-            ank = np.asarray(trace_cols.get("ankle_planned_deg", ()), dtype=float)
-            moves = ank.size > 0 and float(np.nanmax(ank) - np.nanmin(ank)) > 0.05  # a profile
-            for j in ("hip", "knee", "ankle") if moves else ("hip", "knee"):
-                parts.append(
-                    _svg_plot(
-                        [
-                            ("planned", t, trace_cols[f"{j}_planned_deg"], "#1f5fbf", ""),
-                            ("measured", t, trace_cols[f"{j}_measured_deg"], "#d0451b", "3 2"),
-                        ],
-                        title=f"{j}: planned and measured",
-                        ylabel="deg",
-                    )
-                )
-            parts.append(
-                _svg_plot(
-                    [
-                        (
-                            "hip error",
-                            t,
-                            trace_cols["hip_measured_deg"] - trace_cols["hip_planned_deg"],
-                            "#1f5fbf",
-                            "",
-                        ),
-                        (
-                            "knee error",
-                            t,
-                            trace_cols["knee_measured_deg"] - trace_cols["knee_planned_deg"],
-                            "#d0451b",
-                            "3 2",
-                        ),
-                    ],
-                    title="tracking error (measured − planned)",
-                    ylabel="deg",
-                )
-            )
-        else:
-            parts.append("<p>No trace was stored.</p>")
+        parts += _tracking_parts(s, trace_cols)
 
     parts.append(f"<h2>Notes</h2><div class='notes'>{_e((patient or {}).get('notes') or '')}</div>")
     parts.append("<p class='muted'>Signature: ____________________________ Date: ______________</p>")
