@@ -527,16 +527,8 @@ class RunManager:
         from robot.links.factory import make_link
 
         guard = guard or GuardConfig()
-        if self.active():
-            raise RunStartError("another run is on the device: stop it first",
-                                state=self._run.state, run_id=self._run.id)
-        sim_q = trajectory.start_rad
-        if link_spec["kind"] == "sim" and self.keep_sim_pose:
-            last = self.sim_poses.get(leg.device.id)
-            jl = limits
-            if last is not None and (jl is None or jl.first_breach(
-                    last[None, :], np.zeros((1, 3)), np.zeros((1, 3))) is None):
-                sim_q = last  # (a pose outside this patient's range: a fresh device)
+        self._refuse_if_active()
+        sim_q = self._sim_start_q(leg, trajectory, link_spec, limits)
         link = make_link(link_spec, leg, limits=limits,
                          **({"initial_q": sim_q} if link_spec["kind"] == "sim" else {}))
         try:
@@ -550,13 +542,7 @@ class RunManager:
                 raise RunStartError(f"the device is not ready (it is {status.state}{why})",
                                     link=link_spec["kind"], device_state=status.state,
                                     code="device_not_ready")
-            st_link = getattr(link, "settings", None)
-            if st_link is not None and getattr(st_link, "feedback_timeout_s", None):
-                # a networked link: feedback freshness is the device file's (ros2 block)
-                # value, which the link itself watches too; the two must agree
-                from dataclasses import replace
-
-                guard = replace(guard, stale_timeout_s=float(st_link.feedback_timeout_s))
+            guard = self._link_guard(link, guard)
             link.attach_guard(RuntimeGuard(link.limits, guard))
             move, q_now = self._plan_move(link, leg, trajectory, validation_limits)
             with self.gate:
@@ -565,9 +551,7 @@ class RunManager:
                     if ps not in ("idle", "finished"):
                         raise RunStartError(f"the {name} playback is {ps}: stop it first",
                                             playback=name, playback_state=ps)
-                if self.active():
-                    raise RunStartError("another run is on the device: stop it first",
-                                        state=self._run.state, run_id=self._run.id)
+                self._refuse_if_active()
                 sid = None
                 if session is not None and self.store is not None:
                     if self.console_id is not None:
@@ -604,6 +588,36 @@ class RunManager:
             raise
         self._event("started", run.snapshot())
         return run
+
+    def _refuse_if_active(self) -> None:
+        """A :class:`RunStartError` when a run is on the device (see :meth:`start`)."""
+        if self.active():
+            raise RunStartError("another run is on the device: stop it first",
+                                state=self._run.state, run_id=self._run.id)
+
+    def _sim_start_q(self, leg, trajectory: JointTrajectory, link_spec: dict, limits):
+        """Where a simulated device starts (see :meth:`start`): the plan's start, or with
+        ``keep_sim_pose`` where the last run on it left it."""
+        sim_q = trajectory.start_rad
+        if link_spec["kind"] == "sim" and self.keep_sim_pose:
+            last = self.sim_poses.get(leg.device.id)
+            jl = limits
+            if last is not None and (jl is None or jl.first_breach(
+                    last[None, :], np.zeros((1, 3)), np.zeros((1, 3))) is None):
+                sim_q = last  # (a pose outside this patient's range: a fresh device)
+        return sim_q
+
+    @staticmethod
+    def _link_guard(link, guard: GuardConfig) -> GuardConfig:
+        """The run's guard settings for this link (see :meth:`start`)."""
+        st_link = getattr(link, "settings", None)
+        if st_link is not None and getattr(st_link, "feedback_timeout_s", None):
+            # a networked link: feedback freshness is the device file's (ros2 block)
+            # value, which the link itself watches too; the two must agree
+            from dataclasses import replace
+
+            guard = replace(guard, stale_timeout_s=float(st_link.feedback_timeout_s))
+        return guard
 
     @staticmethod
     def _plan_move(link, leg, trajectory: JointTrajectory, validation_limits):
