@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -529,6 +530,383 @@ def _samples_text(a: int, b: int, t: np.ndarray) -> str:
     return f"samples {a}..{b} (t {t[a]:.2f}..{t[b]:.2f} s)"
 
 
+#: how far (deg, units of a1) a sample may pass the ROM or eq. 9's range and still pass
+_TOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class _Samples:
+    """What :func:`validate_path` found at every sample (arrays (N,), ``failed``,
+    ``joints``, ``rates``, ``speed`` and ``accel`` (N, 4) or (N, 2)), with the limits it
+    checked them against; the ``lift_*`` and ``l*`` arrays only for a path with a lift
+    profile (``lifted``)."""
+
+    path: AnklePath
+    rom: AnkleROM
+    r_range: tuple[float, float]
+    k_min: float
+    vmax: float
+    amax: float
+    a1: float
+    lvmax: float
+    lamax: float
+    rv: np.ndarray
+    th_d: np.ndarray
+    ps_d: np.ndarray
+    ex_th: np.ndarray
+    ex_ps: np.ndarray
+    rom_excess: np.ndarray
+    rom_ok: np.ndarray
+    reachable: np.ndarray
+    failed: np.ndarray
+    k: np.ndarray
+    case: np.ndarray
+    joints: np.ndarray
+    rates: np.ndarray
+    r_lo: np.ndarray
+    r_hi: np.ndarray
+    k_ok: np.ndarray
+    speed: np.ndarray
+    accel: np.ndarray
+    speed_worst: np.ndarray
+    accel_worst: np.ndarray
+    speed_ok: np.ndarray
+    accel_ok: np.ndarray
+    ok: np.ndarray
+    lifted: bool = False
+    lift_excess: np.ndarray | None = None
+    lift_ok: np.ndarray | None = None
+    lspeed: np.ndarray | None = None
+    laccel: np.ndarray | None = None
+    lspeed_ok: np.ndarray | None = None
+    laccel_ok: np.ndarray | None = None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.path.t_s
+
+
+def _limits(k_min, max_speed_dps, max_accel_dps2, a1_mm, max_lift_speed_mm_s,
+            max_lift_accel_mm_s2) -> tuple[float, float, float, float, float, float]:
+    """:func:`validate_path`'s limits checked, in the order of its arguments: ``(k_min,
+    vmax, amax, a1, lvmax, lamax)``."""
+    k_min = in_span("k_min", k_min, lo=0.0, hi=1.0)
+    vmax = in_span("max_speed_dps", max_speed_dps, lo=1e-3, hi=1000.0, unit="deg/s")
+    amax = in_span("max_accel_dps2", max_accel_dps2, lo=1e-3, hi=100000.0, unit="deg/s^2")
+    a1 = in_span("a1_mm", a1_mm, lo=_lift.A1_MM_RANGE[0], hi=_lift.A1_MM_RANGE[1], unit="mm")
+    lvmax = in_span("max_lift_speed_mm_s", max_lift_speed_mm_s, lo=1e-3,
+                 hi=_lift.DEFAULT_MAX_LIFT_SPEED_MM_S, unit="mm/s")
+    lamax = in_span("max_lift_accel_mm_s2", max_lift_accel_mm_s2, lo=1e-3,
+                 hi=_lift.DEFAULT_MAX_LIFT_ACCEL_MM_S2, unit="mm/s^2")
+    return k_min, vmax, amax, a1, lvmax, lamax
+
+
+def _lift_r(design: AnkleDesign, path: AnklePath, r: float | None) -> tuple[float, np.ndarray]:
+    """``(the report's r, the r of every sample)``: the lift profile's (its first sample's),
+    else ``r`` (default the middle of eq. 9's range) at every sample."""
+    if path.r_a1 is not None:
+        if r is not None:
+            raise InputError("r", r, "absent when the exercise has a lift profile (lift)",
+                             "give the lift either as r or as lift, not both")
+        rv = np.asarray(path.r_a1, dtype=float)
+        return float(rv[0]), rv
+    rr = kinematics.mid_r(design) if r is None else in_span("r", r, lo=0.0, hi=100.0,
+                                                         unit="(units of a1)")
+    return rr, np.full(len(path), rr)
+
+
+def _ik_arrays(design: AnkleDesign, rv, ps, th, t) -> tuple[np.ndarray, ...]:
+    """Inverse kinematics and k, every sample at once, each at its own r: ``(reachable,
+    failed limbs, k, case, joints, joint rates)``."""
+    n = len(t)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        g = kinematics.mechanism_geometry(design, rv, ps, th)
+        reachable = np.asarray(g["ok"], dtype=bool)
+        failed = np.stack([~np.asarray(g["limbs"][i]["ok"], dtype=bool) for i in (1, 2, 3, 4)], -1)
+        parts = index_arrays(g)
+    k = np.where(reachable, parts["k"], np.nan)
+    case = np.where(reachable, parts["case"], 0).astype(int)
+    joints = np.stack([g["limbs"][i]["joint"] for i in (1, 2, 3, 4)], -1)
+    joints = np.where(reachable[:, None], joints, np.nan)
+    if n >= 3:
+        rates = np.gradient(joints, t, axis=0, edge_order=1)
+    else:
+        rates = np.repeat(np.diff(joints, axis=0) / np.diff(t)[:, None], n, axis=0)
+    return reachable, failed, k, case, joints, rates
+
+
+def _lift_verdicts(path: AnklePath, rv, r_range, a1, lvmax, lamax) -> dict[str, np.ndarray]:
+    """The lift's checks at every sample: eq. 9's range, speed and acceleration (mm)."""
+    lift_excess = np.maximum(r_range[0] - rv, rv - r_range[1])
+    lr, la = path.lift_rates()
+    lspeed, laccel = np.abs(lr) * a1, np.abs(la) * a1
+    return {"lift_excess": lift_excess, "lift_ok": lift_excess <= _TOL,
+            "lspeed": lspeed, "laccel": laccel,
+            "lspeed_ok": lspeed <= lvmax * (1 + 1e-9), "laccel_ok": laccel <= lamax * (1 + 1e-9)}
+
+
+def _sample_verdicts(design: AnkleDesign, path: AnklePath, rom: AnkleROM, rv, r_range,
+                     limits) -> _Samples:
+    """Every check at every sample (:func:`validate_path`)."""
+    k_min, vmax, amax, a1, lvmax, lamax = limits
+    th, ps, t = path.theta_rad, path.psi_rad, path.t_s
+    th_d, ps_d = np.degrees(th), np.degrees(ps)
+    ex_th = np.maximum(th_d - rom.theta_max_deg, rom.theta_min_deg - th_d)
+    ex_ps = np.maximum(ps_d - rom.psi_max_deg, rom.psi_min_deg - ps_d)
+    rom_excess = np.maximum(ex_th, ex_ps)
+    rom_ok = rom_excess <= _TOL
+    reachable, failed, k, case, joints, rates = _ik_arrays(design, rv, ps, th, t)
+    r_lo, r_hi = reachable_r_intervals(design, ps, th)
+    k_ok = reachable & (k >= k_min - 1e-12)
+    plate_v, plate_a = path.rates()
+    speed = np.degrees(np.abs(plate_v))   # (N, 2) deg/s: theta, psi
+    accel = np.degrees(np.abs(plate_a))
+    speed_worst, accel_worst = speed.max(axis=1), accel.max(axis=1)
+    speed_ok = speed_worst <= vmax * (1 + 1e-9)
+    accel_ok = accel_worst <= amax * (1 + 1e-9)
+    ok = rom_ok & reachable & k_ok & speed_ok & accel_ok
+    lifted = path.r_a1 is not None
+    lift = _lift_verdicts(path, rv, r_range, a1, lvmax, lamax) if lifted else {}
+    if lifted:
+        ok = ok & lift["lift_ok"] & lift["lspeed_ok"] & lift["laccel_ok"]
+    return _Samples(path, rom, r_range, k_min, vmax, amax, a1, lvmax, lamax, rv, th_d, ps_d,
+                    ex_th, ex_ps, rom_excess, rom_ok, reachable, failed, k, case, joints, rates,
+                    r_lo, r_hi, k_ok, speed, accel, speed_worst, accel_worst, speed_ok, accel_ok,
+                    ok, lifted, **lift)
+
+
+# -- reasons per sample -----------------------------------------------------------------
+def _rom_reason(s: _Samples, i: int) -> str:
+    rom, th_d, ps_d = s.rom, s.th_d, s.ps_d
+    bits = []
+    if s.ex_th[i] > _TOL:
+        lim = rom.theta_max_deg if th_d[i] > rom.theta_max_deg else rom.theta_min_deg
+        bits.append(f"theta {th_d[i]:.1f} deg beyond the ROM limit {lim:g} deg")
+    if s.ex_ps[i] > _TOL:
+        lim = rom.psi_max_deg if ps_d[i] > rom.psi_max_deg else rom.psi_min_deg
+        bits.append(f"psi {ps_d[i]:.1f} deg beyond the ROM limit {lim:g} deg")
+    return "rom: " + " and ".join(bits)
+
+
+def _ik_reason(s: _Samples, i: int) -> str:
+    limbs = ", ".join(f"limb {j + 1} ({_LIMB_KIND[j + 1]}, {_LIMB_EQ[j + 1]})"
+                      for j in range(4) if s.failed[i, j])
+    if s.r_lo[i] < s.r_hi[i]:
+        where = (f"lift r = {s.rv[i]:.4g} is outside {s.r_lo[i]:.4g} < r < {s.r_hi[i]:.4g} "
+                 "that reaches this orientation")
+    else:
+        where = "no lift r reaches this orientation"
+    return f"ik: {limbs} cannot assemble; {where}"
+
+
+def _rate_reasons(s: _Samples, i: int) -> list[str]:
+    out = []
+    for name, arr, lim, unit in (("speed", s.speed, s.vmax, "deg/s"),
+                                 ("acceleration", s.accel, s.amax, "deg/s^2")):
+        over = [f"{axis} {arr[i, j]:.1f} {unit}" for j, axis in enumerate(("theta", "psi"))
+                if arr[i, j] > lim * (1 + 1e-9)]
+        if over:
+            out.append(f"{name}: {' and '.join(over)} beyond {lim:g} {unit}")
+    return out
+
+
+def _lift_reasons(s: _Samples, i: int) -> list[str]:
+    out = []
+    if not s.lift_ok[i]:
+        out.append(f"lift: r = {s.rv[i]:.4g} outside eq. 9's range "
+                   f"{s.r_range[0]:.4g}..{s.r_range[1]:.4g} (units of a1)")
+    if not s.lspeed_ok[i]:
+        out.append(f"lift_speed: {s.lspeed[i]:.1f} mm/s beyond {s.lvmax:g} mm/s")
+    if not s.laccel_ok[i]:
+        out.append(f"lift_acceleration: {s.laccel[i]:.1f} mm/s^2 beyond {s.lamax:g} mm/s^2")
+    return out
+
+
+def _sample_reason(s: _Samples, i: int) -> str:
+    """The reason sample ``i`` fails: a sentence per failed check, in :data:`ALL_CHECKS`'
+    order."""
+    parts_i = []
+    if not s.rom_ok[i]:
+        parts_i.append(_rom_reason(s, i))
+    if not s.reachable[i]:
+        parts_i.append(_ik_reason(s, i))
+    elif not s.k_ok[i]:
+        parts_i.append(f"k_min: transmission index k = {s.k[i]:.3f} below {s.k_min:g} "
+                       f"(best case {s.case[i]})")
+    parts_i += _rate_reasons(s, i)
+    if s.lifted:
+        parts_i += _lift_reasons(s, i)
+    return "; ".join(parts_i)
+
+
+def _sample_reasons(s: _Samples) -> list[str | None]:
+    reasons: list[str | None] = [None] * len(s.path)
+    for i in np.flatnonzero(~s.ok).tolist():
+        reasons[i] = _sample_reason(s, i)
+    return reasons
+
+
+# -- checks and stretches ---------------------------------------------------------------
+def _rom_params(rom: AnkleROM) -> dict[str, float]:
+    return {"theta_min_deg": rom.theta_min_deg, "theta_max_deg": rom.theta_max_deg,
+            "psi_min_deg": rom.psi_min_deg, "psi_max_deg": rom.psi_max_deg}
+
+
+def _where(s: _Samples, a: int, b: int, w: int) -> dict:
+    """The params every violation has: its times and the worst sample's pose."""
+    t, rv = s.t, s.rv
+    return {"t0": float(t[a]), "t1": float(t[b]), "t": float(t[w]),
+            "theta_deg": float(s.th_d[w]), "psi_deg": float(s.ps_d[w]), "r": float(rv[w]),
+            "r_mm": float(rv[w] * s.a1)}
+
+
+def _add_check(s: _Samples, out: tuple[list, list], name: str, bad: np.ndarray,
+               worst_of: np.ndarray, worst_is_max: bool, limit: float | None, unit: str,
+               desc: str, describe) -> None:
+    """Append check ``name`` to ``out[0]`` and its failing stretches (``describe(a, b, w)``:
+    value, limit, message, code and extra params of the stretch a..b worst at w) to
+    ``out[1]``."""
+    checks, violations = out
+    t = s.t
+    cnt = int(bad.sum())
+    first = int(np.flatnonzero(bad)[0]) if cnt else None
+    finite = worst_of[np.isfinite(worst_of)]
+    if not finite.size:
+        worst = None
+    else:
+        worst = float(finite.max()) if worst_is_max else float(finite.min())
+    checks.append(AnkleCheck.of(name, cnt == 0, worst, limit, unit, cnt, first,
+                                None if first is None else float(t[first]), desc))
+    score = np.where(np.isfinite(worst_of), worst_of, np.inf if worst_is_max else -np.inf)
+    for a, b, w in worst_runs(bad, score if worst_is_max else -score):
+        value, lim, msg, code, extra = describe(a, b, w)
+        params = {**_where(s, a, b, w), "value": value, "limit": lim, "unit": unit, **extra}
+        violations.append(AnkleViolation.of(name, a, b, w, float(t[a]), float(t[b]), value, lim,
+                                            msg, code, params))
+
+
+def _rom_text(s: _Samples, rom_params: dict, a, b, w):
+    rom, rom_excess = s.rom, s.rom_excess
+    return (float(rom_excess[w]), 0.0,
+            f"{_samples_text(a, b, s.t)} leave the patient's ROM (theta "
+            f"{rom.theta_min_deg:g}..{rom.theta_max_deg:g}, psi {rom.psi_min_deg:g}.."
+            f"{rom.psi_max_deg:g} deg); worst at sample {w}: {_pose(s.path, w)}, "
+            f"{rom_excess[w]:.2f} deg beyond", "rom", rom_params)
+
+
+def _ik_text(s: _Samples, r_excess: np.ndarray, a, b, w):
+    r_lo, r_hi, a1, path = s.r_lo, s.r_hi, s.a1, s.path
+    limbs = [j + 1 for j in range(4) if s.failed[a:b + 1, j].any()]
+    names = ", ".join(f"limb {j} ({_LIMB_KIND[j]})" for j in limbs)
+    extra: dict = {"limbs": limbs}
+    if math.isfinite(r_excess[w]):
+        tail = (f"at sample {w} ({_pose(path, w)}) the lift would have to be in "
+                f"{r_lo[w]:.4g}..{r_hi[w]:.4g} (units of a1), it is {s.rv[w]:.4g}")
+        value = float(r_excess[w])
+        code = "ik"
+        extra.update(lo=float(r_lo[w]), hi=float(r_hi[w]), lo_mm=float(r_lo[w] * a1),
+                     hi_mm=float(r_hi[w] * a1))
+    else:
+        tail = f"no lift reaches the orientation of sample {w} ({_pose(path, w)})"
+        value = None
+        code = "ik_none"
+    return (value, 0.0, f"{_samples_text(a, b, s.t)} are unreachable: {names} cannot "
+            f"assemble (inverse kinematics, eq. 8 / eq. 5); {tail}", code, extra)
+
+
+def _k_text(s: _Samples, a, b, w):
+    k = s.k
+    return (float(k[w]), s.k_min,
+            f"{_samples_text(a, b, s.t)}: transmission index k falls to {k[w]:.3f} at "
+            f"sample {w} ({_pose(s.path, w)}), below the threshold {s.k_min:g}", "k_min",
+            {"case": int(s.case[w])})
+
+
+def _rate_text(s: _Samples, name, arr, worst, lim, unit, a, b, w):
+    j = int(np.argmax(arr[w]))
+    axis = ("theta", "psi")[j]
+    return (float(worst[w]), lim,
+            f"{_samples_text(a, b, s.t)} move the plate too fast: {axis} {name} "
+            f"{worst[w]:.1f} {unit} at sample {w} ({_pose(s.path, w)}), above {lim:g} "
+            f"{unit}; a longer period or duration, or a smaller range, lowers it",
+            name, {"axis": axis})
+
+
+def _lift_text(s: _Samples, a, b, w):
+    lo9, hi9 = s.r_range
+    a1 = s.a1
+    return (float(s.lift_excess[w]), 0.0,
+            f"{_samples_text(a, b, s.t)} put the lift outside eq. 9's range "
+            f"{lo9:.4g}..{hi9:.4g} (units of a1): r = {s.rv[w]:.4g} at sample {w}",
+            "lift", {"lo": lo9, "hi": hi9, "lo_mm": lo9 * a1, "hi_mm": hi9 * a1})
+
+
+def _lift_rate_text(s: _Samples, name, arr, lim, unit, a, b, w):
+    return (float(arr[w]), lim,
+            f"{_samples_text(a, b, s.t)} move the lift too fast: {name.replace('_', ' ')} "
+            f"{arr[w]:.1f} {unit} at sample {w} (r = {s.rv[w]:.4g}), above {lim:g} {unit}; "
+            "a smaller or slower sweep lowers it", name, {"a1_mm": s.a1})
+
+
+def _add_lift_checks(s: _Samples, out: tuple[list, list]) -> None:
+    lo9, hi9 = s.r_range
+    lvmax, lamax = s.lvmax, s.lamax
+    _add_check(s, out, "lift", ~s.lift_ok, s.lift_excess, True, 0.0, "a1",
+               f"lift r within eq. 9's range {lo9:.4g}..{hi9:.4g} (units of a1) at every sample",
+               partial(_lift_text, s))
+    _add_check(s, out, "lift_speed", ~s.lspeed_ok, s.lspeed, True, lvmax, "mm/s",
+               f"lift speed <= {lvmax:g} mm/s at every sample",
+               partial(_lift_rate_text, s, "lift_speed", s.lspeed, lvmax, "mm/s"))
+    _add_check(s, out, "lift_acceleration", ~s.laccel_ok, s.laccel, True, lamax, "mm/s^2",
+               f"lift acceleration <= {lamax:g} mm/s^2 at every sample",
+               partial(_lift_rate_text, s, "lift_acceleration", s.laccel, lamax, "mm/s^2"))
+
+
+def _sample_checks(s: _Samples, rom_params: dict) -> tuple[list[AnkleCheck], list[AnkleViolation]]:
+    """The checks over the samples and their failing stretches (sorted by first sample,
+    then :data:`ALL_CHECKS`' order)."""
+    r_lo, r_hi, rv, reachable = s.r_lo, s.r_hi, s.rv, s.reachable
+    # r beyond the reachable interval (units of a1; inf where no r reaches)
+    r_excess = np.where(r_lo < r_hi, np.maximum(r_lo - rv, rv - r_hi), np.inf)
+    out: tuple[list, list] = ([], [])
+    _add_check(s, out, "rom", ~s.rom_ok, s.rom_excess, True, 0.0, "deg",
+               "theta and psi within the patient's range of motion",
+               partial(_rom_text, s, rom_params))
+    _add_check(s, out, "ik", ~reachable, np.where(reachable, 0.0, r_excess), True, 0.0, "a1",
+               "inverse kinematics assembles all four limbs at the lift r",
+               partial(_ik_text, s, r_excess))
+    k_bad = reachable & ~s.k_ok
+    _add_check(s, out, "k_min", k_bad, np.where(reachable, s.k, np.nan), False, s.k_min, "",
+               f"transmission index k >= {s.k_min:g} at every reachable sample",
+               partial(_k_text, s))
+    vmax, amax = s.vmax, s.amax
+    _add_check(s, out, "speed", ~s.speed_ok, s.speed_worst, True, vmax, "deg/s",
+               f"plate angular speed (theta, psi) <= {vmax:g} deg/s at every sample",
+               partial(_rate_text, s, "speed", s.speed, s.speed_worst, vmax, "deg/s"))
+    _add_check(s, out, "acceleration", ~s.accel_ok, s.accel_worst, True, amax, "deg/s^2",
+               f"plate angular acceleration (theta, psi) <= {amax:g} deg/s^2 at every sample",
+               partial(_rate_text, s, "acceleration", s.accel, s.accel_worst, amax, "deg/s^2"))
+    if s.lifted:
+        _add_lift_checks(s, out)
+    checks, violations = out
+    violations.sort(key=lambda v: (v.start_index, ALL_CHECKS.index(v.check)))
+    return checks, violations
+
+
+def _motion_checks(design: AnkleDesign, rr: float, s: _Samples, checks, violations, reasons,
+                   rom_params: dict):
+    """The checks over the path's continuous motion merged into the samples':
+    ``(checks, violations, ok, reasons)``."""
+    path = s.path
+    lift = path.lift if s.lifted else None
+    if s.lifted and lift is None:
+        raise ValueError("a path with a continuous motion and a lift needs its lift profile")
+    cont = _continuous(design, rr, s.rom, s.k_min, s.vmax, s.amax, path, lift=lift,
+                       r_range=s.r_range, a1=s.a1, lvmax=s.lvmax, lamax=s.lamax)
+    return _merge_continuous(checks, violations, cont, s.t, s.ok, reasons, a1=s.a1,
+                             rom_params=rom_params)
+
+
 def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = None,
                   k_min: float = DEFAULT_K_MIN, rom: AnkleROM | None = None,
                   max_speed_dps: float = DEFAULT_MAX_SPEED_DPS,
@@ -551,245 +929,28 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
             design whose eq. 9 range is empty when ``r`` is not given.
     """
     rom = DEFAULT_ROM if rom is None else rom
-    k_min = in_span("k_min", k_min, lo=0.0, hi=1.0)
-    vmax = in_span("max_speed_dps", max_speed_dps, lo=1e-3, hi=1000.0, unit="deg/s")
-    amax = in_span("max_accel_dps2", max_accel_dps2, lo=1e-3, hi=100000.0, unit="deg/s^2")
-    a1 = in_span("a1_mm", a1_mm, lo=_lift.A1_MM_RANGE[0], hi=_lift.A1_MM_RANGE[1], unit="mm")
-    lvmax = in_span("max_lift_speed_mm_s", max_lift_speed_mm_s, lo=1e-3,
-                 hi=_lift.DEFAULT_MAX_LIFT_SPEED_MM_S, unit="mm/s")
-    lamax = in_span("max_lift_accel_mm_s2", max_lift_accel_mm_s2, lo=1e-3,
-                 hi=_lift.DEFAULT_MAX_LIFT_ACCEL_MM_S2, unit="mm/s^2")
+    limits = _limits(k_min, max_speed_dps, max_accel_dps2, a1_mm, max_lift_speed_mm_s,
+                     max_lift_accel_mm_s2)
     r_range = kinematics.feasible_r_range(design)
-    lifted = path.r_a1 is not None
-    th, ps, t = path.theta_rad, path.psi_rad, path.t_s
-    n = len(path)
-    if lifted:
-        if r is not None:
-            raise InputError("r", r, "absent when the exercise has a lift profile (lift)",
-                             "give the lift either as r or as lift, not both")
-        rv = np.asarray(path.r_a1, dtype=float)
-        rr = float(rv[0])
-    else:
-        rr = kinematics.mid_r(design) if r is None else in_span("r", r, lo=0.0, hi=100.0,
-                                                             unit="(units of a1)")
-        rv = np.full(n, rr)
-    th_d, ps_d = np.degrees(th), np.degrees(ps)
-
-    # -- ROM ---------------------------------------------------------------------------
-    ex_th = np.maximum(th_d - rom.theta_max_deg, rom.theta_min_deg - th_d)
-    ex_ps = np.maximum(ps_d - rom.psi_max_deg, rom.psi_min_deg - ps_d)
-    rom_excess = np.maximum(ex_th, ex_ps)
-    tol = 1e-9
-    rom_ok = rom_excess <= tol
-
-    # -- inverse kinematics and k, every sample at once, each at its own r --------------
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        g = kinematics.mechanism_geometry(design, rv, ps, th)
-        reachable = np.asarray(g["ok"], dtype=bool)
-        failed = np.stack([~np.asarray(g["limbs"][i]["ok"], dtype=bool) for i in (1, 2, 3, 4)], -1)
-        parts = index_arrays(g)
-    k = np.where(reachable, parts["k"], np.nan)
-    case = np.where(reachable, parts["case"], 0).astype(int)
-    joints = np.stack([g["limbs"][i]["joint"] for i in (1, 2, 3, 4)], -1)
-    joints = np.where(reachable[:, None], joints, np.nan)
-    if n >= 3:
-        rates = np.gradient(joints, t, axis=0, edge_order=1)
-    else:
-        rates = np.repeat(np.diff(joints, axis=0) / np.diff(t)[:, None], n, axis=0)
-    r_lo, r_hi = reachable_r_intervals(design, ps, th)
-    k_ok = reachable & (k >= k_min - 1e-12)
-    plate_v, plate_a = path.rates()
-    speed = np.degrees(np.abs(plate_v))   # (N, 2) deg/s: theta, psi
-    accel = np.degrees(np.abs(plate_a))
-    speed_worst, accel_worst = speed.max(axis=1), accel.max(axis=1)
-    speed_ok = speed_worst <= vmax * (1 + 1e-9)
-    accel_ok = accel_worst <= amax * (1 + 1e-9)
-    ok = rom_ok & reachable & k_ok & speed_ok & accel_ok
-    if lifted:  # -- the lift: eq. 9's range, speed and acceleration (mm) -------------
-        lift_excess = np.maximum(r_range[0] - rv, rv - r_range[1])
-        lift_ok = lift_excess <= tol
-        lr, la = path.lift_rates()
-        lspeed, laccel = np.abs(lr) * a1, np.abs(la) * a1
-        lspeed_ok = lspeed <= lvmax * (1 + 1e-9)
-        laccel_ok = laccel <= lamax * (1 + 1e-9)
-        ok = ok & lift_ok & lspeed_ok & laccel_ok
-
-    # -- reasons per sample -------------------------------------------------------------
-    reasons: list[str | None] = [None] * n
-    for i in np.flatnonzero(~ok).tolist():
-        parts_i = []
-        if not rom_ok[i]:
-            bits = []
-            if ex_th[i] > tol:
-                lim = rom.theta_max_deg if th_d[i] > rom.theta_max_deg else rom.theta_min_deg
-                bits.append(f"theta {th_d[i]:.1f} deg beyond the ROM limit {lim:g} deg")
-            if ex_ps[i] > tol:
-                lim = rom.psi_max_deg if ps_d[i] > rom.psi_max_deg else rom.psi_min_deg
-                bits.append(f"psi {ps_d[i]:.1f} deg beyond the ROM limit {lim:g} deg")
-            parts_i.append("rom: " + " and ".join(bits))
-        if not reachable[i]:
-            limbs = ", ".join(f"limb {j + 1} ({_LIMB_KIND[j + 1]}, {_LIMB_EQ[j + 1]})"
-                              for j in range(4) if failed[i, j])
-            if r_lo[i] < r_hi[i]:
-                where = (f"lift r = {rv[i]:.4g} is outside {r_lo[i]:.4g} < r < {r_hi[i]:.4g} "
-                         "that reaches this orientation")
-            else:
-                where = "no lift r reaches this orientation"
-            parts_i.append(f"ik: {limbs} cannot assemble; {where}")
-        elif not k_ok[i]:
-            parts_i.append(f"k_min: transmission index k = {k[i]:.3f} below {k_min:g} "
-                           f"(best case {case[i]})")
-        for name, arr, lim, unit in (("speed", speed, vmax, "deg/s"),
-                                     ("acceleration", accel, amax, "deg/s^2")):
-            over = [f"{axis} {arr[i, j]:.1f} {unit}" for j, axis in enumerate(("theta", "psi"))
-                    if arr[i, j] > lim * (1 + 1e-9)]
-            if over:
-                parts_i.append(f"{name}: {' and '.join(over)} beyond {lim:g} {unit}")
-        if lifted:
-            if not lift_ok[i]:
-                parts_i.append(f"lift: r = {rv[i]:.4g} outside eq. 9's range "
-                               f"{r_range[0]:.4g}..{r_range[1]:.4g} (units of a1)")
-            if not lspeed_ok[i]:
-                parts_i.append(f"lift_speed: {lspeed[i]:.1f} mm/s beyond {lvmax:g} mm/s")
-            if not laccel_ok[i]:
-                parts_i.append(f"lift_acceleration: {laccel[i]:.1f} mm/s^2 beyond {lamax:g} mm/s^2")
-        reasons[i] = "; ".join(parts_i)
-
-    # -- checks and stretches ------------------------------------------------------------
-    # r beyond the reachable interval (units of a1; inf where no r reaches)
-    r_excess = np.where(r_lo < r_hi, np.maximum(r_lo - rv, rv - r_hi), np.inf)
-    checks: list[AnkleCheck] = []
-    violations: list[AnkleViolation] = []
-
-    def where(a, b, w) -> dict:
-        """The params every violation has: its times and the worst sample's pose."""
-        return {"t0": float(t[a]), "t1": float(t[b]), "t": float(t[w]),
-                "theta_deg": float(th_d[w]), "psi_deg": float(ps_d[w]), "r": float(rv[w]),
-                "r_mm": float(rv[w] * a1)}
-
-    def add(name: str, bad: np.ndarray, worst_of: np.ndarray, worst_is_max: bool,
-            limit: float | None, unit: str, desc: str, describe) -> None:
-        cnt = int(bad.sum())
-        first = int(np.flatnonzero(bad)[0]) if cnt else None
-        if worst_is_max:
-            finite = worst_of[np.isfinite(worst_of)]
-            worst = float(finite.max()) if finite.size else None
-        else:
-            finite = worst_of[np.isfinite(worst_of)]
-            worst = float(finite.min()) if finite.size else None
-        checks.append(AnkleCheck.of(name, cnt == 0, worst, limit, unit, cnt, first,
-                                 None if first is None else float(t[first]), desc))
-        score = np.where(np.isfinite(worst_of), worst_of, np.inf if worst_is_max else -np.inf)
-        for a, b, w in worst_runs(bad, score if worst_is_max else -score):
-            value, lim, msg, code, extra = describe(a, b, w)
-            params = {**where(a, b, w), "value": value, "limit": lim, "unit": unit, **extra}
-            violations.append(AnkleViolation.of(name, a, b, w, float(t[a]), float(t[b]), value, lim,
-                                                msg, code, params))
-
-    rom_params = {"theta_min_deg": rom.theta_min_deg, "theta_max_deg": rom.theta_max_deg,
-                  "psi_min_deg": rom.psi_min_deg, "psi_max_deg": rom.psi_max_deg}
-
-    def rom_text(a, b, w):
-        return (float(rom_excess[w]), 0.0,
-                f"{_samples_text(a, b, t)} leave the patient's ROM (theta "
-                f"{rom.theta_min_deg:g}..{rom.theta_max_deg:g}, psi {rom.psi_min_deg:g}.."
-                f"{rom.psi_max_deg:g} deg); worst at sample {w}: {_pose(path, w)}, "
-                f"{rom_excess[w]:.2f} deg beyond", "rom", rom_params)
-
-    def ik_text(a, b, w):
-        limbs = [j + 1 for j in range(4) if failed[a:b + 1, j].any()]
-        names = ", ".join(f"limb {j} ({_LIMB_KIND[j]})" for j in limbs)
-        extra: dict = {"limbs": limbs}
-        if math.isfinite(r_excess[w]):
-            tail = (f"at sample {w} ({_pose(path, w)}) the lift would have to be in "
-                    f"{r_lo[w]:.4g}..{r_hi[w]:.4g} (units of a1), it is {rv[w]:.4g}")
-            value = float(r_excess[w])
-            code = "ik"
-            extra.update(lo=float(r_lo[w]), hi=float(r_hi[w]), lo_mm=float(r_lo[w] * a1),
-                         hi_mm=float(r_hi[w] * a1))
-        else:
-            tail = f"no lift reaches the orientation of sample {w} ({_pose(path, w)})"
-            value = None
-            code = "ik_none"
-        return (value, 0.0, f"{_samples_text(a, b, t)} are unreachable: {names} cannot "
-                f"assemble (inverse kinematics, eq. 8 / eq. 5); {tail}", code, extra)
-
-    def k_text(a, b, w):
-        return (float(k[w]), k_min,
-                f"{_samples_text(a, b, t)}: transmission index k falls to {k[w]:.3f} at "
-                f"sample {w} ({_pose(path, w)}), below the threshold {k_min:g}", "k_min",
-                {"case": int(case[w])})
-
-    add("rom", ~rom_ok, rom_excess, True, 0.0, "deg",
-        "theta and psi within the patient's range of motion", rom_text)
-    add("ik", ~reachable, np.where(reachable, 0.0, r_excess), True, 0.0, "a1",
-        "inverse kinematics assembles all four limbs at the lift r", ik_text)
-    k_bad = reachable & ~k_ok
-    add("k_min", k_bad, np.where(reachable, k, np.nan), False, k_min, "",
-        f"transmission index k >= {k_min:g} at every reachable sample", k_text)
-
-    def rate_text(name, arr, worst, lim, unit):
-        def text(a, b, w):
-            j = int(np.argmax(arr[w]))
-            axis = ("theta", "psi")[j]
-            return (float(worst[w]), lim,
-                    f"{_samples_text(a, b, t)} move the plate too fast: {axis} {name} "
-                    f"{worst[w]:.1f} {unit} at sample {w} ({_pose(path, w)}), above {lim:g} "
-                    f"{unit}; a longer period or duration, or a smaller range, lowers it",
-                    name, {"axis": axis})
-        return text
-
-    add("speed", ~speed_ok, speed_worst, True, vmax, "deg/s",
-        f"plate angular speed (theta, psi) <= {vmax:g} deg/s at every sample",
-        rate_text("speed", speed, speed_worst, vmax, "deg/s"))
-    add("acceleration", ~accel_ok, accel_worst, True, amax, "deg/s^2",
-        f"plate angular acceleration (theta, psi) <= {amax:g} deg/s^2 at every sample",
-        rate_text("acceleration", accel, accel_worst, amax, "deg/s^2"))
-    if lifted:
-        lo9, hi9 = r_range
-
-        def lift_text(a, b, w):
-            return (float(lift_excess[w]), 0.0,
-                    f"{_samples_text(a, b, t)} put the lift outside eq. 9's range "
-                    f"{lo9:.4g}..{hi9:.4g} (units of a1): r = {rv[w]:.4g} at sample {w}",
-                    "lift", {"lo": lo9, "hi": hi9, "lo_mm": lo9 * a1, "hi_mm": hi9 * a1})
-
-        def lift_rate_text(name, arr, lim, unit):
-            def text(a, b, w):
-                return (float(arr[w]), lim,
-                        f"{_samples_text(a, b, t)} move the lift too fast: {name.replace('_', ' ')} "
-                        f"{arr[w]:.1f} {unit} at sample {w} (r = {rv[w]:.4g}), above {lim:g} {unit}; "
-                        "a smaller or slower sweep lowers it", name, {"a1_mm": a1})
-            return text
-
-        add("lift", ~lift_ok, lift_excess, True, 0.0, "a1",
-            f"lift r within eq. 9's range {lo9:.4g}..{hi9:.4g} (units of a1) at every sample",
-            lift_text)
-        add("lift_speed", ~lspeed_ok, lspeed, True, lvmax, "mm/s",
-            f"lift speed <= {lvmax:g} mm/s at every sample",
-            lift_rate_text("lift_speed", lspeed, lvmax, "mm/s"))
-        add("lift_acceleration", ~laccel_ok, laccel, True, lamax, "mm/s^2",
-            f"lift acceleration <= {lamax:g} mm/s^2 at every sample",
-            lift_rate_text("lift_acceleration", laccel, lamax, "mm/s^2"))
-    violations.sort(key=lambda v: (v.start_index, ALL_CHECKS.index(v.check)))
-
+    rr, rv = _lift_r(design, path, r)
+    s = _sample_verdicts(design, path, rom, rv, r_range, limits)
+    reasons = _sample_reasons(s)
+    rom_params = _rom_params(rom)
+    checks, violations = _sample_checks(s, rom_params)
+    ok = s.ok
     if path.motion is not None:
-        lift = path.lift if lifted else None
-        if lifted and lift is None:
-            raise ValueError("a path with a continuous motion and a lift needs its lift profile")
-        cont = _continuous(design, rr, rom, k_min, vmax, amax, path, lift=lift,
-                           r_range=r_range, a1=a1, lvmax=lvmax, lamax=lamax)
-        checks, violations, ok, reasons = _merge_continuous(checks, violations, cont, t, ok,
-                                                            reasons, a1=a1, rom_params=rom_params)
+        checks, violations, ok, reasons = _motion_checks(design, rr, s, checks, violations,
+                                                         reasons, rom_params)
     return AnkleReport(
         valid=bool(ok.all()) and all(c.ok for c in checks), design=design, r=float(rr),
-        r_range=(float(r_range[0]), float(r_range[1])), k_min=k_min, rom=rom, path=path,
-        rom_ok=_ro(rom_ok, bool), reachable=_ro(reachable, bool), k_ok=_ro(k_ok, bool),
-        ok=_ro(ok, bool), k=_ro(k), case=_ro(case, int), joints=_ro(joints),
-        joint_rates=_ro(rates), r_lo=_ro(r_lo), r_hi=_ro(r_hi), failed_limbs=_ro(failed, bool),
+        r_range=(float(r_range[0]), float(r_range[1])), k_min=s.k_min, rom=rom, path=path,
+        rom_ok=_ro(s.rom_ok, bool), reachable=_ro(s.reachable, bool), k_ok=_ro(s.k_ok, bool),
+        ok=_ro(ok, bool), k=_ro(s.k), case=_ro(s.case, int), joints=_ro(s.joints),
+        joint_rates=_ro(s.rates), r_lo=_ro(s.r_lo), r_hi=_ro(s.r_hi),
+        failed_limbs=_ro(s.failed, bool),
         reasons=tuple(reasons), checks=tuple(checks), violations=tuple(violations),
-        r_a1=_ro(rv), a1_mm=a1, lifted=lifted,
-        lift_limits=(lvmax, lamax),
+        r_a1=_ro(rv), a1_mm=s.a1, lifted=s.lifted,
+        lift_limits=(s.lvmax, s.lamax),
     )
 
 
