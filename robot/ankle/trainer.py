@@ -1008,6 +1008,131 @@ def _node_verdicts(design, rr, rom, k_min, q, qd, qdd):
     return rom_ex, reach, k, speed, accel
 
 
+_DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True, eq=False)
+class _ContinuousRun:
+    """One :func:`_continuous`: the motion ``q = off + A p(t)`` (``traj``), the lift (a
+    profile ``lift``, else the fixed ``rr``), the limits, the bounds (``an`` the largest
+    row norm of A, ``P2`` of ``|p''|``, ``R2``, ``R3`` of the lift's ``|r''|``, ``|r'''|``)
+    and the accumulator ``acc`` of every check in ``names``."""
+
+    design: AnkleDesign
+    rr: Any
+    rom: AnkleROM
+    k_min: float
+    traj: Any
+    A: np.ndarray
+    off: np.ndarray
+    lift: Any
+    r_range: Any
+    a1: float
+    an: float
+    P2: float
+    R2: float
+    R3: float
+    names: tuple[str, ...]
+    limits: dict
+    acc: dict
+
+
+def _block_values(run: _ContinuousRun, t, j3):
+    """At the points ``t``: the poses, the lift, and per check its value, whether it fails
+    and (for the checks with a derivative bound) the slack of each cell between points."""
+    p, v, a = run.traj.evaluate(t)
+    q, qd, qdd = run.off + p @ run.A.T, v @ run.A.T, a @ run.A.T
+    lift, limits, k_min = run.lift, run.limits, run.k_min
+    if lift is not None:
+        r_t, rd_t, rdd_t = lift.evaluate(t)
+    else:
+        r_t = run.rr
+    rom_ex, reach, k, speed, accel = _node_verdicts(run.design, r_t, run.rom, k_min, q, qd, qdd)
+    vals = {"rom": rom_ex, "ik": np.where(reach, -1.0, 1.0), "k_min": k,
+            "speed": speed, "acceleration": accel}
+    bad = {"rom": ~(rom_ex <= limits["rom"]), "ik": ~reach,
+           "k_min": reach & ~(k >= k_min - 1e-12),
+           "speed": ~(speed <= limits["speed"]), "acceleration": ~(accel <= limits["acceleration"])}
+    h = np.diff(t)
+    an, P2, deg = run.an, run.P2, _DEG
+    slack = {"rom": an * P2 * h * h / 8 * deg, "speed": an * j3[:-1] * h * h / 8 * deg,
+             "acceleration": an * j3[:-1] * h / 2 * deg}
+    if lift is not None:
+        a1, r_range = run.a1, run.r_range
+        vals["lift"] = np.maximum(r_range[0] - r_t, r_t - r_range[1])
+        vals["lift_speed"] = np.abs(rd_t) * a1
+        vals["lift_acceleration"] = np.abs(rdd_t) * a1
+        for c in LIFT_CHECKS:
+            bad[c] = ~(vals[c] <= limits[c])
+        slack["lift"] = run.R2 * h * h / 8
+        slack["lift_speed"] = run.R3 * h * h / 8 * a1
+        slack["lift_acceleration"] = run.R3 * h / 2 * a1
+    return q, r_t, vals, bad, slack
+
+
+def _track_worst(st: dict, name: str, x, t) -> None:
+    """The worst value of check ``name`` so far (the lowest k; none for ``ik``)."""
+    if name == "k_min":
+        xx = np.where(np.isnan(x), np.inf, x)
+        i = int(np.argmin(xx))
+        if xx[i] < st["worst"]:
+            st["worst"], st["t"] = float(xx[i]), float(t[i])
+    elif name != "ik":
+        i = int(np.argmax(x))
+        if x[i] > st["worst"]:
+            st["worst"], st["t"] = float(x[i]), float(t[i])
+
+
+def _record_runs(st: dict, name: str, x, b, t, q, r_t) -> None:
+    """The first 10 runs of failing points of the block, each with its worst point."""
+    for s0, e0 in ((i, j - 1) for i, j in runs(b)[:10]):
+        seg = x[s0:e0 + 1]
+        w = s0 + int(np.argmin(seg) if name == "k_min" else np.argmax(seg))
+        rw = float(np.broadcast_to(r_t, t.shape)[w])
+        st["runs"].append((float(t[s0]), float(t[e0]), float(t[w]), float(x[w]), w, q[w], rw))
+
+
+def _undecided(run: _ContinuousRun, st: dict, name: str, x, b, t, cell, slack, depth):
+    """The cells whose points pass check ``name`` but whose bound does not, to be split
+    (None: none, or at the last depth, where they are recorded as uncertified)."""
+    if name not in slack or st["runs"]:
+        return None
+    xi, xj = x[:-1], x[1:]
+    u = (np.maximum(xi, xj) if not name.endswith("acceleration") else 0.5 * (xi + xj)) \
+        + slack[name]
+    over = cell & ~b[:-1] & ~b[1:] & ~(u <= run.limits[name])
+    if not over.any():
+        return None
+    if depth < _DEPTH:
+        return over
+    for c in np.flatnonzero(over)[:10].tolist():
+        st["unc"].append((float(t[c]), float(t[c + 1]), float(u[c])))
+    return None
+
+
+def _check_block(run: _ContinuousRun, t, j3, depth: int) -> None:
+    """Check the points ``t`` (``j3`` the jerk bound of the cell each starts, < 0: none),
+    then split the undecided cells into :data:`_SPLIT` and check those, recursively."""
+    q, r_t, vals, bad, slack = _block_values(run, t, j3)
+    cell = j3[:-1] >= 0.0
+    und = np.zeros(t.shape[0] - 1, dtype=bool)
+    for name in run.names:
+        x, b = vals[name], bad[name]
+        st = run.acc[name]
+        _track_worst(st, name, x, t)
+        _record_runs(st, name, x, b, t, q, r_t)
+        over = _undecided(run, st, name, x, b, t, cell, slack, depth)
+        if over is not None:
+            und |= over
+    idx = np.flatnonzero(und)
+    if idx.size:
+        kk = np.arange(_SPLIT + 1) / _SPLIT
+        tt = (t[idx, None] + (t[idx + 1] - t[idx])[:, None] * kk).ravel()
+        jj = np.repeat(j3[idx], _SPLIT + 1).reshape(-1, _SPLIT + 1)
+        jj[:, -1] = -1.0
+        _check_block(run, tt, jj.ravel(), depth + 1)
+
+
 def _continuous(design, rr, rom, k_min, vmax, amax, path, *, lift=None, r_range=None,
                 a1=_lift.DEFAULT_A1_MM, lvmax=math.inf, lamax=math.inf) -> dict:
     """Every check over continuous time (the leg validator's argument, :mod:`robot.continuous`,
@@ -1036,7 +1161,6 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path, *, lift=None, r_range=
                          "check points: fewer cycles, waypoints or samples")
     _, P2, _ = traj.derivative_bounds()
     an = float(np.max(np.linalg.norm(A, axis=1)))
-    deg = 180.0 / math.pi
     names = CHECKS + (LIFT_CHECKS if lift is not None else ())
     acc = {c: {"worst": -math.inf, "t": math.nan, "runs": [], "unc": []} for c in names}
     acc["k_min"]["worst"] = math.inf
@@ -1044,72 +1168,10 @@ def _continuous(design, rr, rom, k_min, vmax, amax, path, *, lift=None, r_range=
               "lift": 1e-9, "lift_speed": lvmax * (1 + 1e-9),
               "lift_acceleration": lamax * (1 + 1e-9)}
     _, R2, R3 = lift.derivative_bounds() if lift is not None else (0.0, 0.0, 0.0)
-
-    def block(t, j3, depth):
-        p, v, a = traj.evaluate(t)
-        q, qd, qdd = off + p @ A.T, v @ A.T, a @ A.T
-        if lift is not None:
-            r_t, rd_t, rdd_t = lift.evaluate(t)
-        else:
-            r_t = rr
-        rom_ex, reach, k, speed, accel = _node_verdicts(design, r_t, rom, k_min, q, qd, qdd)
-        vals = {"rom": rom_ex, "ik": np.where(reach, -1.0, 1.0), "k_min": k,
-                "speed": speed, "acceleration": accel}
-        bad = {"rom": ~(rom_ex <= limits["rom"]), "ik": ~reach,
-               "k_min": reach & ~(k >= k_min - 1e-12),
-               "speed": ~(speed <= limits["speed"]), "acceleration": ~(accel <= limits["acceleration"])}
-        cell = j3[:-1] >= 0.0
-        h = np.diff(t)
-        slack = {"rom": an * P2 * h * h / 8 * deg, "speed": an * j3[:-1] * h * h / 8 * deg,
-                 "acceleration": an * j3[:-1] * h / 2 * deg}
-        if lift is not None:
-            vals["lift"] = np.maximum(r_range[0] - r_t, r_t - r_range[1])
-            vals["lift_speed"] = np.abs(rd_t) * a1
-            vals["lift_acceleration"] = np.abs(rdd_t) * a1
-            for c in LIFT_CHECKS:
-                bad[c] = ~(vals[c] <= limits[c])
-            slack["lift"] = R2 * h * h / 8
-            slack["lift_speed"] = R3 * h * h / 8 * a1
-            slack["lift_acceleration"] = R3 * h / 2 * a1
-        und = np.zeros(t.shape[0] - 1, dtype=bool)
-        for name in names:
-            x, b = vals[name], bad[name]
-            st = acc[name]
-            if name == "k_min":
-                xx = np.where(np.isnan(x), np.inf, x)
-                i = int(np.argmin(xx))
-                if xx[i] < st["worst"]:
-                    st["worst"], st["t"] = float(xx[i]), float(t[i])
-            elif name != "ik":
-                i = int(np.argmax(x))
-                if x[i] > st["worst"]:
-                    st["worst"], st["t"] = float(x[i]), float(t[i])
-            for s0, e0 in ((i, j - 1) for i, j in runs(b)[:10]):
-                seg = x[s0:e0 + 1]
-                w = s0 + int(np.argmin(seg) if name == "k_min" else np.argmax(seg))
-                rw = float(np.broadcast_to(r_t, t.shape)[w])
-                st["runs"].append((float(t[s0]), float(t[e0]), float(t[w]), float(x[w]), w, q[w], rw))
-            if name in slack and not st["runs"]:
-                xi, xj = x[:-1], x[1:]
-                u = (np.maximum(xi, xj) if not name.endswith("acceleration") else 0.5 * (xi + xj)) \
-                    + slack[name]
-                over = cell & ~b[:-1] & ~b[1:] & ~(u <= limits[name])
-                if over.any():
-                    if depth >= _DEPTH:
-                        for c in np.flatnonzero(over)[:10].tolist():
-                            st["unc"].append((float(t[c]), float(t[c + 1]), float(u[c])))
-                    else:
-                        und |= over
-        idx = np.flatnonzero(und)
-        if idx.size:
-            kk = np.arange(_SPLIT + 1) / _SPLIT
-            tt = (t[idx, None] + (t[idx + 1] - t[idx])[:, None] * kk).ravel()
-            jj = np.repeat(j3[idx], _SPLIT + 1).reshape(-1, _SPLIT + 1)
-            jj[:, -1] = -1.0
-            block(tt, jj.ravel(), depth + 1)
-
+    run = _ContinuousRun(design, rr, rom, k_min, traj, A, off, lift, r_range, a1, an, P2, R2, R3,
+                         names, limits, acc)
     for t, j3 in iter_chunks(segs):
-        block(t, j3, 0)
+        _check_block(run, t, j3, 0)
     acc["_r_range"] = r_range
     acc["_design"] = design
     return acc
@@ -1119,92 +1181,124 @@ _UNITS = {"rom": "deg", "ik": "a1", "k_min": "", "speed": "deg/s", "acceleration
           "lift": "a1", "lift_speed": "mm/s", "lift_acceleration": "mm/s^2"}
 
 
+def _nearest_index(t, ts) -> int:
+    """The returned sample nearest the instant ``ts``."""
+    n = t.shape[0]
+    i = int(np.clip(np.searchsorted(t, ts), 0, n - 1))
+    return i - 1 if i > 0 and ts - t[i - 1] < t[i] - ts else i
+
+
+def _sample_span(t, s0, e0, tw) -> tuple[int, int]:
+    """The returned samples inside [s0, e0], or the one nearest the worst instant."""
+    a = int(np.searchsorted(t, s0 - 1e-12))
+    b = int(np.searchsorted(t, e0 + 1e-12, side="right")) - 1
+    return (a, b) if a <= b else (_nearest_index(t, tw), _nearest_index(t, tw))
+
+
+def _motion_what(name: str, w: float, limit) -> str:
+    """What a failing stretch of the motion does, for check ``name`` (worst value ``w``)."""
+    return {"rom": f"leaves the patient's ROM by {w:.2f} deg",
+            "ik": "cannot be assembled (inverse kinematics, eq. 8 / eq. 5)",
+            "k_min": f"has transmission index k = {w:.3f} below {limit:g}",
+            "speed": f"moves the plate at {w:.1f} deg/s, above {limit:g} deg/s",
+            "acceleration": f"accelerates the plate at {w:.1f} deg/s^2, above {limit:g} "
+                            "deg/s^2",
+            "lift": f"puts the lift {w:.4g} (units of a1) outside eq. 9's range",
+            "lift_speed": f"moves the lift at {w:.1f} mm/s, above {limit:g} mm/s",
+            "lift_acceleration": f"accelerates the lift at {w:.1f} mm/s^2, above "
+                                 f"{limit:g} mm/s^2"}[name]
+
+
+def _motion_violation(c: AnkleCheck, found: tuple, cont: dict, t, a1, rom_params) -> AnkleViolation:
+    """The violation of a failing stretch ``found`` of the motion (one of
+    :func:`_continuous`' runs) of check ``c``."""
+    s0, e0, tw, w, _, q, rw = found
+    r_range = cont.get("_r_range")
+    pose = f"theta {math.degrees(q[0]):.1f} deg, psi {math.degrees(q[1]):.1f} deg"
+    what = _motion_what(c.name, w, c.limit)
+    msg = f"the motion at t {s0:.2f}..{e0:.2f} s {what} (worst at t {tw:.2f} s: {pose})"
+    a, b = _sample_span(t, s0, e0, tw)
+    params = {"t0": s0, "t1": e0, "t": tw, "theta_deg": math.degrees(q[0]),
+              "psi_deg": math.degrees(q[1]), "r": rw, "r_mm": rw * a1,
+              "value": None if c.name == "ik" else w, "limit": c.limit,
+              "unit": _UNITS[c.name]}
+    code = c.name
+    if c.name == "rom":
+        params.update(rom_params or {})
+    elif c.name == "ik":
+        lo, hi = reachable_r_intervals_at(cont, q)
+        if lo < hi:
+            params.update(lo=lo, hi=hi, lo_mm=lo * a1, hi_mm=hi * a1)
+        else:
+            code = "ik_none"
+    elif c.name == "lift" and r_range is not None:
+        params.update(lo=r_range[0], hi=r_range[1], lo_mm=r_range[0] * a1,
+                      hi_mm=r_range[1] * a1)
+    elif c.name in ("lift_speed", "lift_acceleration"):
+        params["a1_mm"] = a1
+    return AnkleViolation.of(c.name, a, b, _nearest_index(t, tw), s0, e0,
+                             None if c.name == "ik" else w, c.limit, msg, code, params)
+
+
+def _uncertified(c: AnkleCheck, a0: float, b0: float, u: float, t) -> AnkleViolation:
+    """The violation of a cell of check ``c`` at t a0..b0 whose bound ``u`` did not pass."""
+    a, b = _sample_span(t, a0, b0, a0)
+    return AnkleViolation.of(c.name, a, b, _nearest_index(t, a0), a0, b0, u, c.limit,
+                             f"{c.name} could not be certified between check points at "
+                             f"t {a0:.3f}..{b0:.3f} s (bound {u:.3g} {_UNITS[c.name]})",
+                             "uncertified",
+                             {"t0": a0, "t1": b0, "t": a0, "check": c.name, "value": u,
+                              "limit": c.limit, "unit": _UNITS[c.name]})
+
+
+def _motion_violations(c: AnkleCheck, cont: dict, t, a1, rom_params) -> list[AnkleViolation]:
+    """Check ``c``'s violations over the motion: its first 20 failing stretches, then its
+    first 10 uncertified cells."""
+    st = cont[c.name]
+    vs = [_motion_violation(c, found, cont, t, a1, rom_params) for found in sorted(st["runs"])[:20]]
+    vs += [_uncertified(c, a0, b0, u, t) for a0, b0, u in st["unc"][:10]]
+    return vs
+
+
+def _mark_samples(vs, ok, reasons) -> None:
+    """The samples of the violations ``vs`` fail; a sample without a reason gets the first's."""
+    for v in vs:
+        for i in range(v.start_index, v.end_index + 1):
+            ok[i] = False
+            if reasons[i] is None:
+                reasons[i] = f"{v.check}: {v.message}"
+
+
+def _motion_check(c: AnkleCheck, st: dict, vs) -> AnkleCheck:
+    """Check ``c`` (which passed at the samples) over the motion, failing with ``vs``."""
+    good = not vs and c.ok
+    worst = st["worst"] if math.isfinite(st["worst"]) else c.worst
+    if c.name == "ik":
+        worst = c.worst
+    first = min((v.start_s for v in vs), default=c.first_violation_s)
+    first_i = min((v.start_index for v in vs), default=c.first_index)
+    return AnkleCheck.of(c.name, good, worst, c.limit, c.unit, max(c.count, len(vs)), first_i,
+                         first, c.description.replace("at every sample", "at every instant"))
+
+
 def _merge_continuous(checks, violations, cont, t, ok, reasons, *, a1=_lift.DEFAULT_A1_MM,
                       rom_params=None):
     """The checks' verdicts and worst values from continuous time; violations at their
     times (index: the nearest returned sample)."""
-    n = t.shape[0]
     ok = np.array(ok, dtype=bool)
     reasons = list(reasons)
-    r_range = cont.get("_r_range")
-
-    def index(ts):
-        i = int(np.clip(np.searchsorted(t, ts), 0, n - 1))
-        return i - 1 if i > 0 and ts - t[i - 1] < t[i] - ts else i
-
-    def span(s0, e0, tw):
-        """The returned samples inside [s0, e0], or the one nearest the worst instant."""
-        a = int(np.searchsorted(t, s0 - 1e-12))
-        b = int(np.searchsorted(t, e0 + 1e-12, side="right")) - 1
-        return (a, b) if a <= b else (index(tw), index(tw))
-
     out_checks, out_v = [], []
     for c in checks:
         st = cont[c.name]
-        runs = sorted(st["runs"])
-        vs = []
-        for s0, e0, tw, w, _, q, rw in runs[:20]:
-            pose = f"theta {math.degrees(q[0]):.1f} deg, psi {math.degrees(q[1]):.1f} deg"
-            what = {"rom": f"leaves the patient's ROM by {w:.2f} deg",
-                    "ik": "cannot be assembled (inverse kinematics, eq. 8 / eq. 5)",
-                    "k_min": f"has transmission index k = {w:.3f} below {c.limit:g}",
-                    "speed": f"moves the plate at {w:.1f} deg/s, above {c.limit:g} deg/s",
-                    "acceleration": f"accelerates the plate at {w:.1f} deg/s^2, above {c.limit:g} "
-                                    "deg/s^2",
-                    "lift": f"puts the lift {w:.4g} (units of a1) outside eq. 9's range",
-                    "lift_speed": f"moves the lift at {w:.1f} mm/s, above {c.limit:g} mm/s",
-                    "lift_acceleration": f"accelerates the lift at {w:.1f} mm/s^2, above "
-                                         f"{c.limit:g} mm/s^2"}[c.name]
-            msg = f"the motion at t {s0:.2f}..{e0:.2f} s {what} (worst at t {tw:.2f} s: {pose})"
-            a, b = span(s0, e0, tw)
-            params = {"t0": s0, "t1": e0, "t": tw, "theta_deg": math.degrees(q[0]),
-                      "psi_deg": math.degrees(q[1]), "r": rw, "r_mm": rw * a1,
-                      "value": None if c.name == "ik" else w, "limit": c.limit,
-                      "unit": _UNITS[c.name]}
-            code = c.name
-            if c.name == "rom":
-                params.update(rom_params or {})
-            elif c.name == "ik":
-                lo, hi = reachable_r_intervals_at(cont, q)
-                if lo < hi:
-                    params.update(lo=lo, hi=hi, lo_mm=lo * a1, hi_mm=hi * a1)
-                else:
-                    code = "ik_none"
-            elif c.name == "lift" and r_range is not None:
-                params.update(lo=r_range[0], hi=r_range[1], lo_mm=r_range[0] * a1,
-                              hi_mm=r_range[1] * a1)
-            elif c.name in ("lift_speed", "lift_acceleration"):
-                params["a1_mm"] = a1
-            vs.append(AnkleViolation.of(c.name, a, b, index(tw), s0, e0,
-                                        None if c.name == "ik" else w, c.limit, msg, code, params))
-        for a0, b0, u in st["unc"][:10]:
-            a, b = span(a0, b0, a0)
-            vs.append(AnkleViolation.of(c.name, a, b, index(a0), a0, b0, u, c.limit,
-                                        f"{c.name} could not be certified between check points at "
-                                        f"t {a0:.3f}..{b0:.3f} s (bound {u:.3g} {_UNITS[c.name]})",
-                                        "uncertified",
-                                        {"t0": a0, "t1": b0, "t": a0, "check": c.name, "value": u,
-                                         "limit": c.limit, "unit": _UNITS[c.name]}))
+        vs = _motion_violations(c, cont, t, a1, rom_params)
         if not c.ok:  # the samples already fail: their stretches and reasons stand
             worst = st["worst"] if math.isfinite(st["worst"]) and c.name != "ik" else c.worst
             out_checks.append(AnkleCheck.of(c.name, False, worst, c.limit, c.unit, c.count,
                                             c.first_index, c.first_violation_s, c.description))
             out_v += [v for v in violations if v.check == c.name]
             continue
-        for v in vs:
-            for i in range(v.start_index, v.end_index + 1):
-                ok[i] = False
-                if reasons[i] is None:
-                    reasons[i] = f"{v.check}: {v.message}"
-        good = not vs and c.ok
-        worst = st["worst"] if math.isfinite(st["worst"]) else c.worst
-        if c.name == "ik":
-            worst = c.worst
-        first = min((v.start_s for v in vs), default=c.first_violation_s)
-        first_i = min((v.start_index for v in vs), default=c.first_index)
-        out_checks.append(AnkleCheck.of(c.name, good, worst, c.limit, c.unit,
-                                        max(c.count, len(vs)), first_i, first, c.description
-                                     .replace("at every sample", "at every instant")))
+        _mark_samples(vs, ok, reasons)
+        out_checks.append(_motion_check(c, st, vs))
         out_v += vs or [v for v in violations if v.check == c.name]
     out_v.sort(key=lambda v: (v.start_s, ALL_CHECKS.index(v.check)))
     return out_checks, out_v, ok, reasons
