@@ -173,38 +173,12 @@ class JtcSim:
         None when accepted, else why it was refused (nothing changes then)."""
         now = self.t_s
         S = now if start_s is None else float(start_s)
-        try:
-            tfs = np.array(time_from_start_s, dtype=float).reshape(-1)
-            k = tfs.shape[0]
-            q = np.array(positions, dtype=float).reshape(k, 3)
-            qd = np.array(velocities, dtype=float).reshape(k, 3)
-            qdd = np.array(accelerations, dtype=float).reshape(k, 3)
-        except ValueError:
-            return self._refuse("points need positions, velocities and accelerations of every joint")
-        if not 1 <= k <= MAX_POINTS:
-            return self._refuse(f"a trajectory needs 1..{MAX_POINTS} points")
-        if not all(np.all(np.isfinite(a)) for a in (tfs, q, qd, qdd)) or not math.isfinite(S):
-            return self._refuse("non-finite values")
-        if tfs[0] < 0 or np.any(np.diff(tfs) <= 0):
-            return self._refuse("time_from_start must increase strictly from >= 0")
-        if S + tfs[-1] < now - 1e-9:
-            return self._refuse("the trajectory ends in the past")
-        if k == 1 and tfs[0] == 0.0:  # hold that point
-            if np.any(qd != 0) or np.any(qdd != 0):
-                return self._refuse("a one-point trajectory at its start time must be at rest")
-            bad = self.limits.first_breach(q, qd, qdd)
-            if bad is not None:
-                return self._refuse("the hold point is outside the joint limits")
-            if np.max(np.abs(q[0] - self.last_q)) > JUMP_POSITION_RAD:
-                return self._refuse("the hold point is more than 1 deg from the leg")
-            if S <= now:
-                self.active, self.pending, self.hold_q = None, [], q[0].copy()
-            else:  # a hold from a later time: a trajectory that reaches it and stays
-                rq, _, _ = self.reference_at(S)
-                return self.submit(start_s, [0.0, 1e-3], [rq, q[0]], [[0] * 3] * 2, [[0] * 3] * 2) \
-                    if np.max(np.abs(rq - q[0])) <= JUMP_POSITION_RAD else \
-                    self._refuse("the hold point is more than 1 deg from the reference")
-            return None
+        got = self._points(S, now, time_from_start_s, positions, velocities, accelerations)
+        if isinstance(got, str):
+            return got
+        tfs, q, qd, qdd = got
+        if tfs.shape[0] == 1 and tfs[0] == 0.0:  # hold that point
+            return self._hold_point(start_s, S, now, q, qd, qdd)
         if tfs[0] > 0.0:  # from the reference at the start time to the first point
             rq, rqd, rqdd = self.reference_at(S)
             tfs = np.concatenate([[0.0], tfs])
@@ -229,6 +203,46 @@ class JtcSim:
         new = _Active(t0, jt, RateRamp(t0, 0.0, 1.0, 1.0, 0.0),
                       bool(np.any(np.abs(jt.velocities_rad_s[-1]) > 1e-9)))
         self.pending = [p for p in self.pending if p.start_s < t0] + [new]
+        return None
+
+    def _points(self, S: float, now: float, time_from_start_s, positions, velocities,
+                accelerations):
+        """``(tfs, q, qd, qdd)`` of a submitted trajectory, or why it is refused: its
+        shape, finiteness, strictly increasing times, and not ending in the past."""
+        try:
+            tfs = np.array(time_from_start_s, dtype=float).reshape(-1)
+            k = tfs.shape[0]
+            q = np.array(positions, dtype=float).reshape(k, 3)
+            qd = np.array(velocities, dtype=float).reshape(k, 3)
+            qdd = np.array(accelerations, dtype=float).reshape(k, 3)
+        except ValueError:
+            return self._refuse("points need positions, velocities and accelerations of every joint")
+        if not 1 <= k <= MAX_POINTS:
+            return self._refuse(f"a trajectory needs 1..{MAX_POINTS} points")
+        if not all(np.all(np.isfinite(a)) for a in (tfs, q, qd, qdd)) or not math.isfinite(S):
+            return self._refuse("non-finite values")
+        if tfs[0] < 0 or np.any(np.diff(tfs) <= 0):
+            return self._refuse("time_from_start must increase strictly from >= 0")
+        if S + tfs[-1] < now - 1e-9:
+            return self._refuse("the trajectory ends in the past")
+        return tfs, q, qd, qdd
+
+    def _hold_point(self, start_s, S: float, now: float, q, qd, qdd) -> str | None:
+        """A one-point trajectory at its start time: hold that point (from ``S``)."""
+        if np.any(qd != 0) or np.any(qdd != 0):
+            return self._refuse("a one-point trajectory at its start time must be at rest")
+        bad = self.limits.first_breach(q, qd, qdd)
+        if bad is not None:
+            return self._refuse("the hold point is outside the joint limits")
+        if np.max(np.abs(q[0] - self.last_q)) > JUMP_POSITION_RAD:
+            return self._refuse("the hold point is more than 1 deg from the leg")
+        if S <= now:
+            self.active, self.pending, self.hold_q = None, [], q[0].copy()
+        else:  # a hold from a later time: a trajectory that reaches it and stays
+            rq, _, _ = self.reference_at(S)
+            return self.submit(start_s, [0.0, 1e-3], [rq, q[0]], [[0] * 3] * 2, [[0] * 3] * 2) \
+                if np.max(np.abs(rq - q[0])) <= JUMP_POSITION_RAD else \
+                self._refuse("the hold point is more than 1 deg from the reference")
         return None
 
     def _refuse(self, reason: str) -> str:

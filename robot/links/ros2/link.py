@@ -744,44 +744,17 @@ class Ros2Link(DeviceLink):
             # the samples up to the first run transition (and those before the run's
             # start apart: the robot holds the first point then, not yet the run's)
             pre = r is not None and rows[i][0] < r.schedule.t_start_s
-            j = i
-            block_rows = []
-            while j < len(rows):
-                if r is not None and (rows[j][0] < r.schedule.t_start_s) != pre:
-                    break
-                block_rows.append(rows[j])
-                j += 1
-                if r is not None and not pre:
-                    tau, _ = r.schedule.rate_at(rows[j - 1][0])
-                    if tau >= r.traj.duration_s - 1e-12 or \
-                            (r.stopping and rows[j - 1][0] >= r.schedule.end_s()):
-                        break
+            j = self._block_end(rows, i, r, pre)
+            block_rows = rows[i:j]
             t = np.array([b[0] for b in block_rows])
             pos = np.array([b[1] for b in block_rows], dtype=float)
             vel = np.array([b[2] for b in block_rows], dtype=float)
             eff = np.array([b[3] for b in block_rows], dtype=float)
-            if r is not None and not pre:
-                tau, pq, pqd, _ = r.schedule.at(t)
-                tau = np.clip(tau, 0.0, r.traj.duration_s)
-            elif r is not None:
-                tau = np.full(len(t), np.nan)
-                pq = np.repeat(r.traj.start_rad[None, :], len(t), axis=0)
-                pqd = np.zeros((len(t), 3))
-            else:
-                if state == "connected":
-                    self._hold_q = pos[-1].copy()
-                tau = np.full(len(t), np.nan)
-                pq = np.repeat(self._hold_q[None, :], len(t), axis=0)
-                pqd = np.zeros((len(t), 3))
+            tau, pq, pqd = self._planned_at(state, r, pre, t, pos)
             seq = self._seq + np.arange(len(t))
             fb = FeedbackBlock(state, None if r is None or pre else r.id, seq, t, tau, pos, vel, eff,
                                pq, pqd)
-            breach = None
-            if state not in ("connected", "disconnected"):
-                for g in self._guards:
-                    b = g.check(fb)
-                    if b is not None and (breach is None or b.index < breach.index):
-                        breach = b
+            breach = self._first_breach(state, fb)
             if breach is not None:
                 fb = fb.head(breach.index + 1)
             self._seq += len(fb)
@@ -800,6 +773,47 @@ class Ros2Link(DeviceLink):
                 continue
             self._transitions()
             i = j
+
+    @staticmethod
+    def _block_end(rows, i: int, r, pre: bool) -> int:
+        """The end of the block of ``rows`` from ``i``: up to the run's start (``pre``),
+        its end, or the end of its stop, whichever comes first."""
+        j = i
+        while j < len(rows):
+            if r is not None and (rows[j][0] < r.schedule.t_start_s) != pre:
+                break
+            j += 1
+            if r is not None and not pre:
+                tau, _ = r.schedule.rate_at(rows[j - 1][0])
+                if tau >= r.traj.duration_s - 1e-12 or \
+                        (r.stopping and rows[j - 1][0] >= r.schedule.end_s()):
+                    break
+        return j
+
+    def _planned_at(self, state: str, r, pre: bool, t: np.ndarray, pos: np.ndarray):
+        """``(tau, planned q, planned qd)`` at the block's times: the run's schedule, its
+        start point before it starts, else the hold point (taken from the leg while
+        connected)."""
+        if r is not None and not pre:
+            tau, pq, pqd, _ = r.schedule.at(t)
+            return np.clip(tau, 0.0, r.traj.duration_s), pq, pqd
+        if r is not None:
+            return (np.full(len(t), np.nan), np.repeat(r.traj.start_rad[None, :], len(t), axis=0),
+                    np.zeros((len(t), 3)))
+        if state == "connected":
+            self._hold_q = pos[-1].copy()
+        return (np.full(len(t), np.nan), np.repeat(self._hold_q[None, :], len(t), axis=0),
+                np.zeros((len(t), 3)))
+
+    def _first_breach(self, state: str, fb: FeedbackBlock):
+        """The earliest breach any guard finds in ``fb`` (none while not connected)."""
+        breach = None
+        if state not in ("connected", "disconnected"):
+            for g in self._guards:
+                b = g.check(fb)
+                if b is not None and (breach is None or b.index < breach.index):
+                    breach = b
+        return breach
 
     def _transitions(self) -> None:
         r = self._run
