@@ -755,7 +755,7 @@ def _block_slack(nb, t, j3c, cm, rows, slack, l1, l2, lt, bt, mt, use_escm):  # 
 
 
 @njit(inline="always")
-def _block_judge(nb, t, hp, cm, rows, slack, spec, lims, skip, peak, peak_t, peak_h, g,
+def _block_judge(nb, t, hp, cm, rows, slack, spec, lims, skip, peak, peak_t, peak_h, g,  # noqa: C901 - compiled
                  undf):  # pragma: no cover - compiled
     """Judge every item on the block's points and cells (loops without branches, which
     the compiler vectorises).  ``-1``: a point fails an item; else the number of cells

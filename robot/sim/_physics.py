@@ -100,7 +100,7 @@ def _table(grid, q0, dq, j, q):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def run_ticks(K, P, tq, w0, g_q0, g_dq, x, c, ref_q, ref_qd, ref_qdd, out, flag):  # pragma: no cover
+def run_ticks(K, P, tq, w0, g_q0, g_dq, x, c, ref_q, ref_qd, ref_qdd, out, flag):  # noqa: C901  # pragma: no cover
     """Run ``ref_q.shape[0]`` ticks in place on ``x`` and ``c``; fill ``out``.
 
     ``flag`` (3,) int: on a refused setpoint ``(tick, joint, kind)`` with kind 1
