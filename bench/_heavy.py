@@ -1,5 +1,5 @@
 """The heaviest requests the work bounds allow (robot.bounds), shared by the memory test
-(tests/test_bounds.py) and the benchmark (bench/bench_bounds.py)."""
+(tests/app/test_bounds.py) and the benchmark (bench/bench_bounds.py)."""
 
 from __future__ import annotations
 

@@ -152,7 +152,7 @@ def bench_speed(repeat: int) -> None:
     table(f"Simulation unpaced: {n} ticks at {params.physics_hz:g} Hz x {params.substeps} RK4 "
           f"substeps ({sim_s:g} s simulated; {platform.machine()}, {os.cpu_count()} CPUs, "
           f"load {load:.1f}); batched / per-step = {step / full:.1f}x; the batched and "
-          "per-step traces are bit for bit the same (tests/test_sim_fast_path.py)",
+          "per-step traces are bit for bit the same (tests/robot/test_sim_fast_path.py)",
           ["what", "ms", "x real time", "x the pinocchio loop"], rows)
 
 

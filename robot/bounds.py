@@ -29,7 +29,7 @@ name                           value        what it bounds
 =============================  ===========  ==============================================
 
 Memory budget of a server: at most 1 GB RSS with four of the heaviest allowed requests
-sent at once (measured by ``tests/test_bounds.py`` against a real
+sent at once (measured by ``tests/app/test_bounds.py`` against a real
 server process and by ``python -m bench bounds``).
 """
 

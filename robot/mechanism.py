@@ -59,7 +59,7 @@ a *push* (the screw lengthens as the knee extends, ``d d_LS2/dq = +lever``).  Vi
 work: ``torque * dq = force * (-d d_LS1)`` (hip) and ``= force * d d_LS2`` (knee);
 :attr:`HipESCM.screw_sign` / :attr:`KneeESCM.screw_sign` hold that -1 / +1.
 
-Published figures (tests/test_mechanism.py): all reproduce from the published designs
+Published figures (tests/robot/test_mechanism.py): all reproduce from the published designs
 except two last digits of Fig. 5.  Unoptimised d2 minimum: the paper's -73.74 mm is
 the 1-deg sample -73.7479 mm *truncated* (rounded it is -73.75; exact -73.7647 mm at
 -129.335 deg).  Optimised d_LS2 maximum: 229.9846 mm at -10 deg (an end of the range,

@@ -45,7 +45,7 @@ Two implementations of the same dynamics:
 * :class:`LegModel` (pinocchio): frame placements, Jacobian, ``rnea``, URDF export;
 * :func:`inverse_dynamics`: a closed-form planar three-link inverse dynamics in pure
   numpy, vectorised over samples (millions of samples per second), checked against
-  pinocchio and against a Lagrangian by finite differences in ``tests/test_model.py``.
+  pinocchio and against a Lagrangian by finite differences in ``tests/robot/test_model.py``.
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ def pytest_collection_modifyitems(items):
     """Every test has a node id of its own.
 
     schemathesis's items (``test_api[GET /api/health]``, one per operation) all came with
-    the node id ``tests/test_schemathesis.py::test_api`` (schemathesis 4.32 under pytest 9).
+    the node id ``tests/contract/test_schemathesis.py::test_api`` (schemathesis 4.32 under pytest 9).
     ``--dist loadgroup`` keys its work queue by node id, so under ``make test`` only the
     first operation ran and the other 96 were silently left out (CI's count: 1529 of 1625
     collected).  Each gets its name back here; any other duplicate id stops the run."""

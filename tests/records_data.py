@@ -9,8 +9,7 @@ from datetime import UTC, date, datetime, timedelta
 
 from app.assessments import propose_limits
 from app.store import Store
-
-from .conftest import ORTHOSIS_LEG
+from tests.conftest import ORTHOSIS_LEG
 
 CIRCLE = {"kind": "circle", "center_mm": [400.0, -420.0], "radius_mm": 55.0, "period_s": 30.0}
 LINE = {"kind": "line", "start_mm": [380.0, -450.0], "end_mm": [440.0, -370.0], "duration_s": 12.0}

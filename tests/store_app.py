@@ -70,7 +70,7 @@ class Server:
     """One server process on a free loopback port over ``data_dir``."""
 
     def __init__(self, data_dir: Path):
-        from .conftest import free_port
+        from tests.conftest import free_port
 
         self.data_dir = data_dir
         self.port = free_port()
@@ -78,7 +78,7 @@ class Server:
         self.proc: subprocess.Popen | None = None
 
     def start(self, timeout_s: float = 180.0) -> Server:
-        from .conftest import ROOT, wait_for
+        from tests.conftest import ROOT, wait_for
 
         env = dict(os.environ, REHAB_CONSOLE_DATA_DIR=str(self.data_dir))
         env.pop("REHAB_CONSOLE_DATABASE_URL", None)

@@ -1,6 +1,6 @@
 """The recorded REST contract (issue 12): a fixed set of requests to the stateless
 (computing) routes, including refused ones, whose answers are kept in ``golden.json`` and
-replayed by ``tests/test_contract_replay.py`` after any restructuring: same status, same
+replayed by ``tests/contract/test_contract_replay.py`` after any restructuring: same status, same
 fields, same numbers.
 
 Re-record only when a change of an answer is intended, and say so in the commit:

@@ -6,7 +6,7 @@ import json
 import tempfile
 from pathlib import Path
 
-from .cases import CASES
+from tests.contract.cases import CASES
 
 GOLDEN = Path(__file__).with_name("golden.json")
 

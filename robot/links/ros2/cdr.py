@@ -5,7 +5,7 @@ cyclonedds's Python serializer walks every field of every point in Python: a 150
 JointTrajectory (one stream message) took ~12 ms to serialize and ~10 ms to deserialize
 here, holding the GIL, every ``stream_period_s`` on the console and on the robot; the
 robot's physics loop and the console's receiver waited for it (the feedback latency's
-tail).  This codec writes the same bytes (``tests/test_ros2_cdr.py`` checks them
+tail).  This codec writes the same bytes (``tests/robot/test_ros2_cdr.py`` checks them
 against cyclonedds's own serializer and against the hand-derived layout) in a fraction
 of that.  Layout (XCDR1, "CDR_LE"): the header ``00 01 00 00``, then each field aligned
 to its size (8 at most) counted from after the header; a string is its UTF-8 bytes with

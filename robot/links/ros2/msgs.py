@@ -17,7 +17,7 @@ The layouts below follow the message definitions field for field:
   JointTrajectoryPoint[] points``.
 
 :data:`XCDR1` is the QoS every reader and writer of the link uses, so what goes on the
-wire is the layout above (tests/test_ros2_cdr.py checks it byte for byte).
+wire is the layout above (tests/robot/test_ros2_cdr.py checks it byte for byte).
 """
 
 # no "from __future__ import annotations": cyclonedds resolves the field types at run time
