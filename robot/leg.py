@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -175,9 +175,6 @@ class Leg:
         if self.end_point == "ankle":
             return {}
         return {"end_point": self.end_point, "pedal_offset_mm": self.pedal_offset_m * 1e3}
-
-    def with_lengths(self, thigh_m: float, shank_m: float) -> Leg:
-        return replace(self, thigh_m=thigh_m, shank_m=shank_m)
 
 
 def make_leg(

@@ -40,7 +40,7 @@ import numpy as np
 from .errors import InputError
 from .leg import Leg, forward_kinematics, inverse_kinematics
 
-__all__ = ["Arc", "Workspace", "workspace_of", "ARC_NAMES"]
+__all__ = ["Arc", "Workspace", "ARC_NAMES"]
 
 ARC_NAMES = ("S1", "S2", "S3", "S4")
 _ANGLE_TOL = 1e-7  # rad (6e-6 deg): round-off margin at a joint limit; sqrt(eps) near full extension
@@ -241,7 +241,3 @@ class Workspace:
         p = np.asarray(points_m, dtype=float)
         d = self.boundary_distance(p)
         return np.where(self.contains(p), d, -d)
-
-
-def workspace_of(leg: Leg) -> Workspace:
-    return Workspace(leg)
