@@ -1435,13 +1435,15 @@ async function init() {
   window.addEventListener("resize", () => drawAll());
   installDrawing();
   showDrawControls();
-  // concurrently: the workspace must not wait for viser.  The 3D panel in the page's language:
-  // once the view opens, GET /viewer/?lang= asks the scene to rebuild its GUI from the same
-  // catalogue (app/i18n.py, keys scene3d.*), as the ankle page does; the frame's own address
-  // stays bare (viser's client opens its websocket at the page's address).
-  openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"))
+  // the workspace first, then the 3D view: viser's client (a large script and a WebGL
+  // context) loading beside the first workspace request held up its paint.  The 3D panel
+  // in the page's language: once the view opens, GET /viewer/?lang= asks the scene to
+  // rebuild its GUI from the same catalogue (app/i18n.py, keys scene3d.*), as the ankle page
+  // does; the frame's own address stays bare (viser's client opens its websocket at the
+  // page's address).
+  const viewer = () => openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"))
     .then((open) => open && fetch(`/viewer/?lang=${lang}`)).catch(() => {});
-  await refresh();
+  await refresh().finally(viewer);
   if (window.RehabPatients) await window.RehabPatients.init({ S, api, loadLeg, refresh, status, loadTrajectory, setMode, patientLimits, applyPatientLimits });
   live.on(onLive);
 }
