@@ -17,10 +17,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
-PROBE = r"""
-import json, sys, time
+#: the probes' prelude: every compiled kernel signature the process holds
+LOADED = r"""
+import json, math, sys, time
 from numba.core.registry import CPUDispatcher
-import robot, robot.runs
 
 def loaded():
     out = set()
@@ -32,6 +32,10 @@ def loaded():
                 for sig in obj.signatures:
                     out.add(f"{obj.py_func.__module__}.{obj.py_func.__qualname__}{sig}")
     return out
+"""
+
+PROBE = LOADED + r"""
+import robot, robot.runs
 
 robot.runs.warm_up()
 warm = loaded()
@@ -76,21 +80,8 @@ def test_after_the_warm_up_a_run_and_a_validation_need_no_new_compiled_kernel():
     assert after - warm == set(), sorted(after - warm)
 
 
-VALIDATION_PROBE = r"""
-import json, math, sys
-from numba.core.registry import CPUDispatcher
+VALIDATION_PROBE = LOADED + r"""
 import robot, robot.validation
-
-def loaded():
-    out = set()
-    for name, mod in list(sys.modules.items()):
-        if not (name == "robot" or name.startswith("robot.")):
-            continue
-        for attr, obj in list(vars(mod).items()):
-            if isinstance(obj, CPUDispatcher):
-                for sig in obj.signatures:
-                    out.add(f"{obj.py_func.__module__}.{obj.py_func.__qualname__}{sig}")
-    return out
 
 robot.validation.warm_up()
 warm = loaded()
