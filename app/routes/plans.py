@@ -18,6 +18,7 @@ from robot.plans.trajectory import time_scaled
 from robot.validation import _runs, validate_motion
 from robot.workspace import Workspace
 
+from ..convert import to_request
 from ..deps import heavy_work, to_leg
 from ..responses import FastJSON
 from ..schemas import (
@@ -166,7 +167,9 @@ def _uniform_payload(req: FastestRequest, res, ankle=None) -> dict:
     if res.trajectory is not None and hasattr(res.trajectory, "derivative_bounds"):
         jerk = res.trajectory.derivative_bounds()[2] * 1e3
     return {"feasible": res.feasible, "field": res.field, "value_s": res.value_s,
-            "trajectory": _with_ankle(res.request, ankle), "reason": res.reason,
+            "trajectory": _with_ankle(None if res.trajectory is None else to_request(res.trajectory),
+                                      ankle),
+            "reason": res.reason,
             "validation": validation,
             "reason_code": res.reason_code or None, "reason_params": res.reason_params or {},
             "duration_s": dur, "uniform_duration_s": dur, "max_jerk_mm_s3": jerk}
@@ -222,7 +225,7 @@ def _time_optimal_payload(req: FastestRequest, res, out: dict, ankle=None):
     dur = res.duration_s
     validation = report_payload(res.report, dur, include_samples=req.include_samples)
     return FastJSON(out | {
-        "feasible": True, "value_s": dur, "trajectory": _with_ankle(res.trajectory.to_request(), ankle),
+        "feasible": True, "value_s": dur, "trajectory": _with_ankle(to_request(res.trajectory), ankle),
         "reason": res.reason, "validation": validation, "method": "time-optimal",
         "reason_code": "time_optimal", "reason_params": {"duration_s": dur},
         "duration_s": dur, "uniform_duration_s": None, "max_jerk_mm_s3": res.max_jerk_m_s3 * 1e3})

@@ -32,6 +32,7 @@ from robot.plans.trajectory import time_scaled
 
 from ..api_errors import NotFound, Refused
 from ..audit import audit_event
+from ..convert import to_request
 from ..deps import heavy_work, state_of, store_of, to_leg
 from ..errors import PLAYBACK_REFUSED
 from ..live import live_hub
@@ -180,7 +181,7 @@ def _cycling_payload(dm) -> dict:
                      f"{tr.period_s:g} s a round, {tr.cycles} rounds",
             "source": "seed 000 (leg orthosis), section 4.1, eq. 49-50, Figs. 9-12",
             "leg": _leg_rest(dm.leg), "device": dm.device_id,
-            "trajectory": tr.to_request(),
+            "trajectory": to_request(tr),
             "circle": {"center_mm": [tr.center_m[0] * 1e3, tr.center_m[1] * 1e3],
                        "radius_mm": tr.radius_m * 1e3, "radius_assumed": True,
                        "max_radius_mm": dm.max_radius_m * 1e3,
@@ -202,7 +203,7 @@ def demo_payload(demo_id: str) -> dict:
                         "reported_hip_deg": list(s.reported_hip_deg),
                         "reported_knee_deg": list(s.reported_knee_deg)},
             "leg": _leg_rest(dm.leg), "device": dm.device_id,
-            "trajectory": dm.trajectory.to_request(),
+            "trajectory": to_request(dm.trajectory),
             "circle": {"domain": c.domain, "center_mm": [c.center_m[0] * 1e3, c.center_m[1] * 1e3],
                        "radius_mm": c.radius_m * 1e3, "hip_range_deg": list(c.hip_range_deg),
                        "knee_range_deg": list(c.knee_range_deg)},
@@ -371,7 +372,7 @@ def _what(req, request: Request):
         limits = req.limits
         info = {"source": "trajectory", "leg": req.leg.model_dump(exclude_none=True),
                 "device": leg.device.id}
-    info["trajectory"] = traj.to_request() if traj.kind != "samples" else {"kind": "samples"}
+    info["trajectory"] = to_request(traj) if traj.kind != "samples" else {"kind": "samples"}
     if ankle is not None:
         info["trajectory"]["ankle"] = ankle_rest(ankle)
     info["limits"] = limits.model_dump(exclude_none=True) if limits is not None else None

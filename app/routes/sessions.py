@@ -111,10 +111,10 @@ def session_trace_csv(session_id: SessionId, request: Request):
 def _report_html(session_id: int, request: Request) -> str:
     from datetime import UTC, datetime
 
-    from robot.plans.trajectory import from_request
     from robot.workspace import Workspace
 
     from .. import __version__
+    from ..convert import from_request
     from ..deps import to_leg
     from ..report import session_report_html
     from ..schemas import LegIn

@@ -25,6 +25,7 @@ import numpy as np
 from fastapi import APIRouter, FastAPI, Request
 
 from ..api_errors import Refused
+from ..convert import to_request
 from ..deps import state_of, store_of
 from ..live import live_hub
 from ..playback import PlaybackRefused, PlaybackStateError, Player
@@ -229,7 +230,7 @@ def redact(st: dict, request: Any) -> dict:
 
 def describe(traj) -> str:
     """One line saying what a trajectory is (mm, s)."""
-    d = traj.to_request()
+    d = to_request(traj)
     k = d["kind"]
     n = d.get("cycles", 1)
     times = f" × {n} cycles" if n != 1 else ""
@@ -251,7 +252,7 @@ def describe_code(traj) -> tuple[str, dict]:
     """What :func:`describe` says, as a catalogue code (``what.<code>``) and its
     parameters (mm, s, counts; the numbers :func:`describe` rounds), for a page to say
     it in its own language."""
-    d = traj.to_request()
+    d = to_request(traj)
     k = d["kind"]
     n = int(d.get("cycles", 1))
     if k == "circle":
@@ -278,7 +279,7 @@ def play_info(request: Request, traj, leg: dict, device: str, *, limits=None, pa
     code, params = describe_code(traj)
     info = {"kind": traj.kind, "description": describe(traj), "description_code": code,
             "description_params": params, "device": device,
-            "leg": dict(leg), "trajectory": _small(traj.to_request()),
+            "leg": dict(leg), "trajectory": _small(to_request(traj)),
             "limits": limits.model_dump(exclude_none=True) if hasattr(limits, "model_dump") else limits,
             "duration_s": traj.total_duration_s,
             "started_from": "page" if site in ("same-origin", "none") else "api",
@@ -317,7 +318,7 @@ def not_the_plan(store: Any, req: Any, leg: Any, traj: Any) -> Refused | None:
         why, reason = "this plan did not pass validation", "failed_checks"
     elif ankle_of(plan.trajectory) != ankle_of(req.trajectory):
         why = "the ankle profile is not the plan's"
-    elif not _same(stored_trajectory(plan.trajectory)[0].to_request(), traj.to_request()):
+    elif not _same(to_request(stored_trajectory(plan.trajectory)[0]), to_request(traj)):
         why = ("the trajectory is not the plan's (to play a stored plan: "
                "POST /api/patients/{id}/plans/{plan_id}/play)")
     elif profile_leg(store.patient_profile(plan.patient_id)) != leg:

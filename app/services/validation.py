@@ -13,10 +13,11 @@ from pydantic import TypeAdapter
 from robot.ankle_profile import AnkleProfile
 from robot.errors import InputError
 from robot.leg import Leg
-from robot.plans.trajectory import Trajectory, from_request, time_scaled
+from robot.plans.trajectory import Trajectory, time_scaled
 from robot.validation import Report, make_limits, validate_motion
 
 from ..api_errors import Refused
+from ..convert import from_request
 from ..deps import heavy_work, to_leg
 from ..rest_params import rest_params
 from ..schemas import AnkleIn, LimitsIn, ValidateRequest

@@ -15,14 +15,13 @@ then bisects to 0.01 s, rounding up, and validates the answer once more.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ..bounds import MAX_FASTEST_CHECK_POINTS, MIN_TIME_S
 from ..errors import InputError
 from ..leg import Leg
 from ..validation import Limits, Report, validate_motion
-from .trajectory import from_request, time_scaled
+from .trajectory import time_scaled
 
 __all__ = ["FastestResult", "fastest_safe", "time_field", "time_value"]
 
@@ -34,7 +33,6 @@ class FastestResult:
     feasible: bool
     field: str
     value_s: float | None
-    request: dict | None      # the rescaled trajectory in REST units
     report: Report | None
     reason: str
     trajectory: object | None = None  # the rescaled trajectory value
@@ -64,7 +62,7 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
     passes over continuous time.
 
     Args:
-        trajectory: a trajectory value (or a REST dict, parsed once).
+        trajectory: a trajectory value (SI).
         sample_hz: density of the returned report's samples only.
         max_value_s: give up above this period/duration.
         ankle: the trajectory's :class:`robot.ankle_profile.AnkleProfile` (None: the
@@ -73,7 +71,7 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
             ankle follows the leg's rates, a flexion's ``A w`` and ``A w^2`` scale with
             the candidate's duration (``w = 2 pi n / T``) as the hip and knee's do.
     """
-    base = from_request(trajectory) if isinstance(trajectory, Mapping) else trajectory
+    base = trajectory
     n = base.check_segments().n_points  # the same for every time scaling
     if n > MAX_FASTEST_CHECK_POINTS:
         raise InputError("trajectory", n, f"at most {MAX_FASTEST_CHECK_POINTS} check points per "
@@ -116,7 +114,7 @@ def fastest_safe(leg: Leg, trajectory, limits: Limits | None = None, *,
         value = hi
         ok_v, rep_v = run(value, sample_hz, None)
     traj = scaled(value)
-    return FastestResult(ok_v, field, value, traj.to_request(), rep_v,
+    return FastestResult(ok_v, field, value, rep_v,
                          f"shortest {field} that passes every check: {value:.2f} s" if ok_v else
                          f"no {field} passes at {value:.2f} s", traj,
                          reason_code="shortest" if ok_v else "none_at",
@@ -164,7 +162,7 @@ def _bracket_up(run, v0: float, max_value_s: float
 def _none_up_to(field: str, max_value_s: float, rep_hi: Report | None) -> FastestResult:
     """No timing up to ``max_value_s`` passes: ``rep_hi`` is its report (or None)."""
     failed = ", ".join(rep_hi.failed) if rep_hi else "the work bounds"
-    return FastestResult(False, field, None, None, rep_hi,
+    return FastestResult(False, field, None, rep_hi,
                          f"no {field} up to {max_value_s:g} s passes: "
                          f"{failed} still fail(s) when moving slowly",
                          reason_code="none_up_to",

@@ -59,7 +59,6 @@ passed.  :func:`time_optimal` does not compare with uniform scaling; the REST la
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,7 +73,6 @@ from .trajectory import (
     LineTrajectory,
     SampledTrajectory,
     Samples,
-    from_request,
     time_scaled,
 )
 
@@ -384,7 +382,7 @@ def time_optimal(leg: Leg, trajectory, limits: Limits | None = None, *,
     """The time-optimal, jerk-bounded, validated timing of ``trajectory``'s path.
 
     Args:
-        trajectory: a trajectory value or its REST dict.
+        trajectory: a trajectory value (SI).
         headroom: fraction of every limit left free by the planner (0 <= h < 0.5).
         window_s: the averaging window (None: 2 % of toppra's duration, 0.04..0.08 s).
         sample_hz: density of the returned report's samples only.
@@ -394,7 +392,7 @@ def time_optimal(leg: Leg, trajectory, limits: Limits | None = None, *,
         InputError: a bad ``headroom`` or ``window_s``, or a trajectory the time-optimal
             timing cannot take.
     """
-    base = from_request(trajectory) if isinstance(trajectory, Mapping) else trajectory
+    base = trajectory
     if not (isinstance(headroom, (int, float)) and math.isfinite(headroom) and 0.0 <= headroom < 0.5):
         raise InputError("headroom", headroom, "0 <= headroom < 0.5")
     if window_s is not None and not (isinstance(window_s, (int, float)) and math.isfinite(window_s)

@@ -10,9 +10,9 @@ kind           class                                   total duration (``total_d
 ``samples``    :class:`SampledTrajectory`              ``t_s[-1] - t_s[0]``
 =============  ======================================  ===================================
 
-Every kind has ``evaluate(t_s) -> (p, v, a)`` (arrays ``t.shape + (2,)``, m, m/s, m/s^2),
-``sample(sample_hz=100) -> Samples`` and ``to_request()`` (the REST dict, mm/deg/s);
-:func:`from_request` is the inverse, the one place where REST units become SI.
+Every kind has ``evaluate(t_s) -> (p, v, a)`` (arrays ``t.shape + (2,)``, m, m/s, m/s^2)
+and ``sample(sample_hz=100) -> Samples``.  Values in and out are SI; the REST dicts (mm,
+deg, s) and their conversion live at the web boundary (:mod:`app.convert`).
 
 Phase ramp (circle, closed freeform)
     A periodic motion run at constant speed from t = 0 would start with a velocity step.
@@ -58,7 +58,6 @@ Check segments (continuous-time validation)
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
@@ -94,10 +93,8 @@ __all__ = [
     "Segments",
     "time_scaled",
     "compiled",
-    "from_request",
     "to_points_mm",
     "sample_times",
-    "KINDS",
     "MAX_CYCLES",
     "MAX_SAMPLES",
 ]
@@ -175,8 +172,6 @@ class Trajectory(Protocol):
     def evaluate(self, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
     def sample(self, sample_hz: float = DEFAULT_SAMPLE_HZ) -> Samples: ...
-
-    def to_request(self) -> dict[str, Any]: ...
 
 
 def _sample(traj, sample_hz: float) -> Samples:
@@ -440,22 +435,6 @@ class CircleTrajectory:
         return (r * w, r * (w * S1_MAX / R + w * w),
                 r * (w * S2_MAX / R**2 + w**3 + 3.0 * w**2 * S1_MAX / R))
 
-    def to_request(self) -> dict[str, Any]:
-        return {
-            "kind": "circle",
-            "center_mm": [c * 1e3 for c in self.center_m],
-            "radius_mm": self.radius_m * 1e3,
-            "period_s": self.period_s,
-            "cycles": self.cycles,
-            "start_angle_deg": math.degrees(self.start_angle_rad),
-            "direction": "ccw" if self.direction > 0 else "cw",
-            "ramp_s": self.ramp_s,
-        }
-
-
-def _is_num(x) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
 
 # -- line ----------------------------------------------------------------------------
 
@@ -527,15 +506,6 @@ class LineTrajectory:
     def derivative_bounds(self) -> tuple[float, float, float]:
         L, half = self.length_m, 0.5 * self.duration_s
         return L * S1_MAX / half, L * S2_MAX / half**2, L * S3_MAX / half**3
-
-    def to_request(self) -> dict[str, Any]:
-        return {
-            "kind": "line",
-            "start_mm": [c * 1e3 for c in self.start_m],
-            "end_mm": [c * 1e3 for c in self.end_m],
-            "duration_s": self.duration_s,
-            "cycles": self.cycles,
-        }
 
 
 # -- freeform ------------------------------------------------------------------------
@@ -654,18 +624,6 @@ class FreeformTrajectory:
             return P1, P2, P3
         return P1, P2 + P1 * S1_MAX / R, P3 + 3.0 * P2 * S1_MAX / R + P1 * S2_MAX / R**2
 
-    def to_request(self) -> dict[str, Any]:
-        out = {
-            "kind": "freeform",
-            "waypoints_mm": (self.waypoints_m * 1e3).tolist(),
-            "duration_s": self.duration_s,
-            "closed": self.closed,
-            "cycles": self.cycles,
-        }
-        if self.closed:
-            out["ramp_s"] = self.ramp_s
-        return out
-
 
 # -- samples -------------------------------------------------------------------------
 
@@ -773,16 +731,8 @@ class SampledTrajectory:
     def sample(self, sample_hz: float | None = None) -> Samples:
         return Samples(self.t_s, self.p_m, self.v_m_s, self.a_m_s2)
 
-    def to_request(self) -> dict[str, Any]:
-        return {"kind": "samples", "t_s": self.t_s.tolist(),
-                "points_mm": (self.p_m * 1e3).tolist()}
-
 
 # -- time scaling --------------------------------------------------------------------
-
-_TIME_FIELDS = {"circle": ("period_s", "ramp_s"), "line": ("duration_s",),
-                "freeform": ("duration_s", "ramp_s"), "samples": ()}
-
 
 class TimeScaled:
     """``base`` played ``speed`` times faster, about its start time ``t0``: position at
@@ -827,19 +777,6 @@ class TimeScaled:
                 _sample_at(self, self.start_s + (self._base.t_s - self.start_s) / self._speed)
         return _sample(self, sample_hz)
 
-    def to_request(self) -> dict[str, Any]:
-        """The REST trajectory of the scaled motion (time fields / speed)."""
-        r = self._base.to_request()
-        f = 1.0 / self._speed
-        if r["kind"] == "samples":
-            t0 = self.start_s
-            r["t_s"] = [t0 + (t - t0) * f for t in r["t_s"]]
-            return r
-        for key in _TIME_FIELDS[r["kind"]]:
-            if r.get(key) is not None:
-                r[key] = r[key] * f
-        return r
-
 
 def _sample_at(traj, t: np.ndarray) -> Samples:
     p, v, a = traj.evaluate(t)
@@ -875,115 +812,3 @@ def compiled(trajectory):
     fp = np.array([t0, speed, *par], dtype=float)
     return (int(kind), fp, np.ascontiguousarray(coef, dtype=float),
             np.ascontiguousarray(knots, dtype=float))
-
-
-# -- REST boundary -------------------------------------------------------------------
-
-KINDS = ("circle", "line", "freeform", "samples")
-
-_REQUIRED = {
-    "circle": ("center_mm", "radius_mm", "period_s"),
-    "line": ("start_mm", "end_mm", "duration_s"),
-    "freeform": ("waypoints_mm", "duration_s"),
-    "samples": ("t_s", "points_mm"),
-}
-_OPTIONAL = {
-    "circle": ("cycles", "start_angle_deg", "direction", "ramp_s"),
-    "line": ("cycles",),
-    "freeform": ("closed", "cycles", "ramp_s"),
-    "samples": (),
-}
-
-
-def _mm_array(fieldname: str, value: Any) -> np.ndarray:
-    """A list of [x, y] in mm -> a new array in metres (shape checked later)."""
-    arr = _float_array(value)
-    if arr is None:
-        raise InputError(fieldname, None, "a list of [x, y] number pairs",
-                         f"{fieldname} must be a list of [x, y] number pairs")
-    return arr * 1e-3
-
-
-def _mm_pair(fieldname: str, value: Any):
-    if isinstance(value, (list, tuple)) and len(value) == 2 and all(_is_num(v) for v in value):
-        return (float(value[0]) * 1e-3, float(value[1]) * 1e-3)
-    raise InputError(fieldname, value, "[x, y] in mm", f"{fieldname} must be [x, y] in mm")
-
-
-def _mm(fieldname: str, value: Any):
-    return float(value) * 1e-3 if _is_num(value) else value  # the constructor rejects it
-
-
-def from_request(spec: Mapping[str, Any], *, prefix: str = "trajectory") -> Trajectory:
-    """A REST ``trajectory`` dict (mm, deg, s) -> the SI trajectory.
-
-    Keys (beyond the contract's, all optional): circle ``start_angle_deg`` (default 0),
-    ``direction`` (``"ccw"`` default, ``"cw"``, or +1/-1), ``ramp_s``; freeform
-    ``cycles``, ``ramp_s`` (closed only).  A ``None`` value means "absent".  Unknown keys
-    are refused, so a misspelt option is never silently ignored.
-
-    Raises:
-        InputError: with the field under ``prefix`` (``"trajectory.radius_mm"``), the
-            value and the allowed range.
-    """
-    if not isinstance(spec, Mapping):
-        raise InputError(prefix, None, "an object with a 'kind'",
-                         f"{prefix} must be an object")
-    kind = spec.get("kind")
-    if kind not in KINDS:
-        raise InputError(f"{prefix}.kind", kind, "one of " + ", ".join(map(repr, KINDS)),
-                         f"unknown trajectory kind {kind!r}")
-    known = ("kind",) + _REQUIRED[kind] + _OPTIONAL[kind]
-    for key in spec:
-        if key not in known:
-            raise InputError(f"{prefix}.{key}", spec[key],
-                             f"keys of a {kind} trajectory: " + ", ".join(known),
-                             f"unknown field {key!r} in a {kind} trajectory")
-    given = {k: v for k, v in spec.items() if v is not None}
-    for key in _REQUIRED[kind]:
-        if key not in given:
-            raise InputError(f"{prefix}.{key}", None, "required",
-                             f"{prefix}.{key} is required for a {kind} trajectory")
-    try:
-        return _build(kind, given)
-    except InputError as e:
-        raise e.prefixed(prefix) from None
-
-
-def _build(kind: str, g: dict[str, Any]) -> Trajectory:
-    if kind == "circle":
-        direction = g.get("direction", "ccw")
-        dirs = {"ccw": 1, "cw": -1, 1: 1, -1: -1}
-        if isinstance(direction, bool) or not isinstance(direction, (str, int)) \
-                or direction not in dirs:
-            raise InputError("direction", direction, "'ccw' or 'cw'",
-                             f"unknown direction {direction!r}")
-        angle = g.get("start_angle_deg", 0.0)
-        if _is_num(angle):
-            angle = math.radians(float(angle))
-        return CircleTrajectory(
-            center_m=_mm_pair("center_mm", g["center_mm"]),
-            radius_m=_mm("radius_mm", g["radius_mm"]),
-            period_s=g["period_s"],
-            cycles=g.get("cycles", 1),
-            start_angle_rad=angle,
-            direction=dirs[direction],
-            ramp_s=g.get("ramp_s"),
-        )
-    if kind == "line":
-        return LineTrajectory(
-            start_m=_mm_pair("start_mm", g["start_mm"]),
-            end_m=_mm_pair("end_mm", g["end_mm"]),
-            duration_s=g["duration_s"],
-            cycles=g.get("cycles", 1),
-        )
-    if kind == "freeform":
-        return FreeformTrajectory(
-            waypoints_m=_mm_array("waypoints_mm", g["waypoints_mm"]),
-            duration_s=g["duration_s"],
-            closed=g.get("closed", False),
-            cycles=g.get("cycles", 1),
-            ramp_s=g.get("ramp_s"),
-        )
-    return SampledTrajectory(t_s=g["t_s"], p_m=_mm_array("points_mm", g["points_mm"]))
-

@@ -97,8 +97,10 @@ def warm_up() -> None:
     a heavy validation, CI).  Safe to call from a background thread."""
     import math
 
+    import numpy as np
+
     from ..leg import make_leg
-    from ..plans.trajectory import CircleTrajectory, from_request
+    from ..plans.trajectory import CircleTrajectory, FreeformTrajectory, SampledTrajectory
 
     leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
                    knee_max_deg=-10)
@@ -108,11 +110,10 @@ def warm_up() -> None:
     # too fast: the detailed passes of the report
     validate_motion(leg, CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.05, period_s=0.5),
                     sample_hz=10)
-    ring = [[450 + 50 * math.cos(a), -250 + 50 * math.sin(a)]
-            for a in (2 * math.pi * i / 24 for i in range(24))]
+    ring = np.array([[0.45 + 0.05 * math.cos(a), -0.25 + 0.05 * math.sin(a)]
+                     for a in (2 * math.pi * i / 24 for i in range(24))])
     t = [0.1 * i for i in range(40)]
-    given = [[450 + 40 * math.sin(x), -250 + 40 * math.cos(x)] for x in t]
-    for spec in ({"kind": "freeform", "waypoints_mm": ring, "duration_s": 6.0, "closed": True,
-                  "cycles": 2, "ramp_s": 2.0},
-                 {"kind": "samples", "t_s": t, "points_mm": given}):
-        validate_motion(leg, from_request(spec), sample_hz=10)
+    given = np.array([[0.45 + 0.04 * math.sin(x), -0.25 + 0.04 * math.cos(x)] for x in t])
+    for traj in (FreeformTrajectory(ring, 6.0, closed=True, cycles=2, ramp_s=2.0),
+                 SampledTrajectory(t, given)):
+        validate_motion(leg, traj, sample_hz=10)

@@ -10,10 +10,10 @@ import math
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
+from app.convert import from_request
 from app.schemas import TrajectoryIn
 from robot import bounds
 from robot.errors import InputError
-from robot.plans.trajectory import from_request
 
 ADAPTER = TypeAdapter(TrajectoryIn)
 

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from app.convert import from_request, to_request
 from bench.bench_timing import drawn_curves
 from robot import make_leg
 from robot.plans.circles import plan_circles
@@ -20,7 +21,6 @@ from robot.plans.trajectory import (
     CircleTrajectory,
     FreeformTrajectory,
     LineTrajectory,
-    from_request,
     time_scaled,
 )
 from robot.validation import make_limits, validate_motion
@@ -63,7 +63,7 @@ def test_the_time_optimal_motion_passes_the_validator_and_is_never_longer_than_u
     opt, uni = result(name, traj)
     assert opt.feasible and uni.feasible, (opt.reason, uni.reason)
     # what is returned (the REST trajectory, parsed again) is what passed
-    again = from_request(opt.trajectory.to_request())
+    again = from_request(to_request(opt.trajectory))
     rep = validate_motion(leg, again, make_limits(leg.device))
     assert rep.valid, rep.failed
     assert again.total_duration_s == pytest.approx(opt.duration_s, rel=1e-12)

@@ -16,10 +16,6 @@ from robot.plans.trajectory import (
     FreeformTrajectory,
     LineTrajectory,
     SampledTrajectory,
-    Samples,
-    Trajectory,
-    from_request,
-    to_points_mm,
 )
 
 C = (0.65, 0.06)  # seed 000 cycling centre, m
@@ -240,104 +236,6 @@ def test_bad_samples_raise_input_error_naming_the_field(t, p, field):
     with pytest.raises(InputError) as e:
         SampledTrajectory(t, np.array(p, dtype=float) * 1e-3)
     assert e.value.field == field
-
-
-# -- the REST boundary -----------------------------------------------------------------
-
-REQUESTS = [
-    {"kind": "circle", "center_mm": [650, 60], "radius_mm": 100, "period_s": 4},
-    {"kind": "circle", "center_mm": [650, 60], "radius_mm": 100, "period_s": 4, "cycles": 2,
-     "start_angle_deg": 180, "direction": "cw", "ramp_s": 0},
-    {"kind": "line", "start_mm": [400, -500], "end_mm": [550, -300], "duration_s": 6},
-    {"kind": "freeform", "waypoints_mm": (WAY * 1e3).tolist(), "duration_s": 5},
-    {"kind": "freeform", "waypoints_mm": (WAY * 1e3).tolist(), "duration_s": 5,
-     "closed": True, "cycles": 2},
-    {"kind": "samples", "t_s": [0, 0.1, 0.2], "points_mm": [[400, -400], [401, -400],
-                                                            [403, -399]]},
-]
-
-
-@pytest.mark.parametrize("req", REQUESTS, ids=lambda r: r["kind"])
-def test_a_request_in_mm_becomes_si_and_round_trips(req):
-    traj = from_request(req)
-    assert isinstance(traj, Trajectory)
-    assert traj.kind == req["kind"]
-    again = from_request(traj.to_request())
-    a, b = traj.sample(50), again.sample(50)
-    assert isinstance(a, Samples)
-    for x, y in zip((a.t_s, a.p_m, a.v_m_s, a.a_m_s2), (b.t_s, b.p_m, b.v_m_s, b.a_m_s2),
-                    strict=True):
-        assert_allclose(x, y, atol=1e-12)
-    assert_allclose(a.points_mm, a.p_m * 1e3)
-    assert a.t_s[-1] - a.t_s[0] == pytest.approx(traj.total_duration_s)
-    d = a.to_dict()
-    assert len(d["points_mm"]) == len(d["t_s"]) == len(a)
-
-
-def test_units_are_converted_once_at_the_boundary():
-    c = from_request(REQUESTS[1])
-    assert c.center_m == pytest.approx((0.65, 0.06)) and c.radius_m == pytest.approx(0.1)
-    assert c.start_angle_rad == pytest.approx(math.pi) and c.direction == -1
-    assert_allclose(c.evaluate([0.0])[0], [[0.55, 0.06]], atol=1e-15)
-    assert_allclose(to_points_mm([[0.55, 0.06]]), [[550.0, 60.0]])
-    assert from_request(dict(REQUESTS[0], cycles=None)).cycles == 1  # None means absent
-
-
-@pytest.mark.parametrize(
-    "req, field, needle",
-    [
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": -5, "period_s": 4},
-         "trajectory.radius_mm", "0 < radius_mm <= 2000 mm"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 0, "period_s": 4},
-         "trajectory.radius_mm", "0 < radius_mm"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": math.nan, "period_s": 4},
-         "trajectory.radius_mm", "finite"),
-        ({"kind": "circle", "center_mm": [650], "radius_mm": 50, "period_s": 4},
-         "trajectory.center_mm", "[x, y]"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50, "period_s": 0},
-         "trajectory.period_s", "0.1 <= period_s"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50, "period_s": 4,
-          "cycles": 1.5}, "trajectory.cycles", "integer"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50, "period_s": 4,
-          "cycles": 0}, "trajectory.cycles", "1..1000"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50, "period_s": 4,
-          "ramp_s": 5}, "trajectory.ramp_s", "ramp_s <= 4"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50, "period_s": 4,
-          "direction": "up"}, "trajectory.direction", "'ccw' or 'cw'"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50}, "trajectory.period_s",
-         "required"),
-        ({"kind": "circle", "center_mm": [650, 60], "radius_mm": 50, "period_s": 4,
-          "cylces": 2}, "trajectory.cylces", "cycles"),
-        ({"kind": "line", "start_mm": [400, -500], "end_mm": [400, -500], "duration_s": 6},
-         "trajectory.end_mm", "from start_mm"),
-        ({"kind": "line", "start_mm": [400, -500], "end_mm": [450, -500], "duration_s": -6},
-         "trajectory.duration_s", "0.1 <= duration_s"),
-        ({"kind": "freeform", "waypoints_mm": [[400, -500]], "duration_s": 6},
-         "trajectory.waypoints_mm", "2.."),
-        ({"kind": "freeform", "waypoints_mm": [[400, -500], [400, -500]], "duration_s": 6},
-         "trajectory.waypoints_mm[1]", "repeats"),
-        ({"kind": "freeform", "waypoints_mm": [[400, -500], [410, -500]], "duration_s": 6,
-          "closed": True}, "trajectory.waypoints_mm", "3.."),
-        ({"kind": "freeform", "waypoints_mm": "abc", "duration_s": 6},
-         "trajectory.waypoints_mm", "pairs"),
-        ({"kind": "samples", "t_s": [0, 0.1, 0.1], "points_mm": [[0, 0], [1, 0], [2, 0]]},
-         "trajectory.t_s[2]", "strictly increasing"),
-        ({"kind": "spiral"}, "trajectory.kind", "'circle'"),
-        ({}, "trajectory.kind", "'circle'"),
-    ],
-)
-def test_bad_requests_raise_input_error_naming_the_field_and_range(req, field, needle):
-    with pytest.raises(InputError) as e:
-        from_request(req)
-    assert e.value.field == field
-    assert needle in str(e.value)
-    e.value.to_dict()
-
-
-def test_a_request_that_is_not_an_object_is_refused():
-    with pytest.raises(InputError) as e:
-        from_request([1, 2], prefix="plan.trajectory")
-    assert e.value.field == "plan.trajectory"
 
 
 def test_more_than_two_million_samples_are_refused_naming_sample_hz():

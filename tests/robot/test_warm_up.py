@@ -86,7 +86,8 @@ import robot, robot.validation
 robot.validation.warm_up()
 warm = loaded()
 from robot.leg import make_leg
-from robot.plans.trajectory import from_request, time_scaled
+from app.convert import from_request
+from robot.plans.trajectory import time_scaled
 from robot.validation import validate_motion, validate_samples
 leg = make_leg(thigh_mm=360, shank_mm=390, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
                knee_max_deg=-10)

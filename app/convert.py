@@ -1,0 +1,208 @@
+"""The one REST boundary of trajectories: REST dicts (mm, deg, s) <-> the SI trajectory
+values of :mod:`robot.plans.trajectory`.
+
+``robot`` takes and returns SI values only; :func:`from_request` parses a request's (or a
+stored plan's) ``trajectory`` into one, :func:`to_request` writes one back, time-scaled
+ones (:func:`robot.plans.trajectory.time_scaled`) included.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from robot._checks import float_array
+from robot.errors import InputError
+from robot.plans.trajectory import (
+    CircleTrajectory,
+    FreeformTrajectory,
+    LineTrajectory,
+    SampledTrajectory,
+    TimeScaled,
+    Trajectory,
+)
+
+__all__ = ["KINDS", "from_request", "to_request"]
+
+KINDS = ("circle", "line", "freeform", "samples")
+
+_REQUIRED = {
+    "circle": ("center_mm", "radius_mm", "period_s"),
+    "line": ("start_mm", "end_mm", "duration_s"),
+    "freeform": ("waypoints_mm", "duration_s"),
+    "samples": ("t_s", "points_mm"),
+}
+_OPTIONAL = {
+    "circle": ("cycles", "start_angle_deg", "direction", "ramp_s"),
+    "line": ("cycles",),
+    "freeform": ("closed", "cycles", "ramp_s"),
+    "samples": (),
+}
+
+
+def _mm_array(fieldname: str, value: Any) -> np.ndarray:
+    """A list of [x, y] in mm -> a new array in metres (shape checked later)."""
+    arr = float_array(value)
+    if arr is None:
+        raise InputError(fieldname, None, "a list of [x, y] number pairs",
+                         f"{fieldname} must be a list of [x, y] number pairs")
+    return arr * 1e-3
+
+
+def _mm_pair(fieldname: str, value: Any):
+    if isinstance(value, (list, tuple)) and len(value) == 2 and all(_is_num(v) for v in value):
+        return (float(value[0]) * 1e-3, float(value[1]) * 1e-3)
+    raise InputError(fieldname, value, "[x, y] in mm", f"{fieldname} must be [x, y] in mm")
+
+
+def _mm(fieldname: str, value: Any):
+    return float(value) * 1e-3 if _is_num(value) else value  # the constructor rejects it
+
+
+def from_request(spec: Mapping[str, Any], *, prefix: str = "trajectory") -> Trajectory:
+    """A REST ``trajectory`` dict (mm, deg, s) -> the SI trajectory.
+
+    Keys (beyond the contract's, all optional): circle ``start_angle_deg`` (default 0),
+    ``direction`` (``"ccw"`` default, ``"cw"``, or +1/-1), ``ramp_s``; freeform
+    ``cycles``, ``ramp_s`` (closed only).  A ``None`` value means "absent".  Unknown keys
+    are refused, so a misspelt option is never silently ignored.
+
+    Raises:
+        InputError: with the field under ``prefix`` (``"trajectory.radius_mm"``), the
+            value and the allowed range.
+    """
+    if not isinstance(spec, Mapping):
+        raise InputError(prefix, None, "an object with a 'kind'",
+                         f"{prefix} must be an object")
+    kind = spec.get("kind")
+    if kind not in KINDS:
+        raise InputError(f"{prefix}.kind", kind, "one of " + ", ".join(map(repr, KINDS)),
+                         f"unknown trajectory kind {kind!r}")
+    known = ("kind",) + _REQUIRED[kind] + _OPTIONAL[kind]
+    for key in spec:
+        if key not in known:
+            raise InputError(f"{prefix}.{key}", spec[key],
+                             f"keys of a {kind} trajectory: " + ", ".join(known),
+                             f"unknown field {key!r} in a {kind} trajectory")
+    given = {k: v for k, v in spec.items() if v is not None}
+    for key in _REQUIRED[kind]:
+        if key not in given:
+            raise InputError(f"{prefix}.{key}", None, "required",
+                             f"{prefix}.{key} is required for a {kind} trajectory")
+    try:
+        return _build(kind, given)
+    except InputError as e:
+        raise e.prefixed(prefix) from None
+
+
+def _build(kind: str, g: dict[str, Any]) -> Trajectory:
+    if kind == "circle":
+        direction = g.get("direction", "ccw")
+        dirs = {"ccw": 1, "cw": -1, 1: 1, -1: -1}
+        if isinstance(direction, bool) or not isinstance(direction, (str, int)) \
+                or direction not in dirs:
+            raise InputError("direction", direction, "'ccw' or 'cw'",
+                             f"unknown direction {direction!r}")
+        angle = g.get("start_angle_deg", 0.0)
+        if _is_num(angle):
+            angle = math.radians(float(angle))
+        return CircleTrajectory(
+            center_m=_mm_pair("center_mm", g["center_mm"]),
+            radius_m=_mm("radius_mm", g["radius_mm"]),
+            period_s=g["period_s"],
+            cycles=g.get("cycles", 1),
+            start_angle_rad=angle,
+            direction=dirs[direction],
+            ramp_s=g.get("ramp_s"),
+        )
+    if kind == "line":
+        return LineTrajectory(
+            start_m=_mm_pair("start_mm", g["start_mm"]),
+            end_m=_mm_pair("end_mm", g["end_mm"]),
+            duration_s=g["duration_s"],
+            cycles=g.get("cycles", 1),
+        )
+    if kind == "freeform":
+        return FreeformTrajectory(
+            waypoints_m=_mm_array("waypoints_mm", g["waypoints_mm"]),
+            duration_s=g["duration_s"],
+            closed=g.get("closed", False),
+            cycles=g.get("cycles", 1),
+            ramp_s=g.get("ramp_s"),
+        )
+    return SampledTrajectory(t_s=g["t_s"], p_m=_mm_array("points_mm", g["points_mm"]))
+
+
+def _is_num(x) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+# -- SI value -> REST dict -------------------------------------------------------------
+
+#: the REST time fields of each kind, divided by the speed of a time-scaled value
+_TIME_FIELDS = {"circle": ("period_s", "ramp_s"), "line": ("duration_s",),
+                "freeform": ("duration_s", "ramp_s"), "samples": ()}
+
+
+def _circle(c: CircleTrajectory) -> dict[str, Any]:
+    return {
+        "kind": "circle",
+        "center_mm": [x * 1e3 for x in c.center_m],
+        "radius_mm": c.radius_m * 1e3,
+        "period_s": c.period_s,
+        "cycles": c.cycles,
+        "start_angle_deg": math.degrees(c.start_angle_rad),
+        "direction": "ccw" if c.direction > 0 else "cw",
+        "ramp_s": c.ramp_s,
+    }
+
+
+def _line(ln: LineTrajectory) -> dict[str, Any]:
+    return {
+        "kind": "line",
+        "start_mm": [x * 1e3 for x in ln.start_m],
+        "end_mm": [x * 1e3 for x in ln.end_m],
+        "duration_s": ln.duration_s,
+        "cycles": ln.cycles,
+    }
+
+
+def _freeform(f: FreeformTrajectory) -> dict[str, Any]:
+    out = {
+        "kind": "freeform",
+        "waypoints_mm": (f.waypoints_m * 1e3).tolist(),
+        "duration_s": f.duration_s,
+        "closed": f.closed,
+        "cycles": f.cycles,
+    }
+    if f.closed:
+        out["ramp_s"] = f.ramp_s
+    return out
+
+
+def _samples(s: SampledTrajectory) -> dict[str, Any]:
+    return {"kind": "samples", "t_s": s.t_s.tolist(), "points_mm": (s.p_m * 1e3).tolist()}
+
+
+_WRITERS = {"circle": _circle, "line": _line, "freeform": _freeform, "samples": _samples}
+
+
+def to_request(traj) -> dict[str, Any]:
+    """An SI trajectory value -> its REST dict (mm, deg, s); a time-scaled value gives
+    its base's dict with every time field divided by the speed (samples: the times about
+    the start time)."""
+    if isinstance(traj, TimeScaled):
+        r = to_request(traj.base)
+        f = 1.0 / traj.speed
+        if r["kind"] == "samples":
+            t0 = traj.start_s
+            r["t_s"] = [t0 + (t - t0) * f for t in r["t_s"]]
+            return r
+        for key in _TIME_FIELDS[r["kind"]]:
+            if r.get(key) is not None:
+                r[key] = r[key] * f
+        return r
+    return _WRITERS[traj.kind](traj)
