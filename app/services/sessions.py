@@ -11,11 +11,27 @@ from ..state import app_state
 __all__ = ["record_session_start", "install_session_recording"]
 
 
-def record_session_start(app, plan_id: int, audit=None) -> None:
-    """Open a session record now; the player's finish listener closes it."""
+def record_session_start(app, plan_id: int, audit=None, played: dict | None = None) -> None:
+    """Open a session record now; the player's finish listener closes it.  ``played``:
+    the leg, device, trajectory and speed that play (kept with the session)."""
     shared = app_state(app)
-    session = shared.store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit)
+    session = shared.store.start_session(plan_id, started_at=datetime.now(UTC), audit=audit,
+                                         **(played or {}))
     shared.open_session = session.id
+
+
+def _played(req) -> dict:
+    """What a playback request plays, as the session keeps it (REST dicts)."""
+    out = {}
+    for name in ("leg", "trajectory"):
+        v = getattr(req, name, None)
+        if v is not None:
+            out[name] = v.model_dump(mode="json", exclude_none=True)
+    if getattr(req, "device", None) is not None:
+        out["device"] = str(req.device)
+    if getattr(req, "speed", None) is not None:
+        out["speed"] = float(req.speed)
+    return out
 
 
 def install_session_recording(app) -> None:
@@ -46,11 +62,11 @@ def install_session_recording(app) -> None:
         audit = None if request is None else audit_event(request)
         try:
             if getattr(req, "plan_id", None):
-                record_session_start(app, req.plan_id, audit=audit)
+                record_session_start(app, req.plan_id, audit=audit, played=_played(req))
             elif what.get("patient"):
                 session = shared.store.start_session(
                     None, patient_id=what["patient"]["id"], name=what.get("description") or what.get("kind"),
-                    started_at=datetime.now(UTC), audit=audit)
+                    started_at=datetime.now(UTC), audit=audit, **_played(req))
                 shared.open_session = session.id
         except Exception:
             shared.open_session = None

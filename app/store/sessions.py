@@ -23,10 +23,14 @@ class SessionRepository(Database):
 
     def start_session(self, plan_id: int | None, *, started_at: datetime | None = None,
                       patient_id: int | None = None, name: str | None = None,
-                      audit: AuditEvent | None = None) -> SessionRecord:
+                      audit: AuditEvent | None = None, leg: dict | None = None,
+                      device: str | None = None, trajectory: dict | None = None,
+                      speed: float | None = None) -> SessionRecord:
         """A session that has begun (``ended_at`` null until :meth:`finish_session`): a
         crash in the middle still leaves it in the history.  Without a plan
-        (``plan_id`` None), an exercise played for ``patient_id``, called ``name``."""
+        (``plan_id`` None), an exercise played for ``patient_id``, called ``name``.
+        ``leg``, ``device``, ``trajectory`` (REST dicts) and ``speed``: what plays, kept
+        with the session (its report draws the planned path from them)."""
         with self._writing() as s:
             if plan_id is None:
                 if patient_id is None or not name:
@@ -38,7 +42,8 @@ class SessionRepository(Database):
                 p, pid, pname = None, pl.id, pl.name
             ps = PlaySession(plan_id=pid, patient_id=p.id if p else pl.patient_id, plan_name=pname,
                              started_at=started_at or _now(), ended_at=None,
-                             cycles_completed=0, stopped_early=False, kind="playback")
+                             cycles_completed=0, stopped_early=False, kind="playback",
+                             leg=leg, device=device, trajectory=trajectory, speed=speed)
             s.add(ps)
             s.flush()
             _audit(s, audit, "plan.play", f"session/{ps.id}", ps.patient_id,

@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -628,6 +629,32 @@ def test_a_playback_is_recorded_under_a_plan_only_when_it_is_that_plan(api):
         assert r.status_code == 409 and r.json()["detail"]["stale"] is True
     finally:
         halt(api)
+
+
+def test_the_report_of_a_played_session_draws_the_planned_path(api):
+    """A console play keeps no trace: its report draws the planned path from the session's
+    trajectory (sampled at 50 Hz), inside the workspace outline."""
+    p = new_patient(api, "PB-2")
+    c = api.post("/api/plans/circles", json={"leg": ORTHOSIS_LEG}).json()["largest"]
+    traj = {"kind": "circle", "center_mm": c["center_mm"], "radius_mm": c["radius_mm"] - 10,
+            "period_s": 20.0}
+    try:
+        r = api.post("/api/playback", json={"leg": ORTHOSIS_LEG, "trajectory": traj, "patient_id": p["id"]})
+        assert r.status_code == 200, r.text
+    finally:
+        halt(api)
+    sid = api.get("/api/sessions", params={"patient_id": p["id"]}).json()[0]["id"]
+    html = api.get(f"/api/sessions/{sid}/report.html").text
+    assert "planned path" in html and "measured path" not in html
+    # the planned path holds the circle: a lap of it (20 s at 50 Hz) on the circle its
+    # bounding box draws (the ramps in and out of the circle lie inside it)
+    pts = re.findall(r'<polyline points="([^"]+)"', html)
+    assert len(pts) == 1
+    xy = np.array([[float(v) for v in q.split(",")] for q in pts[0].split()])
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    r_px = np.hypot(*(xy - (lo + hi) / 2).T)
+    assert abs((hi - lo)[0] - (hi - lo)[1]) < 0.2  # 0.1 px: the report writes one decimal
+    assert np.sum(np.abs(r_px - (hi - lo)[0] / 2) < 0.2) >= 20 * 50
 
 
 def test_a_plan_is_read_and_deleted_by_id_and_its_sessions_stay(api):
