@@ -20,6 +20,17 @@ the next animation frame after the change is in the DOM (the frame that paints i
 
 Figures, not assertions.  ``--against /work/main`` measures that checkout too, in the same
 run (a server of its own code, the same browser), and prints the p50 ratios.
+
+**Two ways of painting, measured side by side** (``--raster``, both by default).  This
+machine has no GPU: chromium emulates one (SwiftShader) for WebGL and compositing.
+Debian starts chromium with ``--enable-gpu-rasterization`` (``/etc/chromium.d/
+default-flags``), which forces every page tile to be rasterised inside that emulated GPU:
+the swap of a frame whose tiles changed then takes tens to hundreds of milliseconds on two
+CPUs (chromium's trace: ``SkiaOutputSurfaceImplOnGpu::SwapBuffers``), and the next frame
+waits.  Chromium's own choice for a software GPU is to rasterise on the CPU
+(``--disable-gpu-rasterization``), WebGL and compositing still in SwiftShader; a tablet's
+browser rasterises on its real GPU.  ``debian`` measures the first, ``cpu`` the second;
+the suite's browser tests start chromium as ``cpu`` does (tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -41,6 +52,9 @@ ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
         "--no-first-run"]
 VIEWPORT = {"width": 1440, "height": 900}
+#: the extra flags of each way of painting (see the module's docstring)
+RASTER = {"debian": [], "cpu": ["--disable-gpu-rasterization"]}
+
 
 #: records when #arc-S1 first exists (performance.now(), from navigation start) and the
 #: frame after it
@@ -168,6 +182,31 @@ def _rows(m: dict[str, list[float]]) -> list[list[str]]:
             ["Validate -> checklist shown (next frame)", *_stats(m["vals"]), "p50 <= 150"]]
 
 
+def _run(p, args, raster: str) -> None:
+    """Every figure for one way of painting: this tree, then ``--against``'s, one browser."""
+    with tempfile.TemporaryDirectory() as tmp, live_server(Path(tmp)) as base:
+        b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS + RASTER[raster])
+        try:
+            ours = _measure(b, base, args)
+            theirs = None
+            if args.against is not None:
+                with tempfile.TemporaryDirectory() as tmp2, \
+                        live_server(Path(tmp2), root=args.against.resolve()) as other:
+                    theirs = _measure(b, other, args)
+        finally:
+            b.close()
+    how = f"raster {raster}: {' '.join(RASTER[raster]) or 'as Debian starts chromium'}"
+    table(f"Console in chromium (1440x900, real server, {how}): what a therapist waits for, ms",
+          ["what", "n", "p50", "p90", "max", "target"], _rows(ours))
+    if theirs is not None:
+        table(f"The same, the checkout at {args.against} ({how}, same run, same machine)",
+              ["what", "n", "p50", "p90", "max", "target"], _rows(theirs))
+        r = [[a[0], f"{float(x[2]) / float(a[2]):.2f}"]
+             for a, x in zip(_rows(ours), _rows(theirs), strict=True)]
+        table(f"p50 of {args.against} / p50 of this tree ({how}; > 1: this tree is faster)",
+              ["what", "ratio"], r)
+
+
 def main(argv: list[str] | None = None) -> int:
     from playwright.sync_api import sync_playwright
 
@@ -175,29 +214,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--loads", type=int, default=8)
     ap.add_argument("--edits", type=int, default=40)
     ap.add_argument("--validations", type=int, default=15)
+    ap.add_argument("--raster", choices=["debian", "cpu", "both"], default="both",
+                    help="how page tiles are rasterised (see the module's docstring)")
     ap.add_argument("--against", type=Path, default=None,
                     help="another checkout (e.g. /work/main): measured in the same run, after this one, "
                          "with a server of its own code, and the p50 ratios printed")
     args = ap.parse_args(argv)
-    ours = None
-    with tempfile.TemporaryDirectory() as tmp, live_server(Path(tmp)) as base, sync_playwright() as p:
-        b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
-        try:
-            ours = _measure(b, base, args)
-            if args.against is not None:
-                with tempfile.TemporaryDirectory() as tmp2, \
-                        live_server(Path(tmp2), root=args.against.resolve()) as other:
-                    theirs = _measure(b, other, args)
-        finally:
-            b.close()
-    table("Console in chromium (1440x900, real server): what a therapist waits for, ms",
-          ["what", "n", "p50", "p90", "max", "target"], _rows(ours))
-    if args.against is not None:
-        table(f"The same, the checkout at {args.against} (same run, same machine)",
-              ["what", "n", "p50", "p90", "max", "target"], _rows(theirs))
-        r = [[a[0], f"{float(x[2]) / float(a[2]):.2f}"]
-             for a, x in zip(_rows(ours), _rows(theirs), strict=True)]
-        table(f"p50 of {args.against} / p50 of this tree (> 1: this tree is faster)", ["what", "ratio"], r)
+    with sync_playwright() as p:
+        for raster in (["debian", "cpu"] if args.raster == "both" else [args.raster]):
+            _run(p, args, raster)
     return 0
 
 

@@ -65,8 +65,13 @@ def pytest_collection_modifyitems(items):
 
 
 #: Debian's chromium, driven by Playwright; swiftshader gives viser the WebGL it needs.
+#: --disable-gpu-rasterization undoes Debian's --enable-gpu-rasterization
+#: (/etc/chromium.d/default-flags): page tiles are rasterised on the CPU, chromium's own
+#: choice for a software GPU, rather than inside SwiftShader, where one frame's swap can
+#: take hundreds of milliseconds on two CPUs (bench/bench_browser.py measures both).
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                 "--disable-gpu-rasterization",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run"]
 ARTIFACTS = Path(os.environ.get("REHAB_ARTIFACTS", ROOT / "artifacts"))
