@@ -1,18 +1,14 @@
 // Rehab Console: the therapist page. Plain ES module; the numbers come from the REST API.
 "use strict";
 import { api, control, describeRun, iconButton, sayCode, installRunBar, isActive, live, openViewer,
-  showServerWarnings } from "/static/common.js";
+  showServerWarnings, withUplot } from "/static/common.js";
 import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/messages.js";
 import { fmt, has, lang, t } from "/static/i18n.js";
+import { COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO, earlyAnswer, workspaceRequests } from "/static/console_start.js";
 const tr = t; // where `t` names a time or a text element
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
-const DEMO = { // seed 001 simulation: thigh 420, calf 330, hip 10..70, knee -110..-10
-  device: "llr-ro-2018", thigh_mm: 420, shank_mm: 330, hip_min_deg: 10, hip_max_deg: 70,
-  knee_min_deg: -110, knee_max_deg: -10, ankle_min_deg: -15, ankle_max_deg: 30,
-  body_mass_kg: 70, side: "right", posture: "lying",
-};
 const LEG_FIELDS = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg",
   "knee_max_deg", "ankle_min_deg", "ankle_max_deg", "body_mass_kg"];
 // the form's fields whose errors show under them (the leg's numbers and the pedal offset)
@@ -120,13 +116,12 @@ function buildLimitFields() {
     box.appendChild(div);
   }
 }
-// Comfort headroom (a page default, not the REST default): the exercise keeps
-// COMFORT_MARGIN_DEG inside each end of the patient's range of motion and uses at most
-// COMFORT_PCT % of the device's speed, acceleration and torque limits, so that the largest
-// circle and line no longer touch the range of motion and "Fastest safe" leaves room.  Both
-// are fields of the page (0 deg and 100 % turn it off); a limit typed for the patient is
-// used as typed.
-const COMFORT_MARGIN_DEG = 5, COMFORT_PCT = 80;
+// Comfort headroom (a page default, not the REST default; console_start.js holds the
+// numbers): the exercise keeps COMFORT_MARGIN_DEG inside each end of the patient's range
+// of motion and uses at most COMFORT_PCT % of the device's speed, acceleration and torque
+// limits, so that the largest circle and line no longer touch the range of motion and
+// "Fastest safe" leaves room.  Both are fields of the page (0 deg and 100 % turn it off);
+// a limit typed for the patient is used as typed.
 function comfortPct() {
   const raw = $("comfort-pct").value.trim(), v = parseNumber(raw);
   const label = t("console.comfort.label");
@@ -256,18 +251,16 @@ async function refresh() {
     return;
   }
   S.formInvalid = false;
-  const body = { leg, device: S.device.id };
   const m = comfortMargin();
-  const inner = { ...leg, hip_min_deg: leg.hip_min_deg + m, hip_max_deg: leg.hip_max_deg - m,
-    knee_min_deg: leg.knee_min_deg + m, knee_max_deg: leg.knee_max_deg - m };
-  const roomy = m > 0 && inner.hip_min_deg < inner.hip_max_deg && inner.knee_min_deg < inner.knee_max_deg;
-  const planBody = roomy ? { leg: inner, device: S.device.id } : body; // the circles and lines inside the margin
+  // the workspace, and the circles and lines inside the margin; the page's first one was
+  // asked for as the page started (console_start.js)
+  const { body, planMargin, requests } = workspaceRequests(leg, S.device.id, m);
   const key = JSON.stringify([body, m]);
   S.pendingKey = key;
+  const ask = ([path, b]) => { const a = earlyAnswer(path, b); return a ? a.catch(() => api(path, b)) : api(path, b); };
   try {
-    const [ws, circles, lines] = await Promise.all([
-      api("/api/workspace", body), api("/api/plans/circles", planBody), api("/api/plans/lines", planBody)]);
-    S.planMargin = roomy ? m : 0;
+    const [ws, circles, lines] = await Promise.all(requests.map(ask));
+    S.planMargin = planMargin;
     if (S.pendingKey !== key) return; // a newer edit is on its way
     S.leg = leg; S.ws = ws; S.circles = circles; S.lines = lines;
     S.draw.live = null; // the inside test of the drawing belongs to the leg it was made on
@@ -970,6 +963,7 @@ async function validateNow() {
     const body = { leg: S.leg, device: S.device.id, trajectory: t, sample_hz: 100 };
     if (lim.limits) body.limits = lim.limits;
     const v = await api("/api/validate", body);
+    await withUplot();
     S.validation = v; S.validatedTrajectory = t; S.validatedLimits = lim.limits; S.poseT = 0;
     renderChecklist(v);
     drawAll();

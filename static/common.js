@@ -60,6 +60,18 @@ export function describeError(data) {
   return plainErrors(data).join(" ");
 }
 
+// uPlot (a classic script, index.html) loads `async` so that no module waits for it; what
+// draws a plot waits for this first
+export function withUplot() {
+  if (typeof uPlot !== "undefined") return Promise.resolve();
+  const tag = document.querySelector('script[src$="/uPlot.iife.min.js"]');
+  if (!tag) return Promise.reject(new Error("uPlot is not on this page"));
+  return new Promise((resolve, reject) => {
+    tag.addEventListener("load", resolve, { once: true });
+    tag.addEventListener("error", () => reject(new Error("uPlot did not load")), { once: true });
+  });
+}
+
 export async function api(path, body, method, signal, retried) {
   const opts = { method: method || (body === undefined ? "GET" : "POST"), headers: {}, signal };
   if (body !== undefined) { opts.headers["content-type"] = "application/json"; opts.body = JSON.stringify(body); }

@@ -4,7 +4,7 @@
 // shows its Figs. 11-12 as published (GET /api/demos/{id}/figures: the joint angles and
 // rates and the lead-screw displacements and velocities, computed by robot/mechanism.py).
 "use strict";
-import { api, apiOnce } from "/static/common.js";
+import { api, apiOnce, withUplot } from "/static/common.js";
 import { fmt, lang, t } from "/static/i18n.js";
 
 const $ = (id) => document.getElementById(id);
@@ -38,6 +38,7 @@ function hideFigures() {
 
 async function showFigures(d) {
   const f = await api(d.figures);
+  await withUplot();
   hideFigures();
   D.figures = f;
   $("figs-panel").hidden = false;
