@@ -47,6 +47,76 @@ def test_the_page_opens_on_a_demonstration_patient_with_its_workspace(page, arti
     page.screenshot(path=str(artifacts / "page-demo.png"), full_page=True)
 
 
+def _open_console(browser, base: str, fail_first: str | None = None, hold_app_js: bool = False):
+    """Open the console in a new context.  ``fail_first``: that path's first POST is
+    answered 503.  ``hold_app_js``: /static/app.js is answered only once the first
+    workspace's three POSTs have left (or after 20 s).  Returns the POSTs sent (in order)
+    once the first workspace is drawn, the POSTs sent while app.js was held, the failed
+    request, the largest circle's radius drawn, and the page's errors."""
+    ctx = browser.new_context(viewport={"width": 1500, "height": 1000})
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    sent: list[str] = []
+    pg.on("request", lambda r: r.method == "POST" and sent.append(r.url.split("/api/", 1)[-1]))
+    failed: list[str] = []
+    if fail_first:
+        def fail(r):
+            if r.request.method == "POST" and not failed:
+                failed.append(r.request.url)
+                return r.fulfill(status=503, body="{}", content_type="application/json")
+            return r.continue_()
+        pg.route("**/api/" + fail_first, fail)
+    held: list = []
+    if hold_app_js:
+        pg.route("**/static/app.js", lambda r: held.append(r))
+    try:
+        pg.goto(base + "/", wait_until="commit")
+        before_app = None
+        if hold_app_js:
+            deadline = time.monotonic() + 20
+            three = {"workspace", "plans/circles", "plans/lines"}
+            while time.monotonic() < deadline and not (held and three <= set(sent)):
+                pg.wait_for_timeout(50)
+            before_app = list(sent)
+            assert held, "app.js was never asked for"
+            held[0].continue_()
+        pg.wait_for_function("() => window.__rc && window.__rc.redraws > 0", timeout=60_000)
+        radius = pg.evaluate("window.__rc.state.circles.largest.radius_mm")
+        return list(sent), before_app, failed, radius, errors
+    finally:
+        ctx.close()
+
+
+def test_the_first_workspace_is_asked_for_once_before_the_page_s_scripts_run(browser, live_server):
+    """static/console_start.js sends the first workspace's three POSTs before the page's
+    own scripts have run (here app.js is held back until they have left); the first
+    refresh takes those answers (no second request), and the circles it draws are the ones
+    the server plans for the demonstration leg inside the page's comfort margin (5 deg)."""
+    import httpx
+    sent, before_app, _, radius, errors = _open_console(browser, live_server, hold_app_js=True)
+    assert not errors, errors
+    assert sorted(before_app) == ["plans/circles", "plans/lines", "workspace"], before_app
+    first = [x for x in sent if x in ("workspace", "plans/circles", "plans/lines")]
+    assert first.count("workspace") == 1 and first.count("plans/circles") == 1, sent
+    leg = {"thigh_mm": 420, "shank_mm": 330, "hip_min_deg": 15, "hip_max_deg": 65, "knee_min_deg": -105,
+           "knee_max_deg": -15, "ankle_min_deg": -15, "ankle_max_deg": 30, "body_mass_kg": 70,
+           "side": "right", "posture": "lying"}
+    want = httpx.post(live_server + "/api/plans/circles", json={"leg": leg, "device": "llr-ro-2018"},
+                      timeout=60).json()["largest"]["radius_mm"]
+    assert radius == want
+
+
+def test_a_failed_early_request_is_asked_again_and_the_workspace_is_drawn(browser, live_server):
+    """The early POST of the circles answered 503: the first refresh asks again through
+    the page's own api() and draws the workspace with its circles."""
+    sent, _, failed, radius, errors = _open_console(browser, live_server, fail_first="plans/circles")
+    assert not errors, errors
+    assert len(failed) == 1
+    assert sent.count("plans/circles") >= 2, sent
+    assert radius > 0
+
+
 def test_entering_a_leg_redraws_the_workspace_and_flags_bad_values_inline(page):
     page.select_option("#device", "orthosis-2014")
     for f, v in {"thigh_mm": 350, "shank_mm": 380, "hip_min_deg": 0, "hip_max_deg": 70,
