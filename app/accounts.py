@@ -266,7 +266,10 @@ class Accounts:
         """The principal of a session cookie (``kind`` "session") or an API token ("api"),
         or None if unknown, expired, revoked or its user disabled."""
         now = now or _now()
-        with self.store._writing() as s:
+        # a read: every request with a cookie or token comes here, and a page asks for
+        # many things at once; the store's write lock (one SQLite writer) is taken only to
+        # note when the credential was last used, at most once a minute
+        with self.store._reading() as s:
             row = s.execute(select(AuthToken, User).join(User, User.id == AuthToken.user_id)
                             .where(AuthToken.token_hash == _sha(secret), AuthToken.kind == kind)
                             ).first()
@@ -275,10 +278,14 @@ class Accounts:
             t, u = row
             if t.revoked_at is not None or u.disabled or (t.expires_at is not None and t.expires_at <= now):
                 return None
-            if t.last_used_at is None or (now - t.last_used_at).total_seconds() > 60:
-                t.last_used_at = now   # at most once a minute: not a write per request
-            return Principal(u.username, u.role, "session" if kind == "session" else "api-token",
-                             user_id=u.id, token_id=t.id)
+            stale = t.last_used_at is None or (now - t.last_used_at).total_seconds() > 60
+            principal = Principal(u.username, u.role, "session" if kind == "session" else "api-token",
+                                  user_id=u.id, token_id=t.id)
+        if stale:
+            with self.store._writing() as s:
+                s.execute(update(AuthToken).where(AuthToken.id == principal.token_id)
+                          .values(last_used_at=now))
+        return principal
 
     @staticmethod
     def _user(s, user_id: int) -> User:
