@@ -4,6 +4,7 @@ import { api, control, describeRun, iconButton, sayCode, installRunBar, isActive
   showServerWarnings } from "/static/common.js";
 import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/messages.js";
 import { fmt, has, lang, t } from "/static/i18n.js";
+import { fitLabels } from "/static/ws_labels.js";
 const tr = t; // where `t` names a time or a text element
 
 const $ = (id) => document.getElementById(id);
@@ -514,6 +515,7 @@ function drawAll() {
   el("title", {}, tk).textContent = tr("corner.K.tech");
   el("circle", { cx: 0, cy: 0, r: fs(5), class: "joint" }, g);
   const th = el("text", { x: fs(6), y: fs(16), class: "corner-label", "font-size": fs(12) }, labels); th.textContent = tr("console.ws.hip");
+  fitLabels(svg); // every label whole inside the plot (static/ws_labels.js)
   drawPlans(g);
   drawTrajectory(g);
   drawLeg(g, currentPose());
