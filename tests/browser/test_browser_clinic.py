@@ -104,6 +104,34 @@ def test_at_1024x768_patient_workspace_validate_play_and_run_bar_are_on_one_scre
         assert inside_viewport(pg, sel, 768), sel
 
 
+BOXES = """(ids) => Object.fromEntries(ids.map((id) => {
+  const r = document.getElementById(id).getBoundingClientRect();
+  return [id, { top: r.top + scrollY, bottom: r.bottom + scrollY, left: r.left, right: r.right }];
+}))"""
+PANELS = ["patient-panel", "workspace-panel", "viewer-panel", "run-panel", "device-run-panel"]
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+def test_on_a_phone_the_3d_view_comes_right_after_the_workspace_and_elsewhere_stays_below(
+        open_page, artifacts, size):
+    w, h = size
+    pg = open_page("console", w, h)
+    b = pg.evaluate(BOXES, PANELS)
+    ws, view = b["workspace-panel"], b["viewer-panel"]
+    if w <= 800:
+        # one column: the 3D view directly under the workspace plot, before the exercise
+        gap = view["top"] - ws["bottom"]
+        assert 0 <= gap <= 16, (gap, b)
+        assert view["bottom"] <= b["run-panel"]["top"] and view["bottom"] <= b["device-run-panel"]["top"], b
+        assert b["patient-panel"]["bottom"] <= ws["top"], b  # the patient first, as before
+        pg.evaluate("document.getElementById('viewer-panel').scrollIntoView({ block: 'start' })")
+        pg.screenshot(path=str(artifacts / f"layout-console-3d-{w}x{h}.png"))
+    else:
+        # a tablet or a desktop: as before, the 3D view after the run panel, across the page
+        assert view["top"] >= b["device-run-panel"]["bottom"] and view["top"] >= b["run-panel"]["bottom"], b
+    assert view["left"] >= 0 and view["right"] <= w, b
+
+
 def test_the_radius_control_never_shows_a_disabled_slider_at_its_left_end(open_page):
     pg = open_page("console", 1440, 900)
     # the largest circle is one size: no slider, its radius said in words
