@@ -458,7 +458,7 @@ class AnkleScene(ViserScene):
         a1_m = float(a1_m)
         if not math.isfinite(a1_m) or a1_m <= 0:
             raise ValueError(f"a1_m must be a positive length in metres, got {a1_m!r}")
-        super().__init__(host=host, port=port, label="Rehab Console ankle 3D")
+        super().__init__(host=host, port=port, title_key="ankle.scene.title")
         self.a1_m = a1_m
         design = make_design(TABLE2_LAMBDAS)
         self._rig = AnkleRig(design, mid_r(design), a1_m)
@@ -643,7 +643,7 @@ class AnkleScene(ViserScene):
         from .i18n import text
 
         gui, lang = self._server.gui, self.lang
-        gui.set_panel_label(text(lang, "ankle.scene.title"))
+        gui.set_panel_label(self.label)  # (the catalogue's ankle.scene.title)
         with gui.add_folder(text(lang, "ankle.scene.view")) as view:
             reset = gui.add_button(text(lang, "ankle.scene.reset"), hint=text(lang, "ankle.scene.reset.hint"))
             self._gui_status = gui.add_markdown(self._status_text())

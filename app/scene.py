@@ -495,7 +495,7 @@ class OrthosisScene(ViserScene):
     """
 
     def __init__(self, *, host: str = "127.0.0.1", port: int = 0, lateral_m: float = LATERAL_M):
-        super().__init__(host=host, port=port, label="Rehab Console 3D")
+        super().__init__(host=host, port=port, title_key="scene3d.title")
         self.lateral_m = float(lateral_m)
         self._leg: Leg | None = None
         self._device: Device | None = None
@@ -680,7 +680,7 @@ class OrthosisScene(ViserScene):
 
     def _build_gui(self) -> None:
         gui, lang = self._server.gui, self.lang
-        gui.set_panel_label(text(lang, "scene3d.title"))
+        gui.set_panel_label(self.label)  # (the catalogue's scene3d.title)
         with gui.add_folder(text(lang, "scene3d.view")) as view:
             side = gui.add_button(text(lang, "scene3d.side"), hint=text(lang, "scene3d.side.hint"))
             both = gui.add_checkbox(text(lang, "scene3d.both"), initial_value=self._bilateral,

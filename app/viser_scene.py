@@ -176,19 +176,33 @@ class ViserScene:
     Args:
         host: bind address of viser's own server (keep loopback: the app proxies it).
         port: 0 picks a free port.
-        label: the title viser shows in its panel.
+        label: the title viser shows in its panel, fixed; by default (None) the catalogue's
+            ``title_key`` (static/i18n/<lang>.json) in the panel's language.
+        title_key: the catalogue key of the panel's title.
     """
 
-    def __init__(self, *, host: str = "127.0.0.1", port: int = 0, label: str = "Rehab Console 3D"):
+    def __init__(self, *, host: str = "127.0.0.1", port: int = 0, label: str | None = None,
+                 title_key: str = "scene3d.title"):
         self.host = host
         self._requested_port = int(port)
-        self.label = label
+        self._label = label
+        self.title_key = title_key
         self._lock = threading.RLock()
         self._server = None
         self._context: contextvars.Context | None = None
         #: the panel is drawn for a narrow canvas (its legend folded): the last viewer to
         #: connect decides (see :meth:`_fit_panel_to`)
         self.compact = False
+
+    @property
+    def label(self) -> str:
+        """The panel's title, in the panel's language (viser's first one, before the
+        subclass's ``_build_gui`` sets it again, and the one the logs name)."""
+        if self._label is not None:
+            return self._label
+        from .i18n import text
+
+        return text(getattr(self, "lang", "en"), self.title_key)
 
     @property
     def started(self) -> bool:

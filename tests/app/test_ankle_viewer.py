@@ -345,6 +345,7 @@ def test_the_3d_panel_speaks_the_language_of_the_page_that_opens_it(ankle_server
         got = asyncio.run(_gui_bytes(ws, 3.0))
         assert all(w.encode() in got for w in zh), [w for w in zh if w.encode() not in got]
         assert b"Reset camera" not in got
+        assert b"Rehab Console" not in got  # no English title in what a Chinese viewer gets
         # an unknown language changes nothing; English again
         assert httpx.get(base + "/ankle-viewer/?lang=fr", timeout=30).status_code == 200
         assert scene.lang == "zh"
@@ -373,3 +374,35 @@ def test_the_scene_panel_texts_come_from_the_catalogue_in_each_language():
     assert text("zh", "ankle.scene.legend.scale", a1_mm=70, foot_m="0.25").endswith("脚踏板长 0.25 m）")
     with pytest.raises(KeyError):
         text("en", "no.such.key.anywhere")
+
+
+def test_the_title_viser_is_built_with_is_the_catalogues_in_the_panels_language(monkeypatch):
+    """viser's own first panel label (ViserServer(label=...), shown until the GUI is built,
+    and named in the logs) is the catalogue's title in the panel's language, for the ankle's
+    view and the leg's; no English title is written into app/."""
+    import viser
+
+    from app.ankle_scene import AnkleScene
+    from app.i18n import text
+    from app.scene import OrthosisScene
+    from tests.conftest import ROOT, free_port
+
+    built: list[str] = []
+
+    class Recording(viser.ViserServer):
+        def __init__(self, *args, **kwargs):
+            built.append(kwargs.get("label"))
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(viser, "ViserServer", Recording)
+    for cls, key in ((AnkleScene, "ankle.scene.title"), (OrthosisScene, "scene3d.title")):
+        sc = cls(port=free_port())
+        assert sc.label == text("en", key)
+        assert sc.set_language("zh") and sc.label == text("zh", key) != text("en", key)
+        try:
+            sc.start()
+        finally:
+            sc.stop()
+        assert built[-1] == text("zh", key), (cls.__name__, built)
+    for title in (text("en", "ankle.scene.title"), text("en", "scene3d.title")):
+        assert not [p for p in (ROOT / "app").rglob("*.py") if title in p.read_text(encoding="utf-8")], title
