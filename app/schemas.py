@@ -435,17 +435,75 @@ class ViolationOut(Out):
         "the code's numbers in REST units (angle_deg, limit_dps, by_mm, t_s, joint ...)"))
 
 
+class CheckedOut(Out):
+    """How the motion was checked over continuous time (``robot.validation.motion``)."""
+
+    continuous: bool = Field(description="checked over continuous time, not only at the "
+                             "returned samples (always true at this interface)")
+    proven: bool = Field(description="the bound between check points is proven (false: "
+                         "estimated)")
+    points: int = Field(description="internal check points, count")
+    refined_points: int = Field(description="check points added where a limit was close, count")
+    spans: int = Field(description="spans the motion was cut into, count")
+    checked_s: float = Field(description="time checked, s (periodic repetitions once)")
+    motion_s: float = Field(description="duration of the whole motion, s")
+    max_cell_s: float = Field(description="largest interval between two check points, s")
+    returned_samples: int = Field(description="samples returned in `samples`, count")
+    bound: str = Field(description="the bound used between check points, in words")
+    ankle: str | None = Field(None, description="with an ankle profile only: how the ankle "
+                              "was checked, in words")
+
+
+class ValidationSamplesOut(Out):
+    """The sampled motion at ``sample_hz``, one value per sample; ``null`` where the leg
+    cannot reach the point (no joint angles there)."""
+
+    t_s: list[float] = Field(description="sample times, s")
+    points_mm: list[list[float]] = Field(description="end point [x, y] per sample, mm")
+    hip_deg: list[float | None] = Field(description="hip angle, deg")
+    knee_deg: list[float | None] = Field(description="knee angle, deg (flexion negative)")
+    hip_dps: list[float | None] = Field(description="hip speed, deg/s")
+    knee_dps: list[float | None] = Field(description="knee speed, deg/s")
+    hip_dps2: list[float | None] = Field(description="hip acceleration, deg/s^2")
+    knee_dps2: list[float | None] = Field(description="knee acceleration, deg/s^2")
+    hip_torque_nm: list[float | None] = Field(description="hip torque, N m")
+    knee_torque_nm: list[float | None] = Field(description="knee torque, N m")
+    ankle_torque_nm: list[float | None] = Field(description="ankle torque, N m")
+    violating: list[bool] = Field(description="the sample fails an error-severity check")
+    ankle_deg: list[float | None] | None = Field(
+        None, description="with trajectory.ankle only: ankle angle, deg (dorsiflexion positive)")
+    ankle_dps: list[float | None] | None = Field(
+        None, description="with trajectory.ankle only: ankle speed, deg/s")
+    ankle_dps2: list[float | None] | None = Field(
+        None, description="with trajectory.ankle only: ankle acceleration, deg/s^2")
+    hip_screw_mm: list[float | None] | None = Field(
+        None, description="lead-screw devices only: hip screw length, mm")
+    knee_screw_mm: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee screw length, mm")
+    knee_d2_mm: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee slider position d2, mm")
+    hip_screw_mm_s: list[float | None] | None = Field(
+        None, description="lead-screw devices only: hip screw speed, mm/s")
+    knee_screw_mm_s: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee screw speed, mm/s")
+    hip_screw_force_n: list[float | None] | None = Field(
+        None, description="lead-screw devices only: hip screw force, N")
+    knee_screw_force_n: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee screw force, N")
+
+
 class ValidationOut(Out):
     valid: bool
     duration_s: float
     n_samples: int
-    checked: dict[str, Any] = Field(default_factory=dict, description="how the motion was "
-                                    "checked over continuous time: internal check points, "
-                                    "spans, largest cell, the bound between points")
+    checked: CheckedOut = Field(description="how the motion was checked over continuous "
+                                "time: internal check points, spans, largest cell, the bound "
+                                "between points")
     checks: list[CheckOut]
     violations: list[ViolationOut]
     limits: dict[str, float | None]
-    samples: dict[str, Any] | None
+    samples: ValidationSamplesOut | None = Field(description="the sampled motion; null when "
+                                                 "include_samples is false")
 
 
 class FreeformRequest(In):

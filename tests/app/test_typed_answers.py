@@ -1,0 +1,137 @@
+"""The typed answers (issue 12, item 7): each route's ``response_model`` describes every
+field the route sends, so nothing is lost if an answer is ever filtered through its model
+and the OpenAPI document (and schemathesis' response checks) see the real shape.
+
+For each case the answer's JSON is read back through the route's own response model and
+dumped again: a field the model does not know is dropped by pydantic (``extra="ignore"``),
+a value of another shape is refused, so the round trip is the same JSON only when the
+model holds all of it.  The cases reach the optional parts too (an ankle profile, a lead-
+screw device, the lift in mm, geometry, a posture).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from fastapi.routing import APIRoute
+from fastapi.testclient import TestClient
+from pydantic import TypeAdapter
+
+from app.main import create_app
+from app.settings import Settings
+from tests.contract.cases import CIRCLE_OUT, D1, FREE, LEG2, LINE
+
+ORTH = {"leg": LEG2, "device": "orthosis-2014"}
+CIRC = {"kind": "circle", "center_mm": [450.0, -300.0], "radius_mm": 40.0, "period_s": 10.0}
+SAMPLES = {"kind": "samples", "t_s": [0, 0.5, 1.0, 1.5, 2.0],
+           "points_mm": [[450, -250], [455, -250], [460, -248], [462, -245], [465, -240]]}
+FLEX = {"mode": "flexion", "amplitude_deg": 10, "cycles": 2}
+FOOT = {"mode": "foot_angle", "foot_deg": 5}
+ELLIPSE = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [30, 12], "period_s": 4}
+AFREE = {"kind": "freeform", "waypoints_deg": [[0, 0], [10, 5], [20, -5], [5, 0]], "duration_s": 5}
+ASAMPLES = {"theta_deg": [0, 5, 10, 5, 0], "psi_deg": [0, 1, 2, 1, 0]}
+
+#: (name, method, path, body): answers whose models were typed, with their optional parts
+CASES = [
+    ("validate-circle", "POST", "/api/validate", {**ORTH, "trajectory": CIRC, "sample_hz": 3}),
+    ("validate-llr", "POST", "/api/validate", {**D1, "trajectory": CIRCLE_OUT, "sample_hz": 3}),
+    ("validate-no-samples", "POST", "/api/validate",
+     {**ORTH, "trajectory": CIRC, "include_samples": False}),
+    ("validate-foot", "POST", "/api/validate",
+     {**ORTH, "trajectory": {**CIRC, "ankle": FOOT}, "sample_hz": 3}),
+    ("validate-samples", "POST", "/api/validate", {**ORTH, "trajectory": SAMPLES}),
+    ("validate-line-fast", "POST", "/api/validate",
+     {**ORTH, "trajectory": {**LINE, "duration_s": 0.2}, "sample_hz": 20}),
+    ("fastest-circle-ankle", "POST", "/api/plans/fastest",
+     {**ORTH, "trajectory": {**CIRC, "ankle": FLEX}, "sample_hz": 2}),
+    ("fastest-line", "POST", "/api/plans/fastest", {**ORTH, "trajectory": LINE, "sample_hz": 2}),
+    ("fastest-freeform-closed", "POST", "/api/plans/fastest",
+     {**ORTH, "trajectory": {**FREE, "closed": True}, "sample_hz": 2}),
+    ("fastest-time-optimal", "POST", "/api/plans/fastest",
+     {**ORTH, "trajectory": FREE, "timing": "time-optimal", "sample_hz": 2}),
+    ("fastest-samples", "POST", "/api/plans/fastest", {**ORTH, "trajectory": SAMPLES, "sample_hz": 2}),
+    ("fastest-infeasible", "POST", "/api/plans/fastest", {**D1, "trajectory": CIRCLE_OUT, "sample_hz": 2}),
+    ("freeform-leaves", "POST", "/api/plans/freeform",
+     {"waypoints_mm": [[400, -300], [900, 0], [420, -230]], "duration_s": 5, "sample_hz": 3, **ORTH}),
+    ("ankle-ellipse-mm-geometry", "POST", "/api/ankle/validate",
+     {"trajectory": ELLIPSE, "a1_mm": 70, "sample_hz": 5, "include_geometry": True}),
+    ("ankle-line", "POST", "/api/ankle/validate",
+     {"trajectory": {"kind": "line", "start_deg": [0, 0], "end_deg": [75, 30], "duration_s": 4},
+      "sample_hz": 5}),
+    ("ankle-freeform-rom", "POST", "/api/ankle/validate",
+     {"trajectory": AFREE, "sample_hz": 5, "rom": {"theta_max_deg": 15}}),
+    ("ankle-samples", "POST", "/api/ankle/validate", {"trajectory": ASAMPLES, "r": 4.0}),
+    ("ankle-lift-beyond", "POST", "/api/ankle/validate",
+     {"trajectory": ELLIPSE, "sample_hz": 5, "lift": {"kind": "sweep", "r_from": 0.5, "r_to": 20.0}}),
+    ("ankle-lift-samples", "POST", "/api/ankle/validate",
+     {"trajectory": ASAMPLES, "lift": {"kind": "samples", "r": [4, 4.1, 4.2, 4.1, 4]}}),
+]
+
+
+@pytest.fixture(scope="module")
+def app_client(tmp_path_factory):
+    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("typed"), enable_viewer=False))
+    with TestClient(app, base_url="http://127.0.0.1:8000") as c:
+        yield app, c
+
+
+def _routes(routes, prefix: str = ""):
+    for r in routes:
+        if isinstance(r, APIRoute):
+            yield r
+        elif hasattr(r, "original_router"):  # an included router (FastAPI >= 0.16x)
+            yield from _routes(r.original_router.routes)
+
+
+def response_model(app, method: str, path: str):
+    """The route's declared response model (what the OpenAPI document says it answers)."""
+    for r in _routes(app.routes):
+        if r.path == path and method in r.methods:
+            return r.response_model
+    raise LookupError(f"{method} {path}")
+
+
+def first_loss(sent, kept, path: str = "") -> str | None:
+    """Where ``kept`` (the answer read back through its model) differs from ``sent``."""
+    if isinstance(sent, dict) and isinstance(kept, dict):
+        if set(sent) != set(kept):
+            return f"{path}: fields {sorted(set(sent) ^ set(kept))} lost or added"
+        return next((d for k in sent if (d := first_loss(sent[k], kept[k], f"{path}.{k}"))), None)
+    if isinstance(sent, list) and isinstance(kept, list):
+        if len(sent) != len(kept):
+            return f"{path}: {len(sent)} items != {len(kept)}"
+        return next((d for i, (a, b) in enumerate(zip(sent, kept, strict=True))
+                     if (d := first_loss(a, b, f"{path}[{i}]"))), None)
+    if isinstance(sent, bool) or isinstance(kept, bool):
+        return None if sent is kept else f"{path}: {sent!r} != {kept!r}"
+    if isinstance(sent, (int, float)) and isinstance(kept, (int, float)):
+        return None if sent == kept or math.isnan(sent) and math.isnan(kept) else \
+            f"{path}: {sent!r} != {kept!r}"
+    return None if sent == kept and type(sent) is type(kept) else f"{path}: {sent!r} != {kept!r}"
+
+
+def read_back(model, body):
+    adapter = TypeAdapter(model)
+    return adapter.dump_python(adapter.validate_python(body), mode="json", exclude_unset=True)
+
+
+def test_the_check_sees_a_dropped_field():
+    from app.schemas import CheckedOut
+
+    body = {"continuous": True, "proven": True, "points": 1, "refined_points": 0, "spans": 1,
+            "checked_s": 1.0, "motion_s": 1.0, "max_cell_s": 0.1, "returned_samples": 2,
+            "bound": "b"}
+    assert first_loss(body, read_back(CheckedOut, body)) is None
+    assert "surprise" in first_loss({**body, "surprise": 1}, read_back(CheckedOut, {**body, "surprise": 1}))
+    assert first_loss({"v": True}, {"v": 1}) is not None
+
+
+@pytest.mark.parametrize(("name", "method", "path", "body"), CASES, ids=[c[0] for c in CASES])
+def test_the_response_model_keeps_every_field_sent(app_client, name, method, path, body):
+    app, c = app_client
+    r = c.request(method, path, json=body)
+    assert r.status_code == 200, r.text[:500]
+    sent = r.json()
+    loss = first_loss(sent, read_back(response_model(app, method, path), sent), name)
+    assert loss is None, loss
