@@ -506,6 +506,67 @@ class ValidationOut(Out):
                                                  "include_samples is false")
 
 
+# -- trajectories as answered (a plan the console made: REST units, as a request gives them)
+
+class FootAngleOut(Out):
+    mode: Literal["foot_angle"]
+    foot_deg: float = Field(description="the foot's angle to the floor, toes up positive, deg")
+
+
+class FlexionOut(Out):
+    mode: Literal["flexion"]
+    amplitude_deg: float = Field(description="half the swing, deg")
+    center_deg: float = Field(description="the middle of the swing, deg")
+    cycles: int = Field(description="whole flexion cycles over the motion")
+
+
+AnkleOut = Annotated[FootAngleOut | FlexionOut, Field(discriminator="mode")]
+ANKLE_OUT_DESCRIPTION = "the request's ankle profile, kept with the new timing (absent: none)"
+
+
+class CircleTrajectoryOut(Out):
+    kind: Literal["circle"]
+    center_mm: list[float] = Field(description="[x, y], mm")
+    radius_mm: float = Field(description="mm")
+    period_s: float = Field(description="one lap, s")
+    cycles: int = Field(description="laps")
+    start_angle_deg: float = Field(description="where the lap starts, deg from +x")
+    direction: Literal["ccw", "cw"]
+    ramp_s: float = Field(description="speed ramp at the start and end, s")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+class LineTrajectoryOut(Out):
+    kind: Literal["line"]
+    start_mm: list[float] = Field(description="[x, y], mm")
+    end_mm: list[float] = Field(description="[x, y], mm")
+    duration_s: float = Field(description="one whole out-and-back, s")
+    cycles: int = Field(description="out-and-backs")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+class FreeformTrajectoryOut(Out):
+    kind: Literal["freeform"]
+    waypoints_mm: list[list[float]] = Field(description="[[x, y], ...], mm")
+    duration_s: float = Field(description="one pass through the waypoints, s")
+    closed: bool = Field(description="returns to the first waypoint (periodic)")
+    cycles: int = Field(description="passes")
+    ramp_s: float | None = Field(None, description="closed curves only: speed ramp at the "
+                                 "start and end, s")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+class SamplesTrajectoryOut(Out):
+    kind: Literal["samples"]
+    t_s: list[float] = Field(description="sample times, s")
+    points_mm: list[list[float]] = Field(description="[[x, y], ...] per sample, mm")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+TrajectoryOut = Annotated[CircleTrajectoryOut | LineTrajectoryOut | FreeformTrajectoryOut
+                          | SamplesTrajectoryOut, Field(discriminator="kind")]
+
+
 class FreeformRequest(In):
     waypoints_mm: list[PointMm] = Field(min_length=2, max_length=MAX_WAYPOINTS)
     duration_s: Seconds
@@ -515,13 +576,24 @@ class FreeformRequest(In):
     device: str | None = DEVICE_FIELD
 
 
+class LeaveOut(Out):
+    """A stretch of the returned samples outside the workspace."""
+
+    t_s: float = Field(description="its first sample's time, s")
+    until_s: float = Field(description="its last sample's time, s")
+    index: int = Field(description="its first sample's index")
+    point_mm: list[float] = Field(description="its first sample's point [x, y], mm")
+
+
 class FreeformOut(Out):
     t_s: list[float]
     points_mm: list[list[float]]
     velocity_mm_s: list[list[float]]
     knots_s: list[float]
     inside: bool | None
-    leaves: list[dict[str, Any]] | None
+    leaves: list[LeaveOut] | None = Field(description="with a leg: the stretches of the "
+                                          "returned samples outside the workspace (at most "
+                                          "20); null without a leg")
 
 
 class FitRequest(LegRequest):
@@ -556,7 +628,9 @@ class FastestOut(Out):
     feasible: bool
     field: str
     value_s: float | None
-    trajectory: dict[str, Any] | None
+    trajectory: TrajectoryOut | None = Field(description="the trajectory with the answered "
+                                             "timing (a time-optimal one as samples); null "
+                                             "when none is feasible")
     reason: str
     #: the reason as a catalogue code (``fastest.<code>``) and its parameters (seconds,
     #: check names), which the pages say in their language; ``reason`` stays English
