@@ -170,18 +170,212 @@ class AnkleValidateRequest(In):
                                         "only tighten")
 
 
+class AnkleCheckOut(Out):
+    """One check of the ankle trainer over every sample."""
+
+    name: str = Field(description="rom, ik, k_min, speed, acceleration, lift, lift_speed, ...")
+    ok: bool
+    worst: float | None = Field(description="the worst value met, in `unit` (deg beyond the "
+                                "ROM, r beyond the reachable interval in units of a1, the "
+                                "lowest k, ...)")
+    limit: float | None = Field(description="the bound `worst` is compared with, in `unit`")
+    unit: str
+    count: int = Field(description="failing samples, count")
+    first_index: int | None = Field(description="the first failing sample's index")
+    first_violation_s: float | None = Field(description="the first failing sample's time, s")
+    description: str = Field(description="the check in words")
+
+
+class AnkleViolationOut(Out):
+    """A stretch of failing samples ``index..end_index`` (inclusive), at its worst sample
+    ``worst_index``."""
+
+    check: str
+    index: int = Field(description="the stretch's first sample")
+    end_index: int = Field(description="the stretch's last sample")
+    count: int = Field(description="samples in the stretch")
+    worst_index: int = Field(description="the stretch's worst sample")
+    t_s: float = Field(description="the stretch's first instant, s")
+    end_t_s: float = Field(description="the stretch's last instant, s")
+    value: float | None = Field(description="the worst value, in params.unit")
+    limit: float | None = Field(description="the bound, in params.unit")
+    message: str = Field(description="what is wrong, in words (English)")
+    code: str = Field(description="what is wrong as a code: a page says it from its "
+                      "catalogue's ankle.viol.<code> (rom, ik, ik_none, k_min, speed, "
+                      "acceleration, lift, lift_speed, lift_acceleration, uncertified)")
+    #: open: the numbers differ per ``code`` (t0, t1, t, theta_deg, psi_deg, r, value,
+    #: limit, unit and the check's own: lo, hi, axis, the ROM's bounds, r_mm ...)
+    params: dict[str, Any] = Field(description="the code's numbers (t0, t1, t s; theta_deg, "
+                                   "psi_deg deg; r units of a1; value, limit, unit; and the "
+                                   "check's own, e.g. lo, hi, axis, r_mm)")
+
+
+LiftList = list[float | None]
+
+
+class AnkleSamplesOut(Out):
+    """The exercise at every sample; ``null`` where a value does not exist there (the
+    mechanism does not assemble, no reachable lift)."""
+
+    t_s: list[float] = Field(description="sample times, s")
+    theta_deg: list[float] = Field(description="plantar/dorsiflexion theta, deg")
+    psi_deg: list[float] = Field(description="inversion/eversion psi, deg")
+    k: list[float | None] = Field(description="transmission index k (eq. 21-22), 0..1")
+    case: list[int] = Field(description="which inverse-kinematics case gives k")
+    ok: list[bool] = Field(description="the sample passes every check")
+    rom_ok: list[bool] = Field(description="inside the patient's range of motion")
+    reachable: list[bool] = Field(description="the inverse kinematics has a solution at r")
+    k_ok: list[bool] = Field(description="k at least k_min")
+    reason: list[str | None] = Field(description="why the sample fails; null when it passes")
+    alpha1_deg: list[float | None] = Field(description="limb 1 joint angle, deg")
+    q2: list[float | None] = Field(description="limb 2 length, units of a1")
+    alpha3_deg: list[float | None] = Field(description="limb 3 joint angle, deg")
+    q4: list[float | None] = Field(description="limb 4 length, units of a1")
+    alpha1_dps: list[float | None] = Field(description="limb 1 joint speed, deg/s")
+    q2_per_s: list[float | None] = Field(description="limb 2 speed, units of a1 per s")
+    alpha3_dps: list[float | None] = Field(description="limb 3 joint speed, deg/s")
+    q4_per_s: list[float | None] = Field(description="limb 4 speed, units of a1 per s")
+    r_reachable_min: list[float | None] = Field(description="lowest lift that reaches the "
+                                                "pose, units of a1; null: none")
+    r_reachable_max: list[float | None] = Field(description="highest lift that reaches the "
+                                                "pose, units of a1; null: none")
+    r: LiftList | None = Field(None, description="in mm answers only: the lift, units of a1")
+    r_mm: LiftList | None = Field(None, description="in mm answers only: the lift, mm")
+    q2_mm: LiftList | None = Field(None, description="in mm answers only: limb 2 length, mm")
+    q4_mm: LiftList | None = Field(None, description="in mm answers only: limb 4 length, mm")
+    q2_mm_s: LiftList | None = Field(None, description="in mm answers only: limb 2 speed, mm/s")
+    q4_mm_s: LiftList | None = Field(None, description="in mm answers only: limb 4 speed, mm/s")
+    r_reachable_min_mm: LiftList | None = Field(None, description="in mm answers only: "
+                                                "r_reachable_min, mm")
+    r_reachable_max_mm: LiftList | None = Field(None, description="in mm answers only: "
+                                                "r_reachable_max, mm")
+    r_mm_s: LiftList | None = Field(None, description="with a moving lift only: lift speed, mm/s")
+    r_mm_s2: LiftList | None = Field(None, description="with a moving lift only: lift "
+                                     "acceleration, mm/s^2")
+
+
+class AnkleEllipseOut(Out):
+    kind: Literal["ellipse"]
+    center_deg: list[float] = Field(description="[theta_deg, psi_deg] of the centre")
+    radii_deg: list[float] = Field(description="[theta, psi] half-axes, deg")
+    period_s: float = Field(description="one lap, s")
+    cycles: int
+    start_angle_deg: float
+    direction: Literal["ccw", "cw"]
+    ramp_s: float = Field(description="speed ramp at the start and end, s")
+
+
+class AnkleLineOut(Out):
+    kind: Literal["line"]
+    start_deg: list[float] = Field(description="[theta_deg, psi_deg]")
+    end_deg: list[float] = Field(description="[theta_deg, psi_deg]")
+    duration_s: float = Field(description="one whole out-and-back, s")
+    cycles: int
+
+
+class AnkleFreeformOut(Out):
+    kind: Literal["freeform"]
+    waypoints_deg: list[list[float]] = Field(description="[[theta_deg, psi_deg], ...]")
+    duration_s: float = Field(description="one pass, s")
+    closed: bool
+    cycles: int
+
+
+class AnkleSamplesSpecOut(Out):
+    kind: Literal["samples"]
+    n: int = Field(description="samples given, count")
+
+
+AnkleTrajectoryOut = Annotated[AnkleEllipseOut | AnkleLineOut | AnkleFreeformOut
+                               | AnkleSamplesSpecOut, Field(discriminator="kind")]
+
+
+class AnkleGeometryOut(Out):
+    """Joint centres for drawing the mechanism, units of a1, base frame K (z up); ``null``
+    rows where a sample does not assemble."""
+
+    B: list[list[float]] = Field(description="(4, 3) base joints of limbs 1..4")
+    P: list[list[list[float | None]]] = Field(description="(N, 4, 3) middle joints per sample")
+    A: list[list[list[float | None]]] = Field(description="(N, 4, 3) platform joints per sample")
+    O: list[list[float | None]] = Field(description="(N, 3) the platform centre O' per sample")
+    axes: list[list[list[float | None]]] = Field(description="(N, 3, 3) the platform's u, v, "
+                                                 "w (rows) per sample")
+    lambdas: list[float] = Field(description="lambda1..lambda6 (eq. 23)")
+
+
+class AnkleUnitsOut(Out):
+    """The units of the answer's lift and limb lengths, in words."""
+
+    r: str
+    q2: str
+    q4: str
+    r_mm: str | None = None
+    q2_mm: str | None = None
+    q4_mm: str | None = None
+
+
+class AnkleSizeOut(Out):
+    a1_mm: float = Field(description="a1, the RRR limbs' platform radius, mm")
+    assumed: bool = Field(description="the assumed default, not a measured size")
+    basis: str
+
+
+class AnkleLiftConstantOut(Out):
+    kind: Literal["constant"]
+    r: float = Field(description="units of a1")
+
+
+class AnkleLiftSweepOut(Out):
+    kind: Literal["sweep"]
+    r_from: float = Field(description="units of a1")
+    r_to: float = Field(description="units of a1")
+    back: bool
+    cycles: int
+
+
+class AnkleLiftWaypointsOut(Out):
+    kind: Literal["waypoints"]
+    r: list[float] = Field(description="one per waypoint, units of a1")
+
+
+class AnkleLiftSamplesOut(Out):
+    kind: Literal["samples"]
+    r: list[float] | None = Field(None, description="one per sample, units of a1")
+
+
+AnkleLiftOut = Annotated[AnkleLiftConstantOut | AnkleLiftSweepOut | AnkleLiftWaypointsOut
+                         | AnkleLiftSamplesOut, Field(discriminator="kind")]
+
+
+class AnkleLiftLimitsOut(Out):
+    max_lift_speed_mm_s: float = Field(description="mm/s")
+    max_lift_accel_mm_s2: float = Field(description="mm/s^2")
+    assumed: bool
+    basis: str
+
+
 class AnkleValidateOut(Out):
     valid: bool
-    r: float
-    r_range: list[float]
+    r: float = Field(description="the lift, units of a1")
+    r_range: list[float] = Field(description="eq. 9's range of r, units of a1")
     k_min: float
-    rom: dict[str, float]
-    checks: list[dict[str, Any]]
-    violations: list[dict[str, Any]]
-    failing: list[int]
-    samples: dict[str, Any]
-    trajectory: dict[str, Any]
-    geometry: dict[str, Any] | None = None
+    rom: dict[str, float] = Field(description="the patient's ROM used: psi_min_deg, "
+                                  "psi_max_deg, theta_min_deg, theta_max_deg")
+    checks: list[AnkleCheckOut]
+    violations: list[AnkleViolationOut]
+    failing: list[int] = Field(description="indices of the failing samples")
+    samples: AnkleSamplesOut
+    trajectory: AnkleTrajectoryOut = Field(description="the exercise as made (degrees)")
+    units: AnkleUnitsOut
+    geometry: AnkleGeometryOut | None = Field(None, description="with include_geometry only")
+    a1_mm: float | None = Field(None, description="in mm answers only (a1_mm or a lift "
+                                "given): a1, mm")
+    size: AnkleSizeOut | None = Field(None, description="in mm answers only")
+    r_mm: float | None = Field(None, description="in mm answers only: the lift, mm")
+    r_range_mm: list[float] | None = Field(None, description="in mm answers only: r_range, mm")
+    lift: AnkleLiftOut | None = Field(None, description="with a moving lift only: the lift "
+                                      "as given (units of a1)")
+    lift_limits: AnkleLiftLimitsOut | None = Field(None, description="with a moving lift only")
 
 
 class AnkleTrainerMapRequest(In):
