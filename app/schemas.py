@@ -130,6 +130,32 @@ class JointOut(Out):
     max_accel_dps2: LimitOut
 
 
+class ActuatorsOut(Out):
+    """The device file's ``actuators`` block as written there: ``kind`` (``escm``: the
+    hip and knee eccentric slider-crank lead screws of seed 000, with their ``hip`` and
+    ``knee`` figures in mm, deg and N; ``motor``: joint motors).  Open beyond ``kind``: a
+    user's device file may give any figure, as a number or as ``{value, assumed, basis}``."""
+
+    model_config = ConfigDict(extra="allow")
+
+    kind: str = Field(description="escm or motor")
+
+
+class DevicePostureOut(Out):
+    """A posture's backrest and thigh-trunk safety angle; hip flexion is capped at
+    backrest - safety."""
+
+    backrest_deg: LimitOut = Field(description="trunk angle from +x, deg")
+    safety_angle_deg: LimitOut = Field(description="minimum thigh-trunk angle, deg")
+    hip_cap_deg: float = Field(description="backrest - safety: the hip's highest angle, deg")
+    assumed: bool = Field(description="either angle is an assumption, not a published figure")
+
+
+class DevicePosturesOut(Out):
+    sitting: DevicePostureOut
+    lying: DevicePostureOut
+
+
 class DeviceOut(Out):
     id: str
     name: str
@@ -138,9 +164,9 @@ class DeviceOut(Out):
     shank_mm: RangeOut
     lengths_assumed: bool
     joints: dict[str, JointOut]
-    actuators: dict[str, Any]
+    actuators: ActuatorsOut
     links: dict[str, LimitOut]
-    posture: dict[str, Any] | None = None
+    posture: DevicePosturesOut | None = None
     ankle_height_mm: RangeOut | None = Field(
         None, description="ankle axis to pedal (seed 000 Table 1), the range of a leg's "
         "pedal_offset_mm; only for a device that gives it")
@@ -165,6 +191,18 @@ class EffectiveLimitsOut(Out):
     hip_capped_by_posture: bool
 
 
+class WorkspacePostureOut(Out):
+    """The posture the hip cap comes from."""
+
+    posture: Literal["sitting", "lying"]
+    backrest_deg: float = Field(description="trunk angle from +x, deg")
+    safety_angle_deg: float = Field(description="minimum thigh-trunk angle, deg")
+    hip_cap_deg: float = Field(description="backrest - safety: the hip's highest angle, deg")
+    capped: bool = Field(description="the cap lowered the patient's hip_max_deg")
+    assumed: bool = Field(description="either angle is an assumption, not a published figure")
+    basis: str = Field(description="where the assumed angles come from; empty when none is")
+
+
 class WorkspaceOut(Out):
     device: str
     arcs: list[ArcOut]
@@ -172,7 +210,7 @@ class WorkspaceOut(Out):
     area_mm2: float
     corners_mm: dict[str, list[float]]
     effective: EffectiveLimitsOut
-    posture: dict[str, Any] | None = None
+    posture: WorkspacePostureOut | None = None
     notes: list[str]
     note_items: list[NoteOut] = Field(default_factory=list, description=(
         "the notes as codes: a page says them from its catalogue's note.<code>"))
@@ -204,13 +242,19 @@ class HipMechanismRequest(In):
     step_deg: float = Field(1.0, ge=0.01, le=90)
 
 
+class DriveOut(Out):
+    belt_ratio: LimitOut = Field(description="r_belt, nut over motor (belt wheel diameters)")
+    lead_mm: LimitOut = Field(description="lead screw lead e, mm")
+
+
 class HipMechanismOut(Out):
     hip_deg: list[float]
     lever_mm: list[float]
     torque_nm: list[float]
     screw_mm: list[float]
     transmission_ratio: list[float]
-    drive: dict[str, Any] | None = None
+    drive: DriveOut | None = Field(None, description="the drive figures the transmission "
+                                   "ratio uses (orthosis-2014's file)")
     torque_min_nm: float
     torque_max_nm: float
     lever_min_mm: float
