@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, Field, model_validator
 
 from .schemas import In, Out
+from .store_schemas import PatientOut
 
 __all__ = ["AssessmentIn", "AssessmentOut", "AcceptIn", "AcceptOut", "RomValues",
            "FuglMeyerValues", "ScoredTestValues", "FUGL_MEYER_LE_MAX", "EARLIEST_DATE",
@@ -133,18 +134,96 @@ class AssessmentOut(Out):
 
 
 class AcceptOut(Out):
-    patient: dict[str, Any]
+    patient: PatientOut = Field(description="the patient with the accepted limits")
     assessment: AssessmentOut
+
+
+class LegLimitsOut(Out):
+    """A leg's joint limits, deg (knee flexion negative)."""
+
+    hip_min_deg: float
+    hip_max_deg: float
+    knee_min_deg: float
+    knee_max_deg: float
+
+
+class RomReadingsOut(Out):
+    """The ROM readings as entered (neutral-zero, deg); only the angles given."""
+
+    hip_flexion_deg: float | None = None
+    hip_extension_deg: float | None = None
+    knee_flexion_deg: float | None = None
+    knee_extension_deg: float | None = None
+
+
+class ProgressRomOut(Out):
+    date: date
+    assessment_id: int
+    source: Literal["goniometer", "device"] | None
+    readings: RomReadingsOut
+    limits: LegLimitsOut | None = Field(description="the limits the readings propose")
+    clipped: list[str] = Field(description="limit fields the device's range clipped")
+    workspace_area_mm2: float | None = Field(description="workspace area with the proposed "
+                                             "limits, mm^2")
+    workspace_area_before_mm2: float | None = Field(description="workspace area with the "
+                                                    "limits before, mm^2")
+    accepted: bool = Field(description="the proposal was applied (.../accept)")
+
+
+class ProgressScoreOut(Out):
+    date: date
+    assessment_id: int
+    kind: Literal["fugl-meyer-le", "scored-test"]
+    name: str
+    score: float
+    max: float = Field(description="the best possible score")
+
+
+class ProgressDayOut(Out):
+    """The sessions of one day."""
+
+    date: date
+    count: int = Field(description="sessions, count")
+    runs: int = Field(description="runs on the orthosis, count")
+    playbacks: int = Field(description="playbacks in the 3D view, count")
+    duration_s: float = Field(description="summed duration of the closed sessions, s")
+    open: int = Field(description="sessions without a duration (running or never closed)")
+
+
+class ProgressExerciseOut(Out):
+    date: date
+    session_id: int
+    kind: Literal["circle", "line", "freeform"]
+    measure: Literal["radius", "length", "path length"]
+    size_mm: float = Field(description="the circle's radius, the line's length or the drawn "
+                           "path's length, mm")
+
+
+class ProgressTrackingOut(Out):
+    """A run's tracking errors, deg (joints the run's record holds)."""
+
+    date: date
+    session_id: int
+    ended: str | None
+    hip_max_abs_deg: float | None = None
+    hip_rms_deg: float | None = None
+    knee_max_abs_deg: float | None = None
+    knee_rms_deg: float | None = None
+    ankle_max_abs_deg: float | None = None
+    ankle_rms_deg: float | None = None
 
 
 class ProgressOut(Out):
     patient_id: int
     code: str
+    device: str
     from_: date | None = Field(None, alias="from")
     to: date | None
     dates: list[date]
-    rom: list[dict[str, Any]]
-    scores: list[dict[str, Any]]
-    sessions: list[dict[str, Any]]
-    exercises: list[dict[str, Any]]
-    tracking: list[dict[str, Any]]
+    rom: list[ProgressRomOut]
+    scores: list[ProgressScoreOut]
+    sessions: list[ProgressDayOut]
+    exercises: list[ProgressExerciseOut]
+    tracking: list[ProgressTrackingOut]
+    limits_now: LegLimitsOut = Field(description="the patient's limits now")
+    earliest_date: date = Field(description="the earliest date an assessment may have")

@@ -16,7 +16,7 @@ from fastapi import APIRouter, Path, Query, Request, Response
 
 from robot.errors import InputError
 
-from ..assessment_schemas import AcceptIn, AcceptOut, AssessmentIn, AssessmentOut
+from ..assessment_schemas import AcceptIn, AcceptOut, AssessmentIn, AssessmentOut, ProgressOut
 from ..assessments import propose_limits, proposed_leg
 from ..audit import audit_event
 from ..deps import StoreDep, to_leg
@@ -112,7 +112,7 @@ def accept_assessment(patient_id: PatientId, assessment_id: AssessmentId, req: A
 # -- progress over time --------------------------------------------------------------------
 
 @router.get("/api/patients/{patient_id}/progress", operation_id="patient_progress",
-            responses=_NOT_FOUND)
+            response_model=ProgressOut, responses=_NOT_FOUND)
 def progress(patient_id: PatientId, store: StoreDep, date_from: DateFrom = None,
              date_to: DateTo = None):
     """The patient's series over time, per date (a session's date is its UTC start):

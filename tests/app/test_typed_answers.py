@@ -12,6 +12,7 @@ screw device, the lift in mm, geometry, a posture).
 from __future__ import annotations
 
 import math
+from datetime import datetime
 
 import pytest
 from fastapi.routing import APIRoute
@@ -21,6 +22,7 @@ from pydantic import TypeAdapter
 from app.main import create_app
 from app.settings import Settings
 from tests.contract.cases import CIRCLE_OUT, D1, FREE, LEG2, LINE
+from tests.records_data import seed
 
 ORTH = {"leg": LEG2, "device": "orthosis-2014"}
 CIRC = {"kind": "circle", "center_mm": [450.0, -300.0], "radius_mm": 40.0, "period_s": 10.0}
@@ -113,12 +115,19 @@ def first_loss(sent, kept, path: str = "") -> str | None:
     if isinstance(sent, (int, float)) and isinstance(kept, (int, float)):
         return None if sent == kept or math.isnan(sent) and math.isnan(kept) else \
             f"{path}: {sent!r} != {kept!r}"
+    if isinstance(sent, str) and isinstance(kept, str) and sent != kept:
+        try:  # a datetime the model writes back as ...Z where the store wrote +00:00
+            return None if datetime.fromisoformat(sent) == datetime.fromisoformat(kept) else \
+                f"{path}: {sent!r} != {kept!r}"
+        except ValueError:
+            pass
     return None if sent == kept and type(sent) is type(kept) else f"{path}: {sent!r} != {kept!r}"
 
 
 def read_back(model, body):
     adapter = TypeAdapter(model)
-    return adapter.dump_python(adapter.validate_python(body), mode="json", exclude_unset=True)
+    return adapter.dump_python(adapter.validate_python(body), mode="json", exclude_unset=True,
+                               by_alias=True)
 
 
 def test_the_check_sees_a_dropped_field():
@@ -140,3 +149,26 @@ def test_the_response_model_keeps_every_field_sent(app_client, name, method, pat
     sent = r.json()
     loss = first_loss(sent, read_back(response_model(app, method, path), sent), name)
     assert loss is None, loss
+
+
+def test_the_stored_answers_keep_every_field_sent(app_client):
+    """The answers built from the store: a patient's progress (ROM readings and their
+    proposals, scores, sessions, exercises, tracking), an accepted ROM assessment."""
+    app, c = app_client
+    pid = seed(app.state.store, code="TYPED-1")["patient"]
+    url = f"/api/patients/{pid}"
+    rom = c.post(f"{url}/assessments", json={"date": "2025-05-02", "kind": "rom", "values": {
+        "source": "goniometer", "hip_flexion_deg": 95, "knee_flexion_deg": 105,
+        "knee_extension_deg": -15}})
+    assert rom.status_code == 201, rom.text
+    calls = [("GET", "/api/patients/{patient_id}/progress", f"{url}/progress", None),
+             ("GET", "/api/patients/{patient_id}/progress", f"{url}/progress?from=2025-03-10", None),
+             ("POST", "/api/patients/{patient_id}/assessments/{assessment_id}/accept",
+              f"{url}/assessments/{rom.json()['id']}/accept", {"reason": "measured twice"}),
+             ("GET", "/api/patients/{patient_id}/progress", f"{url}/progress", None)]
+    for method, route, path, body in calls:
+        r = c.request(method, path, json=body)
+        assert r.status_code == 200, r.text[:500]
+        sent = r.json()
+        loss = first_loss(sent, read_back(response_model(app, method, route), sent), path)
+        assert loss is None, loss
