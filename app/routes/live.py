@@ -11,12 +11,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import APIRouter, Request, WebSocket
 from pydantic import BaseModel, Field
 
 from ..live import live_hub
+from ..playback_controls import PlaybackStateOut
 from ..responses import FastJSON
 from ..services.playback import redact
 
@@ -25,9 +26,27 @@ __all__ = ["router"]
 router = APIRouter(tags=["live"])
 
 
+class SourceFailedOut(BaseModel):
+    """A source whose state could not be read (logged on the server)."""
+
+    state: Literal["unknown"]
+
+
+class LiveStateOut(BaseModel):
+    leg: PlaybackStateOut | SourceFailedOut = Field(description="the leg's player, as GET "
+                                                    "/api/playback answers it")
+    ankle: PlaybackStateOut | SourceFailedOut = Field(description="the ankle trainer's "
+                                                      "player, as GET /api/ankle/playback "
+                                                      "answers it")
+    #: open for now: the run's state differs by state (idle, running, interrupted ...) and
+    #: GET /api/runs/current, which answers the same, has no model yet
+    run: dict[str, Any] = Field(description="the run on the orthosis, as GET "
+                                "/api/runs/current answers it")
+
+
 class LiveOut(BaseModel):
-    state: dict[str, dict[str, Any]] = Field(description="every source's state: `leg` and "
-                                             "`ankle` (the players); later `run`")
+    state: LiveStateOut = Field(description="every source's state: `leg` and `ankle` (the "
+                                "players) and `run`")
     channel: str = Field(description="where the push channel is (a websocket)")
     state_hz: float = Field(description="most state messages per second while something moves")
     clients: int = Field(description="subscribers connected now")

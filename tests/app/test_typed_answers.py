@@ -59,6 +59,7 @@ CASES = [
      {"leg": {**LEG2, "posture": "lying"}, "device": "orthosis-2014"}),
     ("workspace-llr", "POST", "/api/workspace", D1),
     ("mechanism-hip", "POST", "/api/mechanism/hip", {"step_deg": 10}),
+    ("live", "GET", "/api/live", None),
     ("freeform-leaves", "POST", "/api/plans/freeform",
      {"waypoints_mm": [[400, -300], [900, 0], [420, -230]], "duration_s": 5, "sample_hz": 3, **ORTH}),
     ("ankle-ellipse-mm-geometry", "POST", "/api/ankle/validate",
