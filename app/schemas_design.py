@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from pydantic import Field
 
@@ -171,4 +171,3 @@ class AnkleMapOut(Out):
     psi_deg: list[float]
     theta_deg: list[float]
     k: list[list[float | None]]
-    extra: dict[str, Any] | None = None

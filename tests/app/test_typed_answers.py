@@ -60,6 +60,8 @@ CASES = [
     ("workspace-llr", "POST", "/api/workspace", D1),
     ("mechanism-hip", "POST", "/api/mechanism/hip", {"step_deg": 10}),
     ("live", "GET", "/api/live", None),
+    ("ankle-map", "POST", "/api/ankle/map", {"lambdas": [1.0, 1.0, 2.5, 5.0, 4.0, 1.5],
+                                             "n_psi": 3, "n_theta": 4}),
     ("freeform-leaves", "POST", "/api/plans/freeform",
      {"waypoints_mm": [[400, -300], [900, 0], [420, -230]], "duration_s": 5, "sample_hz": 3, **ORTH}),
     ("ankle-ellipse-mm-geometry", "POST", "/api/ankle/validate",
