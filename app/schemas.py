@@ -536,6 +536,28 @@ class ValidationSamplesOut(Out):
         None, description="lead-screw devices only: knee screw force, N")
 
 
+class LimitsUsedOut(Out):
+    """The limits a validation used, in REST units (``null``: none applies, e.g. no lead
+    screw to limit)."""
+
+    margin_deg: float | None = Field(description="kept inside the patient's ROM, deg")
+    singularity_warn_deg: float | None = Field(description="warn this close to the straight "
+                                               "knee, deg")
+    max_step_mm: float | None = Field(description="largest end-point step between "
+                                      "consecutive given samples (kind samples), mm")
+    hip_max_speed_dps: float | None = Field(description="deg/s")
+    hip_max_accel_dps2: float | None = Field(description="deg/s^2")
+    hip_max_torque_nm: float | None = Field(description="N m")
+    knee_max_speed_dps: float | None = Field(description="deg/s")
+    knee_max_accel_dps2: float | None = Field(description="deg/s^2")
+    knee_max_torque_nm: float | None = Field(description="N m")
+    ankle_max_speed_dps: float | None = Field(description="deg/s")
+    ankle_max_accel_dps2: float | None = Field(description="deg/s^2")
+    ankle_max_torque_nm: float | None = Field(description="N m")
+    screw_max_speed_mm_s: float | None = Field(description="lead-screw speed, mm/s; null "
+                                               "without lead screws")
+
+
 class ValidationOut(Out):
     valid: bool
     duration_s: float
@@ -545,7 +567,8 @@ class ValidationOut(Out):
                                 "between points")
     checks: list[CheckOut]
     violations: list[ViolationOut]
-    limits: dict[str, float | None]
+    limits: LimitsUsedOut = Field(description="the limits the motion was checked against "
+                                  "(the device's, tightened by the request)")
     samples: ValidationSamplesOut | None = Field(description="the sampled motion; null when "
                                                  "include_samples is false")
 
