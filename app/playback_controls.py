@@ -11,7 +11,7 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Callable
-from typing import Any, NoReturn
+from typing import Any, Literal, NoReturn
 
 from fastapi import APIRouter, Request
 from pydantic import BaseModel, ConfigDict, Field
@@ -32,6 +32,45 @@ __all__ = ["PlaybackStateOut", "SeekIn", "LoopIn", "SpeedIn", "SPEED_REFUSED", "
 
 # -- schemas -----------------------------------------------------------------------------
 
+class TransitionOut(BaseModel):
+    kind: str = Field(description="start, speed, pause, stop, resume, seek or 'end of the pass'")
+    ends_in_s: float | None = Field(description="time left in the ramp, s; null when open-ended")
+
+
+class LegPoseOut(BaseModel):
+    """The leg's pose shown now."""
+
+    hip_deg: float
+    knee_deg: float = Field(description="deg, flexion negative")
+    ankle_deg: float
+    point_mm: list[float] | None = Field(None, description="the end point [x, y], mm")
+
+
+class AnklePoseOut(BaseModel):
+    """The ankle trainer's plate pose shown now."""
+
+    theta_deg: float = Field(description="plantar/dorsiflexion, deg")
+    psi_deg: float = Field(description="inversion/eversion, deg")
+
+
+class PlayingOut(BaseModel):
+    """What plays.  Open beyond the fields below: the leg's also gives ``device``, ``leg``,
+    ``trajectory`` (shortened when large) and ``limits`` in REST units, and ``patient`` and
+    ``plan`` (``{id, code}``, ``{id, name}``) for a caller with the token; the ankle's its
+    exercise as made."""
+
+    model_config = ConfigDict(extra="allow")
+
+    kind: str = Field(description="the trajectory's or exercise's kind")
+    description: str = Field(description="what plays, in words (English)")
+    description_code: str | None = Field(None, description="the same as a catalogue code")
+    description_params: dict[str, Any] | None = Field(None, description="the code's numbers "
+                                                      "(open: they differ per code)")
+    duration_s: float = Field(description="one pass, s")
+    started_from: Literal["page", "api"] = Field(description="a page of this console or a "
+                                                 "program")
+
+
 class PlaybackStateOut(BaseModel):
     state: str = Field(description="idle | playing | pausing | paused | stopping | seeking | finished")
     t_s: float = Field(description="where in the pass the motion is (0..duration_s)")
@@ -46,14 +85,15 @@ class PlaybackStateOut(BaseModel):
     cycles_completed: int
     moving: bool = Field(False, description="whether the pose is changing (playing, pausing, "
                          "stopping, seeking)")
-    transition: dict[str, Any] | None = Field(None, description="a ramp in progress: kind "
-                                              "(start, speed, pause, stop, resume, seek) and "
-                                              "ends_in_s")
+    transition: TransitionOut | None = Field(None, description="a ramp in progress: kind "
+                                             "(start, speed, pause, stop, resume, seek) and "
+                                             "ends_in_s")
     seek_target_s: float | None = None
     run_id: int = 0
-    what: dict[str, Any] | None = Field(None, description="what plays: kind, description, "
-                                        "patient and plan when played from a plan, ...")
-    pose: dict[str, Any] | None = Field(None, description="the pose shown now (degrees, mm)")
+    what: PlayingOut | None = Field(None, description="what plays: kind, description, "
+                                    "patient and plan when played from a plan, ...")
+    pose: LegPoseOut | AnklePoseOut | None = Field(None, description="the pose shown now "
+                                                   "(degrees, mm)")
     rate_hz: float
     viewer: bool = Field(description="whether the 3D view is enabled")
 

@@ -8,6 +8,7 @@ from fastapi import APIRouter, Request
 
 from ..deps import get_store, state_of
 from ..errors import PLAYBACK_REFUSED
+from ..playback_controls import PlaybackStateOut
 from ..schemas import PlaybackRequest
 from ..services.playback import (  # noqa: F401  (re-exported: the names' old home)
     describe,
@@ -23,7 +24,7 @@ from ..store_schemas import NotFoundOut
 router = APIRouter(prefix="/api", tags=["playback"])
 
 
-@router.post("/playback", responses=PLAYBACK_REFUSED | {
+@router.post("/playback", response_model=PlaybackStateOut, responses=PLAYBACK_REFUSED | {
     404: {"model": NotFoundOut, "description": "plan_id names no plan of patient_id"}})
 def create_playback(req: PlaybackRequest, request: Request):
     """Validate at the playback speed, then play in the 3D view.  An invalid trajectory

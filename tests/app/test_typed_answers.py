@@ -175,3 +175,29 @@ def test_the_stored_answers_keep_every_field_sent(app_client):
         sent = r.json()
         loss = first_loss(sent, read_back(response_model(app, method, route), sent), path)
         assert loss is None, loss
+
+
+def test_the_playing_states_keep_every_field_sent(app_client):
+    """The players' states while something plays (what, pose, transition), read back
+    through the answers that carry them, and the live state beside them."""
+    app, c = app_client
+    leg = c.post("/api/playback", json={**ORTH, "trajectory": {**CIRC, "ankle": FLEX}})
+    ankle = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "sample_hz": 5})
+    try:
+        assert leg.status_code == 200, leg.text[:500]
+        assert ankle.status_code == 200, ankle.text[:500]
+        answers = [("POST", "/api/playback", leg.json()), ("POST", "/api/ankle/playback", ankle.json())]
+        for method, path in (("GET", "/api/playback"), ("GET", "/api/ankle/playback"),
+                             ("GET", "/api/live"), ("POST", "/api/playback/pause"),
+                             ("GET", "/api/playback")):
+            r = c.request(method, path)
+            assert r.status_code == 200, r.text[:500]
+            answers.append((method, path, r.json()))
+        assert answers[2][2]["what"]["kind"] == "circle" and answers[2][2]["pose"] is not None
+        assert answers[5][2]["transition"]["kind"] == "pause"  # a ramp in progress
+        for method, path, sent in answers:
+            loss = first_loss(sent, read_back(response_model(app, method, path), sent), path)
+            assert loss is None, loss
+    finally:
+        c.post("/api/playback/stop")
+        c.post("/api/ankle/playback/stop")
