@@ -55,7 +55,7 @@ from robot.mechanism import HipESCM, KneeESCM, KneeLimits
 from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
 from ..deps import state_of, store_of
 from ..responses import FastJSON
-from ..schemas import In, NoteOut, Out
+from ..schemas import DeviceOut, In, NoteOut, Out
 from ..state import app_state
 
 __all__ = ["router", "install_custom_devices", "custom_devices_dir", "preset_ids"]
@@ -104,12 +104,43 @@ class CustomDeviceIn(In):
     overwrite: bool = False
 
 
+class HipReportOut(Out):
+    """The hip ESCM over the device's hip range."""
+
+    lever_min_mm: float = Field(description="shortest lever arm, mm")
+    torque_min_nm_at_1000_n: float = Field(description="lowest joint torque for 1000 N along "
+                                           "the screw, N m")
+    screw_min_mm: float = Field(description="mm")
+    screw_max_mm: float = Field(description="mm")
+    range_deg: list[float] = Field(description="the hip range [min, max], deg")
+
+
+class KneeReportOut(Out):
+    """The knee ESCM over the device's knee range (seed 000 eq. 27-28)."""
+
+    d2_range_mm: float = Field(description="the range of d2 travelled, mm")
+    margins_mm: dict[str, float] = Field(description="each limit's margin (d2_min, d2_max, "
+                                         "screw_min, screw_max, lever_min), mm; >= 0: met")
+    metrics_mm: dict[str, float] = Field(description="the extremes met (d2_min, d2_max, "
+                                         "screw_min, screw_max, ...), mm")
+    limits_mm: dict[str, float] = Field(description="d2_min_mm, d2_max_mm, screw_min_mm, "
+                                        "screw_max_mm: the stroke limits, mm")
+    range_deg: list[float] = Field(description="the knee range [min, max], deg")
+
+
+class MechanismReportOut(Out):
+    """Margins of the device's ESCM over its joint ranges; empty without ESCM actuators."""
+
+    hip: HipReportOut | None = None
+    knee: KneeReportOut | None = None
+
+
 class CustomDeviceOut(Out):
-    device: dict[str, Any]
+    device: DeviceOut
     custom: bool
     file: str
     created: bool
-    mechanism: dict[str, Any]
+    mechanism: MechanismReportOut
     warnings: list[str] = Field(description="the warnings in English (for logs and curl users)")
     warning_items: list[NoteOut] = Field(default_factory=list, description=(
         "the warnings as codes (knee_stroke_short: limit, missed_mm, knee_min_deg, "

@@ -55,6 +55,10 @@ CASES = [
     ("fastest-samples", "POST", "/api/plans/fastest", {**ORTH, "trajectory": SAMPLES, "sample_hz": 2}),
     ("fastest-infeasible", "POST", "/api/plans/fastest", {**D1, "trajectory": CIRCLE_OUT, "sample_hz": 2}),
     ("devices", "GET", "/api/devices", None),
+    ("custom-device", "POST", "/api/devices", {"id": "typed-escm", "base": "orthosis-2014",
+                                               "knee_escm": {"a2_mm": 80, "b2_mm": 60,
+                                                             "beta2_deg": 80}}),
+    ("custom-device-motors", "POST", "/api/devices", {"id": "typed-motor", "base": "llr-ro-2018"}),
     ("workspace-lying", "POST", "/api/workspace",
      {"leg": {**LEG2, "posture": "lying"}, "device": "orthosis-2014"}),
     ("workspace-llr", "POST", "/api/workspace", D1),
@@ -148,7 +152,7 @@ def test_the_check_sees_a_dropped_field():
 def test_the_response_model_keeps_every_field_sent(app_client, name, method, path, body):
     app, c = app_client
     r = c.request(method, path, json=body)
-    assert r.status_code == 200, r.text[:500]
+    assert r.status_code in (200, 201), r.text[:500]
     sent = r.json()
     loss = first_loss(sent, read_back(response_model(app, method, path), sent), name)
     assert loss is None, loss
