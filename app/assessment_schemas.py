@@ -115,6 +115,51 @@ class AcceptIn(In):
                         description="why the new limits are applied (kept in the audit trail)")
 
 
+class LegLimitsOut(Out):
+    """A leg's joint limits, deg (knee flexion negative)."""
+
+    hip_min_deg: float
+    hip_max_deg: float
+    knee_min_deg: float
+    knee_max_deg: float
+
+
+class ClipOut(Out):
+    """A measured limit clipped to the device's range."""
+
+    field: str = Field(description="the limit clipped, e.g. hip_max_deg")
+    reading: str = Field("", description="the reading it comes from, e.g. hip_flexion_deg")
+    measured_deg: float = Field(description="the limit the reading gives, deg")
+    proposed_deg: float = Field(description="the limit proposed, deg")
+    allowed: str = Field("", description="the device's range, in words")
+    reason: str = Field("", description="why, in words")
+
+
+class WorkspaceSummaryOut(Out):
+    area_mm2: float = Field(description="workspace area, mm^2")
+    effective: dict[str, float] | None = Field(None, description="the joint limits in force "
+                                               "(hip_min_deg ... knee_max_deg), deg")
+
+
+class ProposalOut(Out):
+    """A ROM assessment's proposed limits.  The optional fields are those a proposal
+    stored by an earlier version or imported from a file may lack."""
+
+    device: str | None = None
+    before: LegLimitsOut = Field(description="the patient's limits when measured")
+    after: LegLimitsOut = Field(description="the limits proposed")
+    measured: dict[str, float] = Field(default_factory=dict, description="each measured "
+                                       "limit before clipping (hip_max_deg ...), deg")
+    clipped: list[ClipOut] = Field(default_factory=list)
+    unchanged: list[str] = Field(default_factory=list, description="limits not measured")
+    acceptable: bool = Field(False, description="the limits leave a range and fit the device")
+    problems: list[str] = Field(default_factory=list, description="why not acceptable, in words")
+    workspace_before: WorkspaceSummaryOut | None = None
+    workspace_after: WorkspaceSummaryOut | None = Field(None, description="null when not "
+                                                        "acceptable")
+    area_change_mm2: float | None = Field(None, description="after - before, mm^2")
+
+
 class AssessmentOut(Out):
     id: int
     patient_id: int
@@ -124,7 +169,7 @@ class AssessmentOut(Out):
     notes: str
     created_at: datetime
     created_by: str
-    proposal: dict[str, Any] | None = Field(
+    proposal: ProposalOut | None = Field(
         None, description="ROM only: the limits proposed (before/after, what was clipped and "
         "why, the workspace area before and after); applied only by .../accept")
     patient_version: int | None
@@ -136,15 +181,6 @@ class AssessmentOut(Out):
 class AcceptOut(Out):
     patient: PatientOut = Field(description="the patient with the accepted limits")
     assessment: AssessmentOut
-
-
-class LegLimitsOut(Out):
-    """A leg's joint limits, deg (knee flexion negative)."""
-
-    hip_min_deg: float
-    hip_max_deg: float
-    knee_min_deg: float
-    knee_max_deg: float
 
 
 class RomReadingsOut(Out):

@@ -19,6 +19,7 @@ from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 from pydantic import TypeAdapter
 
+from app.assessment_schemas import AssessmentOut
 from app.main import create_app
 from app.settings import Settings
 from tests.contract.cases import CIRCLE_OUT, D1, FREE, LEG2, LINE
@@ -168,11 +169,22 @@ def test_the_stored_answers_keep_every_field_sent(app_client):
         "source": "goniometer", "hip_flexion_deg": 95, "knee_flexion_deg": 105,
         "knee_extension_deg": -15}})
     assert rom.status_code == 201, rom.text
-    calls = [("GET", "/api/patients/{patient_id}/progress", f"{url}/progress", None),
+    loss = first_loss(rom.json(), read_back(AssessmentOut, rom.json()), "assessment")
+    assert loss is None, loss
+    calls = [("GET", "/api/patients/{patient_id}/assessments", f"{url}/assessments", None),
+             ("GET", "/api/patients/{patient_id}/assessments/{assessment_id}",
+              f"{url}/assessments/{rom.json()['id']}", None),
+             ("GET", "/api/patients/{patient_id}/progress", f"{url}/progress", None),
              ("GET", "/api/patients/{patient_id}/progress", f"{url}/progress?from=2025-03-10", None),
              ("POST", "/api/patients/{patient_id}/assessments/{assessment_id}/accept",
               f"{url}/assessments/{rom.json()['id']}/accept", {"reason": "measured twice"}),
              ("GET", "/api/patients/{patient_id}/progress", f"{url}/progress", None)]
+    imported = c.post("/api/patients/import?on_conflict=suffix",
+                      json=c.get(f"{url}/export").json())
+    assert imported.status_code == 201, imported.text[:500]
+    url2 = f"/api/patients/{imported.json()['id']}"
+    calls += [("GET", "/api/patients/{patient_id}/assessments", f"{url2}/assessments", None),
+              ("GET", "/api/patients/{patient_id}/progress", f"{url2}/progress", None)]
     for method, route, path, body in calls:
         r = c.request(method, path, json=body)
         assert r.status_code == 200, r.text[:500]
