@@ -165,6 +165,8 @@ class AssessmentOut(Out):
     patient_id: int
     date: date
     kind: str
+    #: open here: its shape is the kind's (RomValues, FuglMeyerValues, ScoredTestValues of
+    #: the request), and ``kind`` is beside it, not inside, so nothing would tell them apart
     values: dict[str, Any]
     notes: str
     created_at: datetime

@@ -88,6 +88,7 @@ class NoteOut(Out):
     """A note in words (``message``, English) and as a ``code`` with its numbers."""
 
     code: str
+    #: open: the numbers and names differ per code (see each answer's list of codes)
     params: dict[str, Any]
     message: str
 
@@ -475,6 +476,7 @@ class ViolationOut(Out):
     code: str = Field("", description="what is wrong as a code (above_max, below_min, "
                                       "speed_over, ...; empty when none): a page says it from "
                                       "its catalogue's violation.<code>")
+    #: open: the numbers differ per code
     params: dict[str, Any] = Field(default_factory=dict, description=(
         "the code's numbers in REST units (angle_deg, limit_dps, by_mm, t_s, joint ...)"))
 
@@ -702,7 +704,9 @@ class FastestOut(Out):
     #: the reason as a catalogue code (``fastest.<code>``) and its parameters (seconds,
     #: check names), which the pages say in their language; ``reason`` stays English
     reason_code: str | None = None
-    reason_params: dict[str, Any] = Field(default_factory=dict)
+    #: open: the numbers differ per reason_code
+    reason_params: dict[str, Any] = Field(default_factory=dict, description="the reason "
+                                          "code's numbers (s) and check names")
     validation: ValidationOut | None
     timing: Literal["uniform", "time-optimal"] = "uniform"
     method: Literal["uniform", "time-optimal"] | None = None

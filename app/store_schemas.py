@@ -156,6 +156,8 @@ class PlanOut(Out):
     id: int
     patient_id: int
     name: str
+    #: open: what was stored, by this version or an earlier one, or imported from a file
+    #: (the validation and the profile of an imported plan are any JSON object)
     trajectory: dict[str, Any]
     limits: dict[str, Any] | None
     valid: bool
