@@ -294,7 +294,7 @@ class AnkleGeometryOut(Out):
     """Joint centres for drawing the mechanism, units of a1, base frame K (z up); ``null``
     rows where a sample does not assemble."""
 
-    B: list[list[float]] = Field(description="(4, 3) base joints of limbs 1..4")
+    B: list[list[float | None]] = Field(description="(4, 3) base joints of limbs 1..4")
     P: list[list[list[float | None]]] = Field(description="(N, 4, 3) middle joints per sample")
     A: list[list[list[float | None]]] = Field(description="(N, 4, 3) platform joints per sample")
     O: list[list[float | None]] = Field(description="(N, 3) the platform centre O' per sample")
