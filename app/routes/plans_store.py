@@ -17,6 +17,7 @@ from ..deps import StoreDep
 from ..errors import PLAYBACK_REFUSED
 from ..params import PATIENT_NOT_FOUND as _NOT_FOUND
 from ..params import PatientId
+from ..playback_controls import PlaybackStateOut
 from ..responses import FastJSON
 from ..schemas import In
 from ..services.plans import plan_check, plan_limits, plan_payload, profile_leg, save_plan
@@ -99,7 +100,7 @@ def _play_options(body: PlanPlayIn | None, speed: float | None, loop: bool | Non
 
 
 @router.post("/api/patients/{patient_id}/plans/{plan_id}/play", operation_id="play_plan",
-             responses=_NOT_FOUND | PLAYBACK_REFUSED)
+             response_model=PlaybackStateOut, responses=_NOT_FOUND | PLAYBACK_REFUSED)
 def play_plan(patient_id: PatientId, plan_id: PatientId, store: StoreDep, request: Request,
               body: PlanPlayIn | None = None,
               speed: Annotated[float | None, Query(gt=0, le=10, description=_IN_BODY)] = None,

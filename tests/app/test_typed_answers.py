@@ -197,20 +197,27 @@ def test_the_playing_states_keep_every_field_sent(app_client):
     """The players' states while something plays (what, pose, transition), read back
     through the answers that carry them, and the live state beside them."""
     app, c = app_client
+    pid = c.post("/api/patients", json={"code": "TYPED-PLAY", **ORTH}).json()["id"]
+    plan = c.post(f"/api/patients/{pid}/plans", json={"name": "c", "trajectory": CIRC}).json()
+    played = c.post(f"/api/patients/{pid}/plans/{plan['id']}/play")
+    assert played.status_code == 200, played.text[:500]
+    c.post("/api/playback/stop")
     leg = c.post("/api/playback", json={**ORTH, "trajectory": {**CIRC, "ankle": FLEX}})
     ankle = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "sample_hz": 5})
     try:
         assert leg.status_code == 200, leg.text[:500]
         assert ankle.status_code == 200, ankle.text[:500]
-        answers = [("POST", "/api/playback", leg.json()), ("POST", "/api/ankle/playback", ankle.json())]
+        answers = [("POST", "/api/playback", leg.json()), ("POST", "/api/ankle/playback", ankle.json()),
+                   ("POST", "/api/patients/{patient_id}/plans/{plan_id}/play", played.json())]
         for method, path in (("GET", "/api/playback"), ("GET", "/api/ankle/playback"),
                              ("GET", "/api/live"), ("POST", "/api/playback/pause"),
                              ("GET", "/api/playback")):
             r = c.request(method, path)
             assert r.status_code == 200, r.text[:500]
             answers.append((method, path, r.json()))
-        assert answers[2][2]["what"]["kind"] == "circle" and answers[2][2]["pose"] is not None
-        assert answers[5][2]["transition"]["kind"] == "pause"  # a ramp in progress
+        assert answers[3][2]["what"]["kind"] == "circle" and answers[3][2]["pose"] is not None
+        assert answers[6][2]["transition"]["kind"] == "pause"  # a ramp in progress
+        assert played.json()["what"]["plan"] == {"id": plan["id"], "name": "c"}
         for method, path, sent in answers:
             loss = first_loss(sent, read_back(response_model(app, method, path), sent), path)
             assert loss is None, loss
