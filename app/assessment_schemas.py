@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, Field, model_validator
 
 from .schemas import In, Out
+from .store_schemas import PatientOut
 
 __all__ = ["AssessmentIn", "AssessmentOut", "AcceptIn", "AcceptOut", "RomValues",
            "FuglMeyerValues", "ScoredTestValues", "FUGL_MEYER_LE_MAX", "EARLIEST_DATE",
@@ -114,16 +115,63 @@ class AcceptIn(In):
                         description="why the new limits are applied (kept in the audit trail)")
 
 
+class LegLimitsOut(Out):
+    """A leg's joint limits, deg (knee flexion negative)."""
+
+    hip_min_deg: float
+    hip_max_deg: float
+    knee_min_deg: float
+    knee_max_deg: float
+
+
+class ClipOut(Out):
+    """A measured limit clipped to the device's range."""
+
+    field: str = Field(description="the limit clipped, e.g. hip_max_deg")
+    reading: str = Field("", description="the reading it comes from, e.g. hip_flexion_deg")
+    measured_deg: float = Field(description="the limit the reading gives, deg")
+    proposed_deg: float = Field(description="the limit proposed, deg")
+    allowed: str = Field("", description="the device's range, in words")
+    reason: str = Field("", description="why, in words")
+
+
+class WorkspaceSummaryOut(Out):
+    area_mm2: float = Field(description="workspace area, mm^2")
+    effective: dict[str, float] | None = Field(None, description="the joint limits in force "
+                                               "(hip_min_deg ... knee_max_deg), deg")
+
+
+class ProposalOut(Out):
+    """A ROM assessment's proposed limits.  The optional fields are those a proposal
+    stored by an earlier version or imported from a file may lack."""
+
+    device: str | None = None
+    before: LegLimitsOut = Field(description="the patient's limits when measured")
+    after: LegLimitsOut = Field(description="the limits proposed")
+    measured: dict[str, float] = Field(default_factory=dict, description="each measured "
+                                       "limit before clipping (hip_max_deg ...), deg")
+    clipped: list[ClipOut] = Field(default_factory=list)
+    unchanged: list[str] = Field(default_factory=list, description="limits not measured")
+    acceptable: bool = Field(False, description="the limits leave a range and fit the device")
+    problems: list[str] = Field(default_factory=list, description="why not acceptable, in words")
+    workspace_before: WorkspaceSummaryOut | None = None
+    workspace_after: WorkspaceSummaryOut | None = Field(None, description="null when not "
+                                                        "acceptable")
+    area_change_mm2: float | None = Field(None, description="after - before, mm^2")
+
+
 class AssessmentOut(Out):
     id: int
     patient_id: int
     date: date
     kind: str
+    #: open here: its shape is the kind's (RomValues, FuglMeyerValues, ScoredTestValues of
+    #: the request), and ``kind`` is beside it, not inside, so nothing would tell them apart
     values: dict[str, Any]
     notes: str
     created_at: datetime
     created_by: str
-    proposal: dict[str, Any] | None = Field(
+    proposal: ProposalOut | None = Field(
         None, description="ROM only: the limits proposed (before/after, what was clipped and "
         "why, the workspace area before and after); applied only by .../accept")
     patient_version: int | None
@@ -133,18 +181,87 @@ class AssessmentOut(Out):
 
 
 class AcceptOut(Out):
-    patient: dict[str, Any]
+    patient: PatientOut = Field(description="the patient with the accepted limits")
     assessment: AssessmentOut
+
+
+class RomReadingsOut(Out):
+    """The ROM readings as entered (neutral-zero, deg); only the angles given."""
+
+    hip_flexion_deg: float | None = None
+    hip_extension_deg: float | None = None
+    knee_flexion_deg: float | None = None
+    knee_extension_deg: float | None = None
+
+
+class ProgressRomOut(Out):
+    date: date
+    assessment_id: int
+    source: Literal["goniometer", "device"] | None
+    readings: RomReadingsOut
+    limits: LegLimitsOut | None = Field(description="the limits the readings propose")
+    clipped: list[str] = Field(description="limit fields the device's range clipped")
+    workspace_area_mm2: float | None = Field(description="workspace area with the proposed "
+                                             "limits, mm^2")
+    workspace_area_before_mm2: float | None = Field(description="workspace area with the "
+                                                    "limits before, mm^2")
+    accepted: bool = Field(description="the proposal was applied (.../accept)")
+
+
+class ProgressScoreOut(Out):
+    date: date
+    assessment_id: int
+    kind: Literal["fugl-meyer-le", "scored-test"]
+    name: str
+    score: float
+    max: float = Field(description="the best possible score")
+
+
+class ProgressDayOut(Out):
+    """The sessions of one day."""
+
+    date: date
+    count: int = Field(description="sessions, count")
+    runs: int = Field(description="runs on the orthosis, count")
+    playbacks: int = Field(description="playbacks in the 3D view, count")
+    duration_s: float = Field(description="summed duration of the closed sessions, s")
+    open: int = Field(description="sessions without a duration (running or never closed)")
+
+
+class ProgressExerciseOut(Out):
+    date: date
+    session_id: int
+    kind: Literal["circle", "line", "freeform"]
+    measure: Literal["radius", "length", "path length"]
+    size_mm: float = Field(description="the circle's radius, the line's length or the drawn "
+                           "path's length, mm")
+
+
+class ProgressTrackingOut(Out):
+    """A run's tracking errors, deg (joints the run's record holds)."""
+
+    date: date
+    session_id: int
+    ended: str | None
+    hip_max_abs_deg: float | None = None
+    hip_rms_deg: float | None = None
+    knee_max_abs_deg: float | None = None
+    knee_rms_deg: float | None = None
+    ankle_max_abs_deg: float | None = None
+    ankle_rms_deg: float | None = None
 
 
 class ProgressOut(Out):
     patient_id: int
     code: str
+    device: str
     from_: date | None = Field(None, alias="from")
     to: date | None
     dates: list[date]
-    rom: list[dict[str, Any]]
-    scores: list[dict[str, Any]]
-    sessions: list[dict[str, Any]]
-    exercises: list[dict[str, Any]]
-    tracking: list[dict[str, Any]]
+    rom: list[ProgressRomOut]
+    scores: list[ProgressScoreOut]
+    sessions: list[ProgressDayOut]
+    exercises: list[ProgressExerciseOut]
+    tracking: list[ProgressTrackingOut]
+    limits_now: LegLimitsOut = Field(description="the patient's limits now")
+    earliest_date: date = Field(description="the earliest date an assessment may have")

@@ -88,6 +88,7 @@ class NoteOut(Out):
     """A note in words (``message``, English) and as a ``code`` with its numbers."""
 
     code: str
+    #: open: the numbers and names differ per code (see each answer's list of codes)
     params: dict[str, Any]
     message: str
 
@@ -130,6 +131,32 @@ class JointOut(Out):
     max_accel_dps2: LimitOut
 
 
+class ActuatorsOut(Out):
+    """The device file's ``actuators`` block as written there: ``kind`` (``escm``: the
+    hip and knee eccentric slider-crank lead screws of seed 000, with their ``hip`` and
+    ``knee`` figures in mm, deg and N; ``motor``: joint motors).  Open beyond ``kind``: a
+    user's device file may give any figure, as a number or as ``{value, assumed, basis}``."""
+
+    model_config = ConfigDict(extra="allow")
+
+    kind: str = Field(description="escm or motor")
+
+
+class DevicePostureOut(Out):
+    """A posture's backrest and thigh-trunk safety angle; hip flexion is capped at
+    backrest - safety."""
+
+    backrest_deg: LimitOut = Field(description="trunk angle from +x, deg")
+    safety_angle_deg: LimitOut = Field(description="minimum thigh-trunk angle, deg")
+    hip_cap_deg: float = Field(description="backrest - safety: the hip's highest angle, deg")
+    assumed: bool = Field(description="either angle is an assumption, not a published figure")
+
+
+class DevicePosturesOut(Out):
+    sitting: DevicePostureOut
+    lying: DevicePostureOut
+
+
 class DeviceOut(Out):
     id: str
     name: str
@@ -138,9 +165,9 @@ class DeviceOut(Out):
     shank_mm: RangeOut
     lengths_assumed: bool
     joints: dict[str, JointOut]
-    actuators: dict[str, Any]
+    actuators: ActuatorsOut
     links: dict[str, LimitOut]
-    posture: dict[str, Any] | None = None
+    posture: DevicePosturesOut | None = None
     ankle_height_mm: RangeOut | None = Field(
         None, description="ankle axis to pedal (seed 000 Table 1), the range of a leg's "
         "pedal_offset_mm; only for a device that gives it")
@@ -165,6 +192,18 @@ class EffectiveLimitsOut(Out):
     hip_capped_by_posture: bool
 
 
+class WorkspacePostureOut(Out):
+    """The posture the hip cap comes from."""
+
+    posture: Literal["sitting", "lying"]
+    backrest_deg: float = Field(description="trunk angle from +x, deg")
+    safety_angle_deg: float = Field(description="minimum thigh-trunk angle, deg")
+    hip_cap_deg: float = Field(description="backrest - safety: the hip's highest angle, deg")
+    capped: bool = Field(description="the cap lowered the patient's hip_max_deg")
+    assumed: bool = Field(description="either angle is an assumption, not a published figure")
+    basis: str = Field(description="where the assumed angles come from; empty when none is")
+
+
 class WorkspaceOut(Out):
     device: str
     arcs: list[ArcOut]
@@ -172,7 +211,7 @@ class WorkspaceOut(Out):
     area_mm2: float
     corners_mm: dict[str, list[float]]
     effective: EffectiveLimitsOut
-    posture: dict[str, Any] | None = None
+    posture: WorkspacePostureOut | None = None
     notes: list[str]
     note_items: list[NoteOut] = Field(default_factory=list, description=(
         "the notes as codes: a page says them from its catalogue's note.<code>"))
@@ -204,13 +243,19 @@ class HipMechanismRequest(In):
     step_deg: float = Field(1.0, ge=0.01, le=90)
 
 
+class DriveOut(Out):
+    belt_ratio: LimitOut = Field(description="r_belt, nut over motor (belt wheel diameters)")
+    lead_mm: LimitOut = Field(description="lead screw lead e, mm")
+
+
 class HipMechanismOut(Out):
     hip_deg: list[float]
     lever_mm: list[float]
     torque_nm: list[float]
     screw_mm: list[float]
     transmission_ratio: list[float]
-    drive: dict[str, Any] | None = None
+    drive: DriveOut | None = Field(None, description="the drive figures the transmission "
+                                   "ratio uses (orthosis-2014's file)")
     torque_min_nm: float
     torque_max_nm: float
     lever_min_mm: float
@@ -431,21 +476,164 @@ class ViolationOut(Out):
     code: str = Field("", description="what is wrong as a code (above_max, below_min, "
                                       "speed_over, ...; empty when none): a page says it from "
                                       "its catalogue's violation.<code>")
+    #: open: the numbers differ per code
     params: dict[str, Any] = Field(default_factory=dict, description=(
         "the code's numbers in REST units (angle_deg, limit_dps, by_mm, t_s, joint ...)"))
+
+
+class CheckedOut(Out):
+    """How the motion was checked over continuous time (``robot.validation.motion``)."""
+
+    continuous: bool = Field(description="checked over continuous time, not only at the "
+                             "returned samples (always true at this interface)")
+    proven: bool = Field(description="the bound between check points is proven (false: "
+                         "estimated)")
+    points: int = Field(description="internal check points, count")
+    refined_points: int = Field(description="check points added where a limit was close, count")
+    spans: int = Field(description="spans the motion was cut into, count")
+    checked_s: float = Field(description="time checked, s (periodic repetitions once)")
+    motion_s: float = Field(description="duration of the whole motion, s")
+    max_cell_s: float = Field(description="largest interval between two check points, s")
+    returned_samples: int = Field(description="samples returned in `samples`, count")
+    bound: str = Field(description="the bound used between check points, in words")
+    ankle: str | None = Field(None, description="with an ankle profile only: how the ankle "
+                              "was checked, in words")
+
+
+class ValidationSamplesOut(Out):
+    """The sampled motion at ``sample_hz``, one value per sample; ``null`` where the leg
+    cannot reach the point (no joint angles there)."""
+
+    t_s: list[float] = Field(description="sample times, s")
+    points_mm: list[list[float]] = Field(description="end point [x, y] per sample, mm")
+    hip_deg: list[float | None] = Field(description="hip angle, deg")
+    knee_deg: list[float | None] = Field(description="knee angle, deg (flexion negative)")
+    hip_dps: list[float | None] = Field(description="hip speed, deg/s")
+    knee_dps: list[float | None] = Field(description="knee speed, deg/s")
+    hip_dps2: list[float | None] = Field(description="hip acceleration, deg/s^2")
+    knee_dps2: list[float | None] = Field(description="knee acceleration, deg/s^2")
+    hip_torque_nm: list[float | None] = Field(description="hip torque, N m")
+    knee_torque_nm: list[float | None] = Field(description="knee torque, N m")
+    ankle_torque_nm: list[float | None] = Field(description="ankle torque, N m")
+    violating: list[bool] = Field(description="the sample fails an error-severity check")
+    ankle_deg: list[float | None] | None = Field(
+        None, description="with trajectory.ankle only: ankle angle, deg (dorsiflexion positive)")
+    ankle_dps: list[float | None] | None = Field(
+        None, description="with trajectory.ankle only: ankle speed, deg/s")
+    ankle_dps2: list[float | None] | None = Field(
+        None, description="with trajectory.ankle only: ankle acceleration, deg/s^2")
+    hip_screw_mm: list[float | None] | None = Field(
+        None, description="lead-screw devices only: hip screw length, mm")
+    knee_screw_mm: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee screw length, mm")
+    knee_d2_mm: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee slider position d2, mm")
+    hip_screw_mm_s: list[float | None] | None = Field(
+        None, description="lead-screw devices only: hip screw speed, mm/s")
+    knee_screw_mm_s: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee screw speed, mm/s")
+    hip_screw_force_n: list[float | None] | None = Field(
+        None, description="lead-screw devices only: hip screw force, N")
+    knee_screw_force_n: list[float | None] | None = Field(
+        None, description="lead-screw devices only: knee screw force, N")
+
+
+class LimitsUsedOut(Out):
+    """The limits a validation used, in REST units (``null``: none applies, e.g. no lead
+    screw to limit)."""
+
+    margin_deg: float | None = Field(description="kept inside the patient's ROM, deg")
+    singularity_warn_deg: float | None = Field(description="warn this close to the straight "
+                                               "knee, deg")
+    max_step_mm: float | None = Field(description="largest end-point step between "
+                                      "consecutive given samples (kind samples), mm")
+    hip_max_speed_dps: float | None = Field(description="deg/s")
+    hip_max_accel_dps2: float | None = Field(description="deg/s^2")
+    hip_max_torque_nm: float | None = Field(description="N m")
+    knee_max_speed_dps: float | None = Field(description="deg/s")
+    knee_max_accel_dps2: float | None = Field(description="deg/s^2")
+    knee_max_torque_nm: float | None = Field(description="N m")
+    ankle_max_speed_dps: float | None = Field(description="deg/s")
+    ankle_max_accel_dps2: float | None = Field(description="deg/s^2")
+    ankle_max_torque_nm: float | None = Field(description="N m")
+    screw_max_speed_mm_s: float | None = Field(description="lead-screw speed, mm/s; null "
+                                               "without lead screws")
 
 
 class ValidationOut(Out):
     valid: bool
     duration_s: float
     n_samples: int
-    checked: dict[str, Any] = Field(default_factory=dict, description="how the motion was "
-                                    "checked over continuous time: internal check points, "
-                                    "spans, largest cell, the bound between points")
+    checked: CheckedOut = Field(description="how the motion was checked over continuous "
+                                "time: internal check points, spans, largest cell, the bound "
+                                "between points")
     checks: list[CheckOut]
     violations: list[ViolationOut]
-    limits: dict[str, float | None]
-    samples: dict[str, Any] | None
+    limits: LimitsUsedOut = Field(description="the limits the motion was checked against "
+                                  "(the device's, tightened by the request)")
+    samples: ValidationSamplesOut | None = Field(description="the sampled motion; null when "
+                                                 "include_samples is false")
+
+
+# -- trajectories as answered (a plan the console made: REST units, as a request gives them)
+
+class FootAngleOut(Out):
+    mode: Literal["foot_angle"]
+    foot_deg: float = Field(description="the foot's angle to the floor, toes up positive, deg")
+
+
+class FlexionOut(Out):
+    mode: Literal["flexion"]
+    amplitude_deg: float = Field(description="half the swing, deg")
+    center_deg: float = Field(description="the middle of the swing, deg")
+    cycles: int = Field(description="whole flexion cycles over the motion")
+
+
+AnkleOut = Annotated[FootAngleOut | FlexionOut, Field(discriminator="mode")]
+ANKLE_OUT_DESCRIPTION = "the request's ankle profile, kept with the new timing (absent: none)"
+
+
+class CircleTrajectoryOut(Out):
+    kind: Literal["circle"]
+    center_mm: list[float] = Field(description="[x, y], mm")
+    radius_mm: float = Field(description="mm")
+    period_s: float = Field(description="one lap, s")
+    cycles: int = Field(description="laps")
+    start_angle_deg: float = Field(description="where the lap starts, deg from +x")
+    direction: Literal["ccw", "cw"]
+    ramp_s: float = Field(description="speed ramp at the start and end, s")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+class LineTrajectoryOut(Out):
+    kind: Literal["line"]
+    start_mm: list[float] = Field(description="[x, y], mm")
+    end_mm: list[float] = Field(description="[x, y], mm")
+    duration_s: float = Field(description="one whole out-and-back, s")
+    cycles: int = Field(description="out-and-backs")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+class FreeformTrajectoryOut(Out):
+    kind: Literal["freeform"]
+    waypoints_mm: list[list[float]] = Field(description="[[x, y], ...], mm")
+    duration_s: float = Field(description="one pass through the waypoints, s")
+    closed: bool = Field(description="returns to the first waypoint (periodic)")
+    cycles: int = Field(description="passes")
+    ramp_s: float | None = Field(None, description="closed curves only: speed ramp at the "
+                                 "start and end, s")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+class SamplesTrajectoryOut(Out):
+    kind: Literal["samples"]
+    t_s: list[float] = Field(description="sample times, s")
+    points_mm: list[list[float]] = Field(description="[[x, y], ...] per sample, mm")
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+TrajectoryOut = Annotated[CircleTrajectoryOut | LineTrajectoryOut | FreeformTrajectoryOut
+                          | SamplesTrajectoryOut, Field(discriminator="kind")]
 
 
 class FreeformRequest(In):
@@ -457,13 +645,24 @@ class FreeformRequest(In):
     device: str | None = DEVICE_FIELD
 
 
+class LeaveOut(Out):
+    """A stretch of the returned samples outside the workspace."""
+
+    t_s: float = Field(description="its first sample's time, s")
+    until_s: float = Field(description="its last sample's time, s")
+    index: int = Field(description="its first sample's index")
+    point_mm: list[float] = Field(description="its first sample's point [x, y], mm")
+
+
 class FreeformOut(Out):
     t_s: list[float]
     points_mm: list[list[float]]
     velocity_mm_s: list[list[float]]
     knots_s: list[float]
     inside: bool | None
-    leaves: list[dict[str, Any]] | None
+    leaves: list[LeaveOut] | None = Field(description="with a leg: the stretches of the "
+                                          "returned samples outside the workspace (at most "
+                                          "20); null without a leg")
 
 
 class FitRequest(LegRequest):
@@ -498,12 +697,16 @@ class FastestOut(Out):
     feasible: bool
     field: str
     value_s: float | None
-    trajectory: dict[str, Any] | None
+    trajectory: TrajectoryOut | None = Field(description="the trajectory with the answered "
+                                             "timing (a time-optimal one as samples); null "
+                                             "when none is feasible")
     reason: str
     #: the reason as a catalogue code (``fastest.<code>``) and its parameters (seconds,
     #: check names), which the pages say in their language; ``reason`` stays English
     reason_code: str | None = None
-    reason_params: dict[str, Any] = Field(default_factory=dict)
+    #: open: the numbers differ per reason_code
+    reason_params: dict[str, Any] = Field(default_factory=dict, description="the reason "
+                                          "code's numbers (s) and check names")
     validation: ValidationOut | None
     timing: Literal["uniform", "time-optimal"] = "uniform"
     method: Literal["uniform", "time-optimal"] | None = None
