@@ -202,6 +202,8 @@ def test_the_playing_states_keep_every_field_sent(app_client):
     played = c.post(f"/api/patients/{pid}/plans/{plan['id']}/play")
     assert played.status_code == 200, played.text[:500]
     c.post("/api/playback/stop")
+    # a stop decelerates first: play again once the player is at rest
+    assert app.state.player.wait_for_state("idle", 30.0)
     leg = c.post("/api/playback", json={**ORTH, "trajectory": {**CIRC, "ankle": FLEX}})
     ankle = c.post("/api/ankle/playback", json={"trajectory": ELLIPSE, "sample_hz": 5})
     try:
