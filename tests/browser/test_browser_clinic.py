@@ -22,16 +22,22 @@ READY = {"console": "#arc-S1", "mechanism": "#plot-hip-torque canvas", "ankle": 
 
 @pytest.fixture()
 def open_page(browser, live_server):
-    """``open_page(name, width, height)`` -> that page, loaded, its 3D views off."""
+    """``open_page(name, width, height)`` -> that page, loaded, its 3D views off (with
+    ``blank_viewer=True`` the 3D frames stay in the page, showing an empty page: their size
+    and place without the software WebGL)."""
     made = []
 
-    def go(name: str, width: int = 1440, height: int = 900):
+    def go(name: str, width: int = 1440, height: int = 900, blank_viewer: bool = False):
         ctx = browser.new_context(viewport={"width": width, "height": height})
         pg = ctx.new_page()
         errors: list[str] = []
         pg.on("pageerror", lambda e: errors.append(str(e)))
         for pattern in ("**/viewer/**", "**/ankle-viewer/**"):
-            pg.route(pattern, lambda route: route.fulfill(status=503, body="off"))
+            if blank_viewer:
+                pg.route(pattern, lambda route: route.fulfill(
+                    status=200, content_type="text/html", body="<!doctype html><title>3D</title>"))
+            else:
+                pg.route(pattern, lambda route: route.fulfill(status=503, body="off"))
         pg.goto(live_server + PAGES[name])
         pg.wait_for_selector(READY[name], timeout=T)
         pg.wait_for_load_state("networkidle")
@@ -126,10 +132,39 @@ def test_on_a_phone_the_3d_view_comes_right_after_the_workspace_and_elsewhere_st
         assert b["patient-panel"]["bottom"] <= ws["top"], b  # the patient first, as before
         pg.evaluate("document.getElementById('viewer-panel').scrollIntoView({ block: 'start' })")
         pg.screenshot(path=str(artifacts / f"layout-console-3d-{w}x{h}.png"))
+    elif w >= 1400:
+        # a wide screen: the 3D view beside the workspace, before the run on the device
+        assert view["left"] >= ws["right"] and view["top"] < ws["bottom"], b
+        assert view["right"] <= b["run-panel"]["left"] and view["bottom"] <= b["device-run-panel"]["top"], b
     else:
-        # a tablet or a desktop: as before, the 3D view after the run panel, across the page
+        # a tablet or a narrow desktop: as before, the 3D view after the run panel, across the page
         assert view["top"] >= b["device-run-panel"]["bottom"] and view["top"] >= b["run-panel"]["bottom"], b
     assert view["left"] >= 0 and view["right"] <= w, b
+
+
+@pytest.mark.parametrize("size", [(1440, 900), (1920, 1080)], ids=lambda s: f"{s[0]}x{s[1]}")
+def test_on_a_wide_screen_the_3d_view_stands_beside_the_workspace_plot_on_the_first_screen(
+        open_page, artifacts, size):
+    w, h = size
+    pg = open_page("console", w, h, blank_viewer=True)
+    pg.wait_for_function("document.getElementById('viewer').src.endsWith('/viewer/')", timeout=T)
+    pg.wait_for_selector("#patient-select", timeout=T)
+    pg.screenshot(path=str(artifacts / f"layout-console-3d-{w}x{h}.png"))
+    assert pg.evaluate("[document.documentElement.scrollWidth, window.innerWidth, scrollY]") == [w, w, 0]
+    plot, view = pg.locator("#ws").bounding_box(), pg.locator("#viewer").bounding_box()
+    assert plot and view
+    # side by side: their heights overlap, their boxes do not, the 3D view to the right
+    assert view["y"] < plot["y"] + plot["height"] and plot["y"] < view["y"] + view["height"], (plot, view)
+    assert view["x"] >= plot["x"] + plot["width"], (plot, view)
+    # both large enough to read, both whole on the first screen
+    assert plot["width"] >= 380 and plot["height"] >= 300, plot
+    assert view["width"] >= 380 and view["height"] >= 300, view
+    for sel in ("#ws", "#viewer"):
+        assert inside_viewport(pg, sel, h), sel
+    # the patient's form and the exercise's controls stay on the first screen too
+    for sel in ("#run-bar", "#patient-select", "#device", "#thigh_mm", "#mode-circle",
+                "#time-value", "#fastest", "#validate", "#play"):
+        assert inside_viewport(pg, sel, h), sel
 
 
 def test_the_radius_control_never_shows_a_disabled_slider_at_its_left_end(open_page):
