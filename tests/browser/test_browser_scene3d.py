@@ -10,6 +10,7 @@ import re
 import pytest
 
 from app.i18n import text
+from app.viser_scene import COMPACT_MAX_PX
 from tests.browser.test_browser import halt_all
 
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
@@ -28,7 +29,9 @@ def _plain(md: str) -> str:
 @pytest.mark.parametrize("lang", ["en", "zh"])
 def test_the_console_shows_its_3d_panel_in_the_pages_language(browser, live_server, artifacts, lang):
     other = "zh" if lang == "en" else "en"
-    ctx = browser.new_context(viewport={"width": 1440, "height": 900})
+    # 1280x800: the 3D view across the page, a wide canvas, its legend open (from 1400 px the
+    # view stands beside the workspace, a ~400 px canvas, and its legend starts folded)
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
     try:
         pg = ctx.new_page()
         errors: list[str] = []
@@ -115,7 +118,9 @@ def test_on_a_phone_the_3d_panel_starts_with_its_legend_folded_leaving_the_ortho
         browser, live_server, artifacts, lang):
     shares: dict = {}
     try:
-        for w, h in ((1440, 900), (390, 844)):
+        # 1280x800: the view across the page; 1440x900: beside the workspace (a ~400 px
+        # canvas, folded like a phone's); 390x844: a phone
+        for w, h in ((1280, 800), (1440, 900), (390, 844)):
             ctx = browser.new_context(viewport={"width": w, "height": h})
             try:
                 pg = ctx.new_page()
@@ -125,8 +130,10 @@ def test_on_a_phone_the_3d_panel_starts_with_its_legend_folded_leaving_the_ortho
                 title, item = text(lang, "scene3d.title"), _plain(text(lang, "scene3d.legend.patient"))
                 legend = frame.get_by_text(text(lang, "scene3d.legend"), exact=True)
                 legend.first.wait_for(state="visible", timeout=T)
-                if w < 640:
-                    # the server folds the legend once the phone's canvas size reaches it
+                narrow = pg.evaluate("document.getElementById('viewer').clientWidth") < COMPACT_MAX_PX
+                assert narrow == (w != 1280), w
+                if narrow:
+                    # the server folds the legend once the narrow canvas's size reaches it
                     frame.get_by_text(item).first.wait_for(state="hidden", timeout=T)
                     # the View folder stays open: the side view is one tap away
                     frame.get_by_text(text(lang, "scene3d.side"), exact=True).first.wait_for(state="visible",
@@ -145,6 +152,7 @@ def test_on_a_phone_the_3d_panel_starts_with_its_legend_folded_leaving_the_ortho
             finally:
                 ctx.close()
         assert shares[390] is not None and shares[390] < PHONE_SHARE_MAX, shares
+        assert shares[1440] is not None and shares[1440] < PHONE_SHARE_MAX, shares
         assert shares["opened"] > PHONE_SHARE_MAX, shares  # as it was before: the legend open
     finally:
         halt_all(live_server)
