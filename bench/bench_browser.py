@@ -21,16 +21,18 @@ the next animation frame after the change is in the DOM (the frame that paints i
 Figures, not assertions.  ``--against /work/main`` measures that checkout too, in the same
 run (a server of its own code, the same browser), and prints the p50 ratios.
 
-**Two ways of painting, measured side by side** (``--raster``, both by default).  This
-machine has no GPU: chromium emulates one (SwiftShader) for WebGL and compositing.
+**Three ways of painting, measured one after the other** (``--raster``, all by default).
+This machine has no GPU: chromium emulates one (SwiftShader), on the same two CPUs.
 Debian starts chromium with ``--enable-gpu-rasterization`` (``/etc/chromium.d/
-default-flags``), which forces every page tile to be rasterised inside that emulated GPU:
-the swap of a frame whose tiles changed then takes tens to hundreds of milliseconds on two
-CPUs (chromium's trace: ``SkiaOutputSurfaceImplOnGpu::SwapBuffers``), and the next frame
-waits.  Chromium's own choice for a software GPU is to rasterise on the CPU
-(``--disable-gpu-rasterization``), WebGL and compositing still in SwiftShader; a tablet's
-browser rasterises on its real GPU.  ``debian`` measures the first, ``cpu`` the second;
-the suite's browser tests start chromium as ``cpu`` does (tests/conftest.py).
+default-flags``), which has every page tile rasterised inside that emulated GPU (``debian``);
+``cpu`` rasterises the tiles on the CPU (``--disable-gpu-rasterization``) but still
+composites the frame, the plots' canvases and WebGL in SwiftShader; ``software`` also
+composites on the CPU (``--disable-gpu-compositing``), chromium's own software path, with
+only WebGL (viser's 3D view) left in SwiftShader.  In chromium's trace the emulated GPU's
+``SkiaOutputSurfaceImplOnGpu::SwapBuffers`` took 50-500 ms per frame in the first two
+(work a real GPU does in hardware), so they measure the
+emulation as much as the page.  The suite's browser tests start chromium as ``software``
+does (tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -53,7 +55,8 @@ ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"
         "--no-first-run"]
 VIEWPORT = {"width": 1440, "height": 900}
 #: the extra flags of each way of painting (see the module's docstring)
-RASTER = {"debian": [], "cpu": ["--disable-gpu-rasterization"]}
+RASTER = {"debian": [], "cpu": ["--disable-gpu-rasterization"],
+          "software": ["--disable-gpu-rasterization", "--disable-gpu-compositing"]}
 
 
 #: records when #arc-S1 first exists (performance.now(), from navigation start) and the
@@ -214,14 +217,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--loads", type=int, default=8)
     ap.add_argument("--edits", type=int, default=40)
     ap.add_argument("--validations", type=int, default=15)
-    ap.add_argument("--raster", choices=["debian", "cpu", "both"], default="both",
+    ap.add_argument("--raster", choices=[*RASTER, "all"], default="all",
                     help="how page tiles are rasterised (see the module's docstring)")
     ap.add_argument("--against", type=Path, default=None,
                     help="another checkout (e.g. /work/main): measured in the same run, after this one, "
                          "with a server of its own code, and the p50 ratios printed")
     args = ap.parse_args(argv)
     with sync_playwright() as p:
-        for raster in (["debian", "cpu"] if args.raster == "both" else [args.raster]):
+        for raster in (list(RASTER) if args.raster == "all" else [args.raster]):
             _run(p, args, raster)
     return 0
 

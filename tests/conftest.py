@@ -65,13 +65,14 @@ def pytest_collection_modifyitems(items):
 
 
 #: Debian's chromium, driven by Playwright; swiftshader gives viser the WebGL it needs.
-#: --disable-gpu-rasterization undoes Debian's --enable-gpu-rasterization
-#: (/etc/chromium.d/default-flags): page tiles are rasterised on the CPU, chromium's own
-#: choice for a software GPU, rather than inside SwiftShader, where one frame's swap can
-#: take hundreds of milliseconds on two CPUs (bench/bench_browser.py measures both).
+#: The page itself is painted and composited on the CPU (--disable-gpu-rasterization undoes
+#: Debian's --enable-gpu-rasterization from /etc/chromium.d/default-flags;
+#: --disable-gpu-compositing), chromium's own software paths: in SwiftShader, the emulated
+#: GPU, one frame's swap took 50-500 ms on two CPUs (bench/bench_browser.py measures the
+#: three ways side by side).  WebGL (viser's 3D view) still renders in SwiftShader.
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                 "--disable-gpu-rasterization",
+                 "--disable-gpu-rasterization", "--disable-gpu-compositing",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run"]
 ARTIFACTS = Path(os.environ.get("REHAB_ARTIFACTS", ROOT / "artifacts"))
