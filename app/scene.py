@@ -68,6 +68,28 @@ DEMO_LEG = {"thigh_mm": 350.0, "shank_mm": 380.0, "hip_min_deg": 0.0, "hip_max_d
 #: Side-view camera preset: from the right (-y), looking at the middle of the scene.
 SIDE_VIEW = {"position": (0.22, -2.35, 0.02), "look_at": (0.22, 0.0, 0.02),
              "up": (0.0, 0.0, 1.0), "fov_deg": 38.0}
+#: What the side view must show across a canvas narrower than the preset frames (x, m):
+#: the bench, the stand and the leg's reach, with a tenth to spare (the 2D workspace and
+#: the 3D view side by side give the view a tall, narrow canvas)
+SIDE_VIEW_SPAN_X = (-1.0, 0.82)
+SIDE_VIEW_SPARE = 1.1
+
+
+def side_view_for(width_px: int, height_px: int) -> tuple[tuple, tuple]:
+    """The side view's (position, look_at) for a canvas of that size: the preset where it
+    shows :data:`SIDE_VIEW_SPAN_X` across the canvas; else farther back along -y, looking
+    at the span's middle, until it does (the vertical field of view is fixed)."""
+    d0 = -SIDE_VIEW["position"][1]
+    if width_px <= 0 or height_px <= 0:
+        return SIDE_VIEW["position"], SIDE_VIEW["look_at"]
+    lo, hi = SIDE_VIEW_SPAN_X
+    half = (hi - lo) / 2 * SIDE_VIEW_SPARE
+    tan_h = width_px / height_px * math.tan(math.radians(SIDE_VIEW["fov_deg"]) / 2)
+    x0 = SIDE_VIEW["look_at"][0]
+    if max(x0 - lo, hi - x0) * SIDE_VIEW_SPARE <= d0 * tan_h:
+        return SIDE_VIEW["position"], SIDE_VIEW["look_at"]
+    xm, z = (lo + hi) / 2, SIDE_VIEW["look_at"][2]
+    return (xm, -max(d0, half / tan_h), z), (xm, 0.0, z)
 
 # colours (RGB); colour is never the only cue: the GUI panel has a legend in words
 ALU = (168, 174, 184)
@@ -668,10 +690,18 @@ class OrthosisScene(ViserScene):
         return self._rigs.get(side)
 
     # -- internals -------------------------------------------------------------------
+    def _fit_camera_to(self, client) -> None:
+        position, _ = side_view_for(int(client.camera.image_width), int(client.camera.image_height))
+        if position != SIDE_VIEW["position"]:
+            self._apply_camera_preset(client)
+
     def _apply_camera_preset(self, client=None) -> None:
         cam = self._server.initial_camera if client is None else client.camera
-        cam.position = SIDE_VIEW["position"]
-        cam.look_at = SIDE_VIEW["look_at"]
+        position, look_at = SIDE_VIEW["position"], SIDE_VIEW["look_at"]
+        if client is not None:
+            position, look_at = side_view_for(int(client.camera.image_width), int(client.camera.image_height))
+        cam.position = position
+        cam.look_at = look_at
         if client is None:
             cam.up = SIDE_VIEW["up"]
         else:

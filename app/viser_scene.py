@@ -263,6 +263,10 @@ class ViserScene:
         width = int(client.camera.image_width)
         if width > 0:
             self.set_compact(width < COMPACT_MAX_PX)
+            self._fit_camera_to(client)
+
+    def _fit_camera_to(self, client) -> None:
+        """A connected viewer's camera for its canvas (the subclass's framing; none here)."""
 
     def start(self) -> int:
         """Start viser (idempotent) and draw the current state; returns its port."""

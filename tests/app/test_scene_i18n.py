@@ -216,7 +216,7 @@ def test_a_narrow_canvas_folds_the_legend_and_a_wide_one_opens_it_in_either_lang
 
         class Client:  # what viser hands the connect callback: the canvas size it was told
             def __init__(self, w):
-                self.client_id, self.camera = 1, type("Cam", (), {"image_width": w})()
+                self.client_id, self.camera = 1, type("Cam", (), {"image_width": w, "image_height": 480})()
 
         sc._fit_panel_to(Client(COMPACT_MAX_PX))        # a tablet's canvas: open
         assert _folders(sc)[en("legend")] is True and sc.compact is False
