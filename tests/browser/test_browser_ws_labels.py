@@ -122,3 +122,26 @@ def test_every_label_of_the_workspace_plot_lies_inside_the_plot(console, artifac
             pg.locator("#workspace-panel").screenshot(
                 path=str(artifacts / f"ws-labels-{lang}-{size[0]}x{size[1]}-{name}.png"))
     assert bad == {}, bad
+
+
+# the line count of each workspace tool's row label ("Circles", "Radius", "Angle"): its
+# height against its own line height
+TOOL_LABEL_LINES = """() => [...document.querySelectorAll('.tools label.row > span[data-i18n]')]
+  .filter((s) => s.getClientRects().length)
+  .map((s) => [s.textContent,
+               s.getBoundingClientRect().height / parseFloat(getComputedStyle(s).lineHeight)])"""
+
+
+@pytest.mark.parametrize("lang", ["en", "zh"])
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+def test_the_workspace_tools_row_labels_keep_one_line(console, size, lang):
+    """At 1024x768 in Chinese "半径" (radius) broke into one character per line beside its
+    slider; every tool's row label keeps one line, in both modes that have them."""
+    pg = console(*size, lang)
+    seen = {}
+    for mode in ("circle", "line"):
+        pg.click(f"#mode-{mode}")
+        pg.wait_for_selector(f"#{mode}-tools:not([hidden])", timeout=T)
+        seen.update(dict(pg.evaluate(TOOL_LABEL_LINES)))
+    assert len(seen) == 3, seen
+    assert all(n < 1.5 for n in seen.values()), seen
