@@ -10,11 +10,17 @@ pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 
 @pytest.fixture()
-def page(browser, live_server):
+def page(browser, live_server, request):
+    """The console at 1500x1000.  Its 3D view is switched off (GET /viewer/ answers 503, so
+    the page shows its "no 3D view" note) unless the test is marked ``viewer3d``: at this
+    width the view stands beside the workspace, and viser loading and rendering in
+    SwiftShader in every test took 125 s of 14 tests' 29 s here."""
     ctx = browser.new_context(viewport={"width": 1500, "height": 1000}, accept_downloads=True)
     pg = ctx.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
+    if request.node.get_closest_marker("viewer3d") is None:
+        pg.route("**/viewer/**", lambda route: route.fulfill(status=503, body="off"))
     pg.goto(live_server + "/")
     pg.wait_for_selector("#arc-S1", timeout=60_000)
     yield pg
@@ -252,6 +258,7 @@ def test_the_page_works_from_the_keyboard(page):
     page.wait_for_selector("#checklist li")
 
 
+@pytest.mark.viewer3d
 def test_play_streams_the_orthosis_through_the_viewer_proxy(page, artifacts, live_server):
     page.click("#mode-circle")
     page.click("#use-largest")
