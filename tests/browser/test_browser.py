@@ -13,8 +13,8 @@ pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 def page(browser, live_server, request):
     """The console at 1500x1000.  Its 3D view is switched off (GET /viewer/ answers 503, so
     the page shows its "no 3D view" note) unless the test is marked ``viewer3d``: at this
-    width the view stands beside the workspace, and viser loading and rendering in
-    SwiftShader in every test took 125 s of 14 tests' 29 s here."""
+    width the view stands beside the workspace, and with viser loading and rendering in
+    SwiftShader in every test, 14 tests of this file took 125 s here instead of 29 s."""
     ctx = browser.new_context(viewport={"width": 1500, "height": 1000}, accept_downloads=True)
     pg = ctx.new_page()
     errors: list[str] = []
