@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.test_browser import halt_all
+from tests.browser.test_browser_i18n import open_zh  # noqa: F401 (the pages' opener, reused)
 
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
@@ -64,27 +64,10 @@ def overlapping(m: dict, tol: float = 1.0) -> list[tuple[str, str]]:
 
 
 @pytest.fixture()
-def console(browser, live_server):
-    made = []
-
-    def go(width: int, height: int, lang: str):
-        ctx = browser.new_context(viewport={"width": width, "height": height})
-        pg = ctx.new_page()
-        errors: list[str] = []
-        pg.on("pageerror", lambda e: errors.append(str(e)))
-        pg.route("**/viewer/**", lambda route: route.fulfill(status=503, body="off"))
-        pg.goto(f"{live_server}/?lang={lang}")
-        pg.wait_for_selector("#arc-S1", timeout=T)
-        pg.wait_for_load_state("networkidle")
-        made.append((ctx, errors))
-        return pg
-
-    yield go
-    for ctx, _ in made:
-        ctx.close()
-    halt_all(live_server)
-    for _, errors in made:
-        assert not errors, errors
+def console(open_zh):  # noqa: F811 (the fixture imported above)
+    """The console at a size and in a language, its 3D view off (test_browser_i18n's
+    opener: it waits for the plot and checks the page's errors at the end)."""
+    return lambda width, height, lang: open_zh("console", width, height, lang)
 
 
 def show_leg(pg, leg: dict) -> None:
