@@ -34,6 +34,11 @@ from .routes import (
     workspace,
 )
 from .security import BodyLimitMiddleware, SecurityHeadersMiddleware, TokenMiddleware
+from .services.accounts import install_accounts
+from .services.devices import install_custom_devices
+from .services.runs import install_runs
+from .services.sessions import install_session_recording
+from .services.storage import install_store
 from .settings import Settings, is_loopback
 from .state import AppState
 from .viser_scene import client_script_hashes
@@ -54,10 +59,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     state = app.state = AppState(settings=settings)  # typed (app/state.py); routes reach it via app.deps
     settings.prepare_data_dir()  # the data folder 0700, the console's files in it 0600
-    devices_custom.install_custom_devices(app, settings)  # registry -> devices_dir or data_dir/devices
+    install_custom_devices(app, settings)  # registry -> devices_dir or data_dir/devices
     install_error_handlers(app)
-    patients.install_store(app, settings)  # SQLite in data_dir by default (or database_url)
-    accounts = auth.install_accounts(app, settings)  # users, sessions, API tokens (app.accounts)
+    install_store(app, settings)  # SQLite in data_dir by default (or database_url)
+    accounts = install_accounts(app, settings)  # users, sessions, API tokens (app.accounts)
     token = settings.resolved_token()
     state.accounts_required = settings.accounts_required(accounts.count())
     state.auth_mode = ("accounts" if state.accounts_required
@@ -68,8 +73,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(module.router)
     viewer.install_viewer(app, settings)  # the 3D scene, its proxy and the playback controls
     ankle_viewer.install_ankle_viewer(app, settings)  # the same for the ankle trainer
-    plans_store.install_session_recording(app)
-    runs.install_runs(app)  # state.runs: one run at a time; interrupted sessions closed
+    install_session_recording(app)
+    install_runs(app)  # state.runs: one run at a time; interrupted sessions closed
     install_docs(app)  # Swagger UI from local files
     document_error_responses(app)  # 413/422/401 in the OpenAPI of every operation that can give them
 

@@ -1,10 +1,5 @@
-"""A real server with the patient store, for the durability and concurrency tests.
-
-``make()`` is a uvicorn app factory (``python -m uvicorn --factory tests.store_app:make``):
-``create_app`` plus the store (``REHAB_CONSOLE_DATA_DIR``), for as long as ``create_app``
-does not wire the store itself.  :func:`server_command` prefers the real console
-(``python -m app serve``) once it does.
-"""
+"""A real console process over a data folder (``python -m app serve``), for the durability
+and concurrency tests, and :func:`with_store` for an in-process app on another database."""
 
 from __future__ import annotations
 
@@ -12,58 +7,21 @@ import os
 import signal
 import subprocess
 import sys
-from functools import cache
 from pathlib import Path
 
 
-def make():
-    from app.main import create_app
-    from app.settings import Settings
+def with_store(app, settings, url: str):
+    """Put the app's store on ``url`` (a database of the test's choosing): the store
+    ``create_app`` wired on the data folder is closed and replaced."""
+    from app.services.storage import install_store
 
-    settings = Settings()
-    app = create_app(settings)
-    with_store(app, settings)
-    return app
-
-
-def with_store(app, settings, url: str | None = None):
-    """The app's store, on ``url`` if given; installs the store and the patient routes
-    when ``create_app`` does not (yet)."""
-    from app.routes import patients
-
-    wired = getattr(app.state, "store", None)
-    if wired is not None and url is None:
-        return wired
-    store = patients.install_store(app, settings, url=url)
-    if wired is None:
-        app.include_router(patients.router)
-    else:
-        wired.close()
-    return store
-
-
-@cache
-def console_has_store() -> bool:
-    """Whether ``create_app`` wires the store (then ``python -m app serve`` serves it)."""
-    import tempfile
-
-    from app.main import create_app
-    from app.settings import Settings
-
-    with tempfile.TemporaryDirectory() as d:
-        app = create_app(Settings(data_dir=Path(d)))
-        store = getattr(app.state, "store", None)
-        if store is not None:
-            store.close()
-        return store is not None
+    app.state.store.close()
+    return install_store(app, settings, url=url)
 
 
 def server_command(port: int, data_dir: Path) -> list[str]:
-    if console_has_store():
-        return [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port),
-                "--data-dir", str(data_dir), "--log-level", "warning"]
-    return [sys.executable, "-m", "uvicorn", "--factory", "tests.store_app:make",
-            "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]
+    return [sys.executable, "-m", "app", "serve", "--host", "127.0.0.1", "--port", str(port),
+            "--data-dir", str(data_dir), "--log-level", "warning"]
 
 
 class Server:

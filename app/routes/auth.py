@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, FastAPI, Path, Query, Request, Response
+from fastapi import APIRouter, Path, Query, Request, Response
 from pydantic import Field
 
 from ..accounts import (
@@ -18,17 +18,16 @@ from ..accounts import (
     Accounts,
     LoginRefused,
 )
-from ..api_errors import ApiError, Forbidden, Unauthorized
-from ..audit import AdminUser, CurrentUser, NotSignedIn, PermissionDenied, audit_event
+from ..api_errors import ApiError
+from ..audit import AdminUser, CurrentUser, audit_event
 from ..deps import StoreDep, state_of
 from ..params import PatientId
 from ..responses import FastJSON
 from ..schemas import In
-from ..state import app_state
 from ..store import ConflictError, NotFoundError
 from ..store_schemas import MAX_ID, ConflictOut, NotFoundOut
 
-__all__ = ["router", "install_accounts", "accounts_of"]
+__all__ = ["router", "accounts_of"]
 
 router = APIRouter(tags=["accounts"])
 
@@ -66,25 +65,6 @@ class UserUpdateIn(In):
 class TokenIn(In):
     name: TokenName
     expires_days: float | None = Field(None, gt=0, le=3650)
-
-
-def install_accounts(app: FastAPI, settings) -> Accounts:
-    state = app_state(app)
-    accounts = Accounts(state.store, session_ttl_s=settings.session_ttl_s)
-    state.accounts = accounts
-    app.add_exception_handler(PermissionDenied, _forbidden)
-    app.add_exception_handler(NotSignedIn, _unauthorized)
-    return accounts
-
-
-async def _forbidden(request: Request, exc: PermissionDenied):
-    return Forbidden(str(exc), field="user").response()
-
-
-async def _unauthorized(request: Request, exc: NotSignedIn):
-    return Unauthorized("not signed in: POST /api/auth/login or send "
-                        "'Authorization: Bearer <token>'", field="user",
-                        headers={"WWW-Authenticate": "Bearer"}).response()
 
 
 def accounts_of(request: Request) -> Accounts:

@@ -1,6 +1,6 @@
 """Patients, their export and import, and the session history (``/api/patients``, ``/api/sessions``).
 
-The store lives on ``AppState.store`` (:func:`install_store`, called by ``create_app``);
+The store lives on ``AppState.store`` (:func:`app.services.storage.install_store`, called by ``create_app``);
 routes reach it through :data:`app.deps.StoreDep` / :func:`app.deps.get_store`.  Store
 errors become 404 (``{"detail": "patient not found"}``) and 409 (``detail`` naming the
 field, like a 422).  A patient's leg is checked against its device once, here
@@ -26,7 +26,6 @@ from ..params import PATIENT_NOT_FOUND, PatientId
 from ..responses import FastJSON
 from ..schemas import LegIn
 from ..services.plans import patient_payload, plan_payload, profile_leg, save_plan
-from ..services.storage import install_store  # noqa: F401  (re-exported)
 from ..store_schemas import (
     CODE_PATTERN,
     MAX_ID,
@@ -39,7 +38,7 @@ from ..store_schemas import (
     SessionOut,
 )
 
-__all__ = ["router", "get_store", "install_store", "save_plan", "plan_payload", "profile_leg",
+__all__ = ["router", "get_store", "save_plan", "plan_payload", "profile_leg",
            "patient_payload", "PatientId", "StoreDep"]
 
 router = APIRouter(tags=["patients"])

@@ -22,11 +22,11 @@ from ..responses import FastJSON
 from ..schemas import In
 from ..services.plans import plan_check, plan_limits, plan_payload, profile_leg, save_plan
 from ..services.playback import play_info, play_trajectory, state_answer
-from ..services.sessions import install_session_recording, record_session_start
+from ..services.sessions import record_session_start
 from ..services.validation import ankle_of, limits_of, stored_trajectory, trajectory_of, validate_trajectory
 from ..store_schemas import PlanIn, PlanOut
 
-__all__ = ["router", "PlanPlayIn", "record_session_start", "install_session_recording"]
+__all__ = ["router", "PlanPlayIn"]
 
 router = APIRouter(tags=["patients"])
 

@@ -39,7 +39,6 @@ from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
-from ..services.runs import STALE_RUN_S, console_id, install_runs  # noqa: F401  (re-exported)
 from ..services.validation import (
     ankle_of,
     ankle_rest,
@@ -51,7 +50,7 @@ from ..services.validation import (
 )
 from ..store_schemas import MAX_ID, ConflictOut
 
-__all__ = ["router", "install_runs", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
+__all__ = ["router", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
 
 router = APIRouter(tags=["runs"])
 

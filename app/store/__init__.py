@@ -17,7 +17,7 @@ patient's current profile hashes differently, or when it was imported (a file is
 trusted: its plans are revalidated on this console before they play).
 
 Errors: :class:`NotFoundError` (``"patient not found"``) and :class:`ConflictError` (a
-duplicate code, an outdated version), which :func:`app.routes.patients.install_store`
+duplicate code, an outdated version), which :func:`app.services.storage.install_store`
 turns into 404 and 409.
 
 Where things are: :mod:`.db` (URL, engine, migrations, transactions), :mod:`.tables` (the

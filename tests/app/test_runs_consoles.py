@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime, timedelta
 
-from app.routes.runs import STALE_RUN_S, console_id
+from app.services.runs import STALE_RUN_S, console_id
 from app.store import PlaySession, Store, sqlite_url
 
 

@@ -1,5 +1,6 @@
-"""Custom device profiles (POST/DELETE /api/devices, app/routes/devices_custom.py) and the
-two pages of the studio: the mechanism studio and the ankle trainer, in a real browser."""
+"""Custom device profiles (POST/DELETE /api/devices: app/routes/devices_custom.py over
+app/services/devices.py) and the two pages of the studio: the mechanism studio and the ankle
+trainer, in a real browser."""
 
 from __future__ import annotations
 
