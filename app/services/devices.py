@@ -171,6 +171,16 @@ def _knee_mech(spec: dict[str, Any]) -> tuple[KneeESCM, KneeLimits]:
     return mech, limits
 
 
+def _require_drivable(mech: HipESCM | KneeESCM, joint: Any, name: str) -> None:
+    """422 on ``<name>_escm`` when the design has a dead point over the device's range."""
+    try:
+        mech.require_drivable(joint.min_rad, joint.max_rad)
+    except InputError as e:
+        raise InputError(f"{name}_escm", None,
+                         f"a design with a positive lever over the device's {name} range "
+                         f"{joint.min_deg:g}..{joint.max_deg:g} deg", e.reason) from None
+
+
 def mechanism_report(device, raw: dict[str, Any]) -> tuple[dict[str, Any], list[dict]]:
     """Margins of the device's ESCM over its joint ranges, and its warnings as notes
     (``{code, params, message}``); raises 422 for a dead point."""
@@ -183,12 +193,7 @@ def mechanism_report(device, raw: dict[str, Any]) -> tuple[dict[str, Any], list[
     warnings: list[dict] = []
     hip_j, knee_j = device.joint("hip"), device.joint("knee")
     hip = _hip_mech(act["hip"])
-    try:
-        hip.require_drivable(hip_j.min_rad, hip_j.max_rad)
-    except InputError as e:
-        raise InputError("hip_escm", None,
-                         f"a design with a positive lever over the device's hip range "
-                         f"{hip_j.min_deg:g}..{hip_j.max_deg:g} deg", e.reason) from None
+    _require_drivable(hip, hip_j, "hip")
     obj, margins, metrics = evaluate_hip(hip, hip_min_rad=hip_j.min_rad, hip_max_rad=hip_j.max_rad)
     report["hip"] = {"lever_min_mm": obj * 1e3,
                      "torque_min_nm_at_1000_n": obj * 1e3,  # N m per kN = mm
@@ -196,12 +201,7 @@ def mechanism_report(device, raw: dict[str, Any]) -> tuple[dict[str, Any], list[
                      "screw_max_mm": metrics["screw_max"] * 1e3,
                      "range_deg": [hip_j.min_deg, hip_j.max_deg]}
     knee, limits = _knee_mech(act["knee"])
-    try:
-        knee.require_drivable(knee_j.min_rad, knee_j.max_rad)
-    except InputError as e:
-        raise InputError("knee_escm", None,
-                         f"a design with a positive lever over the device's knee range "
-                         f"{knee_j.min_deg:g}..{knee_j.max_deg:g} deg", e.reason) from None
+    _require_drivable(knee, knee_j, "knee")
     krange, kmargins, kmetrics = evaluate_knee(knee, knee_min_rad=knee_j.min_rad,
                                                knee_max_rad=knee_j.max_rad, limits=limits)
     report["knee"] = {"d2_range_mm": krange * 1e3,
