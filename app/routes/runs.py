@@ -19,44 +19,32 @@ from __future__ import annotations
 
 import logging
 import math
-from functools import cache
 from typing import Any
 
-import numpy as np
 from fastapi import APIRouter, Request
 from pydantic import Field
 
 from robot.bounds import MAX_SPEED, MIN_SPEED
-from robot.errors import InputError
-from robot.plans.trajectory import time_scaled
 
 from ..api_errors import NotFound, Refused
 from ..audit import audit_event
-from ..convert import to_request
-from ..deps import heavy_work, state_of, store_of, to_leg
+from ..deps import heavy_work, state_of, store_of
 from ..errors import PLAYBACK_REFUSED
 from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
-from ..services.validation import (
-    ankle_of,
-    ankle_rest,
-    limits_of,
-    refusal,
-    stored_trajectory,
-    trajectory_of,
-    validate_trajectory,
-)
+from ..services import demos
+from ..services.demos import DEMO_IDS
+from ..services.runs import prepared, what_to_run
 from ..store_schemas import MAX_ID, ConflictOut
 
-__all__ = ["router", "MAX_RUN_S", "MAX_SIMULATE_S", "DEMO_IDS"]
+__all__ = ["router", "MAX_RUN_S", "MAX_SIMULATE_S"]
 
 router = APIRouter(tags=["runs"])
 
 MAX_RUN_S = 3600.0       # the longest run (the trajectory at its speed)
 MAX_SIMULATE_S = 600.0   # the longest unpaced simulation of one request (~3 s of work)
-DEMO_IDS = ("seed001-subject-1", "seed001-subject-2", "seed001-subject-3", "seed000-cycling")
 _REFUSED = PLAYBACK_REFUSED | {404: {"description": "no such plan, patient or demo"}}
 
 
@@ -146,129 +134,11 @@ def _run_reason(detail: dict, params: dict) -> str:
 
 # -- demonstrations ------------------------------------------------------------------------
 
-@cache
-def _demo(demo_id: str):
-    from robot.cycling import DEMO_ID, seed000_demo
-    from robot.demos import seed001_demo
-
-    if demo_id == DEMO_ID:
-        return seed000_demo()
-    return seed001_demo(int(demo_id.rsplit("-", 1)[1]))
-
-
-def _demo_of(demo_id: str, field: str = "demo"):
-    if demo_id not in DEMO_IDS:
-        raise InputError(field, demo_id, "one of " + ", ".join(DEMO_IDS),
-                         f"{field} {demo_id!r} is not a built-in demonstration")
-    return _demo(demo_id)
-
-
-def _leg_rest(leg) -> dict:
-    def d(x):
-        return round(math.degrees(x), 9)
-
-    return {"thigh_mm": round(leg.thigh_m * 1e3, 9), "shank_mm": round(leg.shank_m * 1e3, 9),
-            "hip_min_deg": d(leg.hip_min_rad), "hip_max_deg": d(leg.hip_max_rad),
-            "knee_min_deg": d(leg.knee_min_rad), "knee_max_deg": d(leg.knee_max_rad),
-            "posture": leg.posture, **leg.end_point_mm()}
-
-
-def _cycling_payload(dm) -> dict:
-    tr = dm.trajectory
-    return {"id": dm.id,
-            "title": f"Seed 000, cycling: a {tr.radius_m * 1e3:g} mm circle of the pedal, "
-                     f"{tr.period_s:g} s a round, {tr.cycles} rounds",
-            "source": "seed 000 (leg orthosis), section 4.1, eq. 49-50, Figs. 9-12",
-            "leg": _leg_rest(dm.leg), "device": dm.device_id,
-            "trajectory": to_request(tr),
-            "circle": {"center_mm": [tr.center_m[0] * 1e3, tr.center_m[1] * 1e3],
-                       "radius_mm": tr.radius_m * 1e3, "radius_assumed": True,
-                       "max_radius_mm": dm.max_radius_m * 1e3,
-                       "omega_rad_s": abs(tr.omega_rad_s), "published_duration_s": 8.0},
-            "figures": f"/api/demos/{dm.id}/figures",
-            "assumed": dm.assumed}
-
-
-def demo_payload(demo_id: str) -> dict:
-    dm = _demo(demo_id)
-    if not hasattr(dm, "subject"):
-        return _cycling_payload(dm)
-    s, c = dm.subject, dm.circle
-    return {"id": dm.id, "title": f"Seed 001, subject {'I' * s.number if s.number < 4 else s.number}: "
-            f"a {c.radius_m * 1e3:g} mm circle, {dm.trajectory.period_s:g} s a round",
-            "source": "seed 001 (LLR-Ro), Tables 3-4, Figs. 16-19",
-            "subject": {"number": s.number, "gender": s.gender, "age": s.age,
-                        "height_mm": s.height_mm, "thigh_mm": s.thigh_mm, "calf_mm": s.calf_mm,
-                        "reported_hip_deg": list(s.reported_hip_deg),
-                        "reported_knee_deg": list(s.reported_knee_deg)},
-            "leg": _leg_rest(dm.leg), "device": dm.device_id,
-            "trajectory": to_request(dm.trajectory),
-            "circle": {"domain": c.domain, "center_mm": [c.center_m[0] * 1e3, c.center_m[1] * 1e3],
-                       "radius_mm": c.radius_m * 1e3, "hip_range_deg": list(c.hip_range_deg),
-                       "knee_range_deg": list(c.knee_range_deg)},
-            "assumed": "body mass 75 kg; the circle's start, direction and 2 s ramps; every "
-                       "simulator parameter (robot.sim.SimParams)"}
-
-
 @router.get("/api/demos", operation_id="list_demos")
 def list_demos():
     """Built-in demonstrations: seed 001's subjects I-III on ``llr-ro-2018`` (the leg,
     device and trajectory, ready for ``POST /api/simulate`` or ``POST /api/runs``)."""
-    return FastJSON([demo_payload(i) for i in DEMO_IDS])
-
-
-def _figures_payload() -> dict:
-    """The figures with the limits of the device as it is now (its file may be edited or
-    replaced by a user file of the same id: the cache is keyed on the device's value)."""
-    from robot.cycling import DEVICE_ID
-    from robot.devices import get_device
-
-    return _figures_for(get_device(DEVICE_ID))
-
-
-@cache
-def _figures_for(device) -> dict:
-    from robot.cycling import CENTER_M, DURATION_S, OMEGA_RAD_S, RADIUS_M, figures
-    from robot.mechanism import KneeLimits
-
-    f = figures()
-    hip_j, knee_j, knee_lim = device.joint("hip"), device.joint("knee"), KneeLimits.from_device(device)
-    deg, mm = (lambda a: np.degrees(a).tolist()), (lambda a: (a * 1e3).tolist())
-
-    def rng(a, scale):
-        return [float(a.min() * scale), float(a.max() * scale)]
-
-    d, m = 180.0 / math.pi, 1e3
-
-    def mm_of(x_m: float) -> float:  # the file's millimetres back, without 60.00000000000001
-        return round(x_m * 1e3, 9)
-
-    return {
-        "id": "seed000-cycling",
-        "source": "seed 000 eq. 49-50 at 0.5 pi rad/s from t = 0 (as published, no ramps), "
-                  "inverse kinematics eq. 46, rates eq. 48, lead screws eq. 38-39 and 42-43 "
-                  "(robot.mechanism, eq. 42-43 sign-corrected)",
-        "radius_mm": RADIUS_M * 1e3, "radius_assumed": True,
-        "center_mm": [CENTER_M[0] * 1e3, CENTER_M[1] * 1e3], "omega_rad_s": OMEGA_RAD_S,
-        "duration_s": DURATION_S,
-        "t_s": f.t_s.tolist(), "pedal_mm": (f.pedal_m * 1e3).tolist(),
-        "hip_deg": deg(f.hip_rad), "knee_deg": deg(f.knee_rad),
-        "hip_dps": deg(f.hip_rate_rad_s), "knee_dps": deg(f.knee_rate_rad_s),
-        "hip_screw_mm": mm(f.hip_screw_m), "knee_screw_mm": mm(f.knee_screw_m),
-        "knee_d2_mm": mm(f.knee_d2_m),
-        "hip_screw_mm_s": mm(f.hip_screw_m_s), "knee_screw_mm_s": mm(f.knee_screw_m_s),
-        "ranges": {"hip_deg": rng(f.hip_rad, d), "knee_deg": rng(f.knee_rad, d),
-                   "hip_dps": rng(f.hip_rate_rad_s, d), "knee_dps": rng(f.knee_rate_rad_s, d),
-                   "hip_screw_mm": rng(f.hip_screw_m, m), "knee_screw_mm": rng(f.knee_screw_m, m),
-                   "knee_d2_mm": rng(f.knee_d2_m, m),
-                   "hip_screw_mm_s": rng(f.hip_screw_m_s, m),
-                   "knee_screw_mm_s": rng(f.knee_screw_m_s, m)},
-        "limits": {"hip_deg": [float(hip_j.min_deg), float(hip_j.max_deg)],
-                   "knee_deg": [float(knee_j.min_deg), float(knee_j.max_deg)],
-                   "knee_screw_mm": [mm_of(knee_lim.screw_min_m), mm_of(knee_lim.screw_max_m)],
-                   "knee_d2_mm": [mm_of(knee_lim.d2_min_m), mm_of(knee_lim.d2_max_m)]},
-        "limits_device": device.id,
-    }
+    return FastJSON([demos.demo_payload(i) for i in DEMO_IDS])
 
 
 @router.get("/api/demos/{demo_id}/figures", operation_id="demo_figures",
@@ -284,7 +154,7 @@ def demo_figures(demo_id: str):
                        value=demo_id[:64], allowed="seed000-cycling",
                        params={"what": "demo figures", "id": demo_id[:64]}, shape="items",
                        message="figures exist for seed000-cycling only")
-    return FastJSON(_figures_payload())
+    return FastJSON(demos.figures_payload())
 
 
 @router.get("/api/devices/{device_id}/links", operation_id="device_links",
@@ -321,85 +191,6 @@ def device_links(device_id: str):
     return FastJSON({"device": dev.id, "links": out})
 
 
-# -- what to run ---------------------------------------------------------------------------
-
-def _what(req, request: Request):
-    """(leg, trajectory, limits, info, plan, ankle) of a run or simulate request (``ankle``
-    the trajectory's ankle profile, or None: the ankle held at 0); raises
-    InputError (422) for a missing or contradictory source, RunStartError for a plan that
-    may not run."""
-    plan_id = getattr(req, "plan_id", None)
-    sources = [n for n, v in (("plan_id", plan_id), ("demo", req.demo),
-                              ("trajectory", req.trajectory)) if v is not None]
-    if len(sources) != 1:
-        got = ", ".join(sources) or "none"
-        raise InputError(sources[1] if len(sources) > 1 else "trajectory", got,
-                         "exactly one of plan_id, demo or trajectory (with leg)",
-                         f"give one of plan_id, demo or trajectory (got {got})")
-    if req.trajectory is not None and req.leg is None:
-        raise InputError("leg", None, "a leg (mm, deg) with the trajectory", "leg is missing")
-    if req.trajectory is None and (req.leg is not None or req.device is not None
-                                   or req.limits is not None):
-        name = "leg" if req.leg is not None else ("device" if req.device is not None else "limits")
-        raise InputError(name, "given", f"only with a trajectory (the {sources[0]} has its own)",
-                         f"{name} goes with a trajectory, not with {sources[0]}")
-    plan = None
-    if plan_id is not None:
-        from ..services.plans import profile_leg
-
-        store = store_of(request)
-        plan = store.get_plan(plan_id, patient_id=getattr(req, "patient_id", None))
-        if plan.stale:
-            raise RunStartError("the patient's profile changed since this plan was validated: "
-                                "revalidate it before it runs", stale=True, failed=["stale"])
-        if not plan.valid:
-            raise RunStartError("this plan did not pass validation", stale=False,
-                                failed=list((plan.validation or {}).get("failed", [])) or ["valid"])
-        profile = store.patient_profile(plan.patient_id)
-        leg = profile_leg(profile)
-        traj, ankle = stored_trajectory(plan.trajectory)
-        limits = LimitsIn.model_validate(plan.limits) if plan.limits else None
-        info = {"source": "plan", "plan": {"id": plan.id, "name": plan.name},
-                "leg": profile["leg"], "device": profile["device"]}
-    elif req.demo is not None:
-        dm = _demo_of(req.demo)
-        leg, traj, limits, ankle = dm.leg, dm.trajectory, None, None
-        info = {"source": "demo", "demo": dm.id, "leg": _leg_rest(leg), "device": dm.device_id}
-    else:
-        leg = to_leg(req.leg, req.device)
-        traj, ankle = trajectory_of(req.trajectory), ankle_of(req.trajectory)
-        limits = req.limits
-        info = {"source": "trajectory", "leg": req.leg.model_dump(exclude_none=True),
-                "device": leg.device.id}
-    info["trajectory"] = to_request(traj) if traj.kind != "samples" else {"kind": "samples"}
-    if ankle is not None:
-        info["trajectory"]["ankle"] = ankle_rest(ankle)
-    info["limits"] = limits.model_dump(exclude_none=True) if limits is not None else None
-    return leg, traj, limits, info, plan, ankle
-
-
-def _prepared(leg, traj, limits, speed: float, cap_s: float, field: str, ankle=None):
-    """Validate at ``speed`` over continuous time (with the ``ankle`` profile: it is then
-    one of the joint trajectory's three joints, driven along the profile); the joint
-    trajectory, or the 409."""
-    from robot.links.trajectory import make_joint_trajectory, repetition_ends
-    from robot.motion import TrajectoryMotion
-
-    d = traj.total_duration_s / speed
-    if d > cap_s:
-        raise InputError(field, round(d, 3), f"at most {cap_s:g} s (the trajectory at its speed)",
-                         f"the motion lasts {d:g} s, longer than {cap_s:g} s")
-    lim = limits_of(leg, limits)
-    rep = validate_trajectory(leg, traj, lim, speed=speed, sample_hz=1.0, ankle=ankle)
-    if not rep.valid:
-        return None, lim, refusal(rep, d, speed, "the trajectory")
-    played = time_scaled(traj, speed)
-    ends = tuple(e / speed for e in repetition_ends(traj))
-    with heavy_work():
-        jt = make_joint_trajectory(TrajectoryMotion(leg, played, ankle), repetition_ends_s=ends)
-    return jt, lim, None
-
-
 # -- runs ----------------------------------------------------------------------------------
 
 @router.post("/api/runs", status_code=201, operation_id="create_run", responses=_REFUSED)
@@ -411,7 +202,7 @@ def create_run(req: RunIn, request: Request):
 
     link_spec = check_link_spec(req.link)
     try:
-        leg, traj, limits, info, plan, ankle = _what(req, request)
+        leg, traj, limits, info, plan, ankle = what_to_run(req, store_of(request))
     except RunStartError as e:
         raise _refused(e.reason, **e.detail) from None
     runs = _runs(request)
@@ -419,7 +210,7 @@ def create_run(req: RunIn, request: Request):
         st = runs.snapshot()
         raise _refused("another run is on the device: stop it first", state=st["state"],
                        run_id=st["id"])
-    jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_RUN_S, "speed", ankle)
+    jt, lim, refused = prepared(leg, traj, limits, req.speed, MAX_RUN_S, "speed", ankle)
     if refused is not None:
         raise refused
     patient_id = plan.patient_id if plan is not None else req.patient_id
@@ -514,10 +305,10 @@ def simulate(req: SimulateIn, request: Request):
     from robot.sim import SimParams
 
     try:
-        leg, traj, limits, info, _, ankle = _what(req, request)
+        leg, traj, limits, info, _, ankle = what_to_run(req, store_of(request))
     except RunStartError as e:
         raise _refused(e.reason, **e.detail) from None
-    jt, lim, refused = _prepared(leg, traj, limits, req.speed, MAX_SIMULATE_S, "speed", ankle)
+    jt, lim, refused = prepared(leg, traj, limits, req.speed, MAX_SIMULATE_S, "speed", ankle)
     if refused is not None:
         raise refused
     params = SimParams()

@@ -51,7 +51,7 @@ def _ended(st):
 
 
 def test_a_sim_run_after_a_stop_mid_plan_moves_to_the_start_first_then_runs_the_plan(api):
-    from app.routes.runs import _demo
+    from app.services.demos import demo as _demo
 
     jt_start = None
     r = api.post("/api/runs", json={"demo": DEMO})

@@ -54,7 +54,7 @@ def test_the_run_view_lists_the_links_a_device_offers(api):
 def _demo_request() -> dict:
     """Seed 001 subject I as leg + device + trajectory: the leg's device is then the one
     of this console's devices folder (the lab file), not the built-in preset."""
-    from app.routes.runs import demo_payload
+    from app.services.demos import demo_payload
 
     p = demo_payload("seed001-subject-1")
     return {"leg": p["leg"], "device": p["device"], "trajectory": p["trajectory"]}
