@@ -1,9 +1,12 @@
-"""The one REST boundary of trajectories: REST dicts (mm, deg, s) <-> the SI trajectory
-values of :mod:`robot.plans.trajectory`.
+"""The one REST boundary: REST dicts (mm, deg, s) <-> robot's SI values.
 
-``robot`` takes and returns SI values only; :func:`from_request` parses a request's (or a
-stored plan's) ``trajectory`` into one, :func:`to_request` writes one back, time-scaled
-ones (:func:`robot.plans.trajectory.time_scaled`) included.
+``robot`` takes and returns SI values only, and its errors name SI fields.  Here:
+
+- trajectories: :func:`from_request` parses a request's (or a stored plan's)
+  ``trajectory`` into an SI value of :mod:`robot.plans.trajectory`, :func:`to_request`
+  writes one back, time-scaled ones (:func:`robot.plans.trajectory.time_scaled`) included;
+- errors: :func:`rest_error` writes a robot error again in the REST names and units
+  (:data:`REST`), so a client reads the field it sent.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from robot._checks import float_array
-from robot.errors import InputError
+from robot.errors import InputError, Units
 from robot.plans.trajectory import (
     CircleTrajectory,
     FreeformTrajectory,
@@ -25,7 +28,24 @@ from robot.plans.trajectory import (
     Trajectory,
 )
 
-__all__ = ["KINDS", "from_request", "to_request"]
+__all__ = ["KINDS", "REST", "rest_error", "from_request", "to_request"]
+
+#: robot's SI field names -> the REST fields they are asked as
+REST_NAMES = {
+    "center_m": "center_mm", "radius_m": "radius_mm", "start_angle_rad": "start_angle_deg",
+    "start_m": "start_mm", "end_m": "end_mm", "waypoints_m": "waypoints_mm",
+    "p_m": "points_mm", "min_radius_m": "min_radius_mm", "radius_step_m": "radius_step_mm",
+    "angle_min_rad": "angle_min_deg", "angle_max_rad": "angle_max_deg",
+    "angle_step_rad": "angle_step_deg", "min_length_m": "min_length_mm",
+}
+#: the REST names and units (mm, deg) robot's errors are shown in
+REST = Units(REST_NAMES, {"m": ("mm", 1e3), "rad": ("deg", 180.0 / math.pi)})
+
+
+def rest_error(e: InputError) -> InputError:
+    """A robot error (SI field names and values) as a REST client reads it: the REST
+    field, the value and the allowed range in mm and deg (:data:`REST`)."""
+    return e.shown_in(REST)
 
 KINDS = ("circle", "line", "freeform", "samples")
 
@@ -95,7 +115,7 @@ def from_request(spec: Mapping[str, Any], *, prefix: str = "trajectory") -> Traj
     try:
         return _build(kind, given)
     except InputError as e:
-        raise e.prefixed(prefix) from None
+        raise rest_error(e).prefixed(prefix) from None
 
 
 def _build(kind: str, g: dict[str, Any]) -> Trajectory:
@@ -206,3 +226,4 @@ def to_request(traj) -> dict[str, Any]:
                 r[key] = r[key] * f
         return r
     return _WRITERS[traj.kind](traj)
+

@@ -20,11 +20,12 @@ answer is fixed by the REST contract passes its own (see :func:`span`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from .errors import InputError, format_value
+from .errors import InputError, Units, format_value
 
 __all__ = [
     "NUMBER_TYPES",
@@ -79,13 +80,18 @@ def bounds_text(field: str, lo: float | None = None, hi: float | None = None, *,
     return "a finite number"
 
 
-def finite(field: str, value: Any, allowed: str = "a finite number") -> float:
-    """``value`` as a float, refused unless it is a finite number."""
+def finite(field: str, value: Any, allowed: str | Callable[[Units], str] = "a finite number"
+           ) -> float:
+    """``value`` as a float, refused unless it is a finite number (``allowed``: the text,
+    or how it is written in a caller's :class:`~robot.errors.Units`)."""
+    text = allowed if callable(allowed) else (lambda u: allowed)
     if not is_number(value):
-        raise InputError(field, value, allowed, f"{field} must be a number, got {value!r}")
+        raise InputError.written(lambda u: InputError(
+            u.name(field), value, text(u), f"{u.name(field)} must be a number, got {value!r}"))
     v = float(value)
     if not math.isfinite(v):
-        raise InputError(field, v, allowed, f"{field} must be finite, got {format_value(v)}")
+        raise InputError.written(lambda u: InputError(
+            u.name(field), v, text(u), f"{u.name(field)} must be finite, got {format_value(v)}"))
     return v
 
 
@@ -96,21 +102,25 @@ def _inside(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open
 
 
 def number(field: str, value: Any, *, lo: float | None = None, hi: float | None = None,
-           lo_open: bool = False, hi_open: bool = False, unit: str = "", scale: float = 1.0,
+           lo_open: bool = False, hi_open: bool = False, unit: str = "",
            allowed: str | None = None) -> float:
     """A finite number within the bounds given (closed ends unless ``lo_open``/``hi_open``).
 
-    ``lo``, ``hi`` and the value in the message are multiplied by ``scale`` (SI -> the
-    caller's units, e.g. 1e3 for metres -> mm); the return value is unscaled.  ``allowed``
-    replaces the text written from the bounds.
+    ``unit`` is the value's (SI) unit; a caller shows the error in its own units with
+    :meth:`~robot.errors.InputError.shown_in` (the bounds and the value scaled, e.g.
+    metres -> mm).  ``allowed`` replaces the text written from the bounds.
     """
-    if allowed is None:
-        allowed = bounds_text(field, lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit,
-                              scale=scale)
-    v = finite(field, value, allowed)
+    def text(u: Units) -> str:
+        if allowed is not None:
+            return allowed
+        return bounds_text(u.name(field), lo, hi, lo_open=lo_open, hi_open=hi_open,
+                           unit=u.unit(unit), scale=u.factor(unit))
+
+    v = finite(field, value, text)
     if not _inside(v, lo, hi, lo_open, hi_open):
-        shown = v if scale == 1.0 else float(f"{v * scale:.12g}")
-        raise InputError(field, shown, allowed, f"{field} = {shown:g}{_unit(unit)} is out of range")
+        raise InputError.written(lambda u: InputError(
+            u.name(field), u.shown(v, unit), text(u),
+            f"{u.name(field)} = {u.shown(v, unit):g}{_unit(u.unit(unit))} is out of range"))
     return v
 
 
@@ -183,34 +193,43 @@ def finite_vector(field: str, value: Any, *, length: int, lo: float = -math.inf,
     return tuple(arr.tolist())
 
 
-def _shown(row: np.ndarray, scale: float) -> list:
+def _shown(row: np.ndarray, u: Units, unit: str) -> list:
     """A point for a message, in the caller's units, without 399.99999999999994-style noise."""
-    return [float(f"{c * scale:.12g}") if math.isfinite(c) else format_value(c)
-            for c in row.tolist()]
+    return [u.shown(c, unit) if math.isfinite(c) else format_value(c) for c in row.tolist()]
 
 
 def points(field: str, value: Any, *, min_count: int, max_count: int, max_abs: float,
-           unit: str = "", scale: float = 1.0, beyond: str = "from the origin") -> np.ndarray:
+           unit: str = "", beyond: str = "from the origin") -> np.ndarray:
     """An ``(N, 2)`` array of finite points with ``|x|, |y| <= max_abs``, as a new float64
-    array; messages show the points times ``scale`` in ``unit`` (the caller's units)."""
-    lim = f"{max_abs * scale:g}{_unit(unit)}"
+    array; ``unit`` is theirs (SI), messages are written in a caller's units on demand
+    (:meth:`~robot.errors.InputError.shown_in`)."""
+    def lim(u: Units) -> str:
+        return f"{max_abs * u.factor(unit):g}{_unit(u.unit(unit))}"
+
     allowed_shape = f"{min_count}..{max_count} [x, y] pairs"
+
+    def refuse(value: Any, reason: str) -> InputError:
+        return InputError.written(lambda u: InputError(
+            u.name(field), value, allowed_shape, u.name(field) + reason))
+
     arr = float_array(value)
     if arr is None:
-        raise InputError(field, None, allowed_shape, f"{field} must be a list of [x, y] number pairs")
+        raise refuse(None, " must be a list of [x, y] number pairs")
     if arr.ndim != 2 or arr.shape[1] != 2:
-        raise InputError(field, None, allowed_shape, f"{field} must have shape (N, 2), got {arr.shape}")
+        raise refuse(None, f" must have shape (N, 2), got {arr.shape}")
     n = arr.shape[0]
     if not min_count <= n <= max_count:
-        raise InputError(field, n, allowed_shape, f"{field} has {n} points; {allowed_shape} are needed")
+        raise refuse(n, f" has {n} points; {allowed_shape} are needed")
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{field}[{i}]", _shown(arr[i], scale), f"finite numbers, |x|, |y| <= {lim}",
-                         f"{field}[{i}] is not finite")
+        raise InputError.written(lambda u: InputError(
+            f"{u.name(field)}[{i}]", _shown(arr[i], u, unit),
+            f"finite numbers, |x|, |y| <= {lim(u)}", f"{u.name(field)}[{i}] is not finite"))
     big = (np.abs(arr) > max_abs).any(axis=1)
     if big.any():
         i = int(np.flatnonzero(big)[0])
-        raise InputError(f"{field}[{i}]", _shown(arr[i], scale), f"|x|, |y| <= {lim}",
-                         f"{field}[{i}] lies more than {lim} {beyond}")
+        raise InputError.written(lambda u: InputError(
+            f"{u.name(field)}[{i}]", _shown(arr[i], u, unit), f"|x|, |y| <= {lim(u)}",
+            f"{u.name(field)}[{i}] lies more than {lim(u)} {beyond}"))
     return arr

@@ -18,7 +18,7 @@ from robot.plans.trajectory import time_scaled
 from robot.validation import _runs, validate_motion
 from robot.workspace import Workspace
 
-from ..convert import to_request
+from ..convert import rest_error, to_request
 from ..deps import heavy_work, to_leg
 from ..responses import FastJSON
 from ..schemas import (
@@ -58,8 +58,11 @@ def create_circles(req: CirclesRequest):
     from ``min_radius_mm`` in ``radius_step_mm`` steps, every one wholly inside; and the
     largest circle that fits anywhere, with the arcs it touches."""
     ws = Workspace(to_leg(req.leg, req.device))
-    plan = plan_circles(ws, min_radius_m=req.min_radius_mm * 1e-3,
-                        radius_step_m=req.radius_step_mm * 1e-3)
+    try:
+        plan = plan_circles(ws, min_radius_m=req.min_radius_mm * 1e-3,
+                            radius_step_m=req.radius_step_mm * 1e-3)
+    except InputError as e:
+        raise rest_error(e) from None
     largest = circle_payload(plan.largest) | {"domain": plan.largest.domain}
     return FastJSON({
         "domains": {k: [circle_payload(c) for c in v] for k, v in plan.domains.items()},
@@ -73,8 +76,13 @@ def create_lines(req: LinesRequest):
     when at least ``min_length_mm``; the longest; and the angles refused, with why."""
     ws = Workspace(to_leg(req.leg, req.device))
     r = math.radians
-    plan = plan_lines(ws, angle_min_rad=r(req.angle_min_deg), angle_max_rad=r(req.angle_max_deg),
-                      angle_step_rad=r(req.angle_step_deg), min_length_m=req.min_length_mm * 1e-3)
+    try:
+        plan = plan_lines(ws, angle_min_rad=r(req.angle_min_deg),
+                          angle_max_rad=r(req.angle_max_deg),
+                          angle_step_rad=r(req.angle_step_deg),
+                          min_length_m=req.min_length_mm * 1e-3)
+    except InputError as e:
+        raise rest_error(e) from None
     return FastJSON({
         "start_mm": _mm(plan.start_m),
         "lines": [line_payload(ln) for ln in plan.lines],
@@ -96,7 +104,7 @@ def create_freeform(req: FreeformRequest):
     try:
         curve = make_freeform(w, req.duration_s, closed=req.closed)
     except InputError as e:
-        raise _field_error(e) from None
+        raise rest_error(e) from None
     n = min(int(math.ceil(req.duration_s * req.sample_hz)) + 1, MAX_RETURNED_SAMPLES)
     t = np.linspace(0.0, curve.duration_s, n)
     p, v, _ = curve.evaluate(t)
@@ -111,9 +119,6 @@ def create_freeform(req: FreeformRequest):
                      "knots_s": curve.knots_s, "inside": inside, "leaves": leaves})
 
 
-def _field_error(e: InputError) -> InputError:
-    """freeform.py names waypoints/duration as the REST fields already."""
-    return e
 
 
 @router.post("/fit", response_model=FitOut)
@@ -121,8 +126,11 @@ def create_fit(req: FitRequest):
     """Move and scale drawn waypoints about their centroid so the smoothed curve lies
     inside the workspace with `margin_mm` to spare (a suggestion to accept or not)."""
     ws = Workspace(to_leg(req.leg, req.device))
-    fit = fit_into_workspace(ws, np.asarray(req.waypoints_mm, dtype=float) * 1e-3,
-                             closed=req.closed, margin_m=req.margin_mm * 1e-3)
+    try:
+        fit = fit_into_workspace(ws, np.asarray(req.waypoints_mm, dtype=float) * 1e-3,
+                                 closed=req.closed, margin_m=req.margin_mm * 1e-3)
+    except InputError as e:
+        raise rest_error(e) from None
     return FastJSON({"waypoints_mm": fit.waypoints_m * 1e3, "scale": fit.scale,
                      "shift_mm": [fit.shift_m[0] * 1e3, fit.shift_m[1] * 1e3],
                      "changed": fit.changed, "inside": fit.inside})

@@ -265,16 +265,20 @@ def plan_circles(ws: Workspace, *, min_radius_m: float = 0.05, radius_step_m: fl
         InputError: non-positive or non-finite radius or step, or a step so small that a
             domain would hold more than ``max_circles`` circles.
     """
-    for field, v in (("min_radius_mm", min_radius_m), ("radius_step_mm", radius_step_m)):
+    for field, v in (("min_radius_m", min_radius_m), ("radius_step_m", radius_step_m)):
         if not (math.isfinite(v) and v > 0):
-            raise InputError(field, v * 1e3, "> 0 mm", f"{field} must be a positive number")
+            raise InputError.written(lambda u, field=field, v=v: InputError(
+                u.name(field), v * u.factor("m"), f"> 0 {u.unit('m')}",
+                f"{u.name(field)} must be a positive number"))
     s1, s2 = ws.arcs[0], ws.arcs[1]
     r_cap = 0.5 * (s1.radius_m - s2.radius_m)  # no inscribed circle is wider than the annulus
     n = int(math.floor((r_cap - min_radius_m) / radius_step_m + 1e-9)) + 1
     if n > max_circles:
-        raise InputError("radius_step_mm", radius_step_m * 1e3,
-                         f">= {(r_cap - min_radius_m) / max_circles * 1e3:.3g} mm for this leg",
-                         f"radius_step_mm is so small that a domain would hold {n} circles")
+        raise InputError.written(lambda u: InputError(
+            u.name("radius_step_m"), radius_step_m * u.factor("m"),
+            f">= {(r_cap - min_radius_m) / max_circles * u.factor('m'):.3g} {u.unit('m')} "
+            "for this leg",
+            f"{u.name('radius_step_m')} is so small that a domain would hold {n} circles"))
     radii = [min_radius_m + i * radius_step_m for i in range(max(n, 0))]
     domains: dict[str, list[Circle]] = {k: [] for k in DOMAINS}
     cand: list[tuple[str, float, np.ndarray]] = []

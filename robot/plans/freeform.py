@@ -49,8 +49,9 @@ Time allocation (chord length)
     (including the closing chord when closed).  Every piece therefore has the same mean
     speed ``L / duration_s``.
 
-Units are SI (metres, seconds).  Error fields are spelled as the REST caller spells them
-(``waypoints_mm``, ``duration_s``), with values shown in the caller's units.
+Units are SI (metres, seconds), and so are the errors: they name the SI fields
+(``waypoints_m``, ``duration_s``) and show SI values; a caller with other names and units
+has them written again in its own (:meth:`robot.errors.InputError.shown_in`).
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ from scipy.linalg import solve_banded
 
 from .. import _checks
 from .. import bounds as _bounds
-from ..errors import InputError
+from ..errors import InputError, Units
 
 __all__ = [
     "FreeformCurve",
@@ -95,10 +96,10 @@ MAX_DURATION_S = _bounds.MAX_TIME_S
 # -- input checks (the toolkit is robot._checks; these keep trajectory.py's names) ----
 
 def _number(field: str, value: Any, *, lo: float, hi: float, lo_open: bool = True,
-            unit: str = "", scale: float = 1.0) -> float:
+            unit: str = "") -> float:
     """A finite number in ``lo < value <= hi`` (``lo <= value`` when not ``lo_open``);
     see :func:`robot._checks.number`."""
-    return _checks.number(field, value, lo=lo, hi=hi, lo_open=lo_open, unit=unit, scale=scale)
+    return _checks.number(field, value, lo=lo, hi=hi, lo_open=lo_open, unit=unit)
 
 
 def _count(field: str, value: Any, *, lo: int, hi: int) -> int:
@@ -109,18 +110,15 @@ def _count(field: str, value: Any, *, lo: int, hi: int) -> int:
 _float_array = _checks.float_array
 
 
-def _mm_list(p_m) -> list:
-    """Metres -> a list in mm for a message, without 399.99999999999994-style noise."""
-    return [float(f"{c * 1e3:.12g}") for c in np.ravel(p_m).tolist()]
+def _point(u: Units, p_m) -> list:
+    """A point (metres) as a list for a message, in ``u``'s units."""
+    return u.shown([float(c) for c in np.ravel(p_m).tolist()], "m")
 
 
 def _points(field: str, value: Any, *, min_count: int, max_count: int) -> np.ndarray:
-    """An ``(N, 2)`` array of finite points in metres, as a new float64 array.
-
-    Messages show the points in millimetres, as the REST caller spells them.
-    """
+    """An ``(N, 2)`` array of finite points in metres, as a new float64 array."""
     return _checks.points(field, value, min_count=min_count, max_count=max_count,
-                          max_abs=MAX_COORD_M, unit="mm", scale=1e3, beyond="from the hip")
+                          max_abs=MAX_COORD_M, unit="m", beyond="from the hip")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -269,18 +267,24 @@ def _chords(field: str, p: np.ndarray, closed: bool) -> np.ndarray:
         j = int(np.flatnonzero(short)[0])
         n = p.shape[0]
         if closed and j == n - 1:
-            raise InputError(
-                f"{field}[{n - 1}]", _mm_list(p[n - 1]),
-                f"distinct from {field}[0] by at least {MIN_CHORD_M * 1e3:g} mm",
+            raise InputError.written(lambda u: InputError(
+                f"{u.name(field)}[{n - 1}]", _point(u, p[n - 1]),
+                f"distinct from {u.name(field)}[0] by at least {_chord(u)}",
                 "the last waypoint of a closed curve repeats the first: do not repeat "
                 "the first point, the curve returns to it by itself",
-            )
-        raise InputError(
-            f"{field}[{j + 1}]", _mm_list(p[j + 1]),
-            f"distinct from {field}[{j}] by at least {MIN_CHORD_M * 1e3:g} mm",
-            f"{field}[{j + 1}] repeats {field}[{j}] (zero chord): remove the duplicate",
-        )
+            ))
+        raise InputError.written(lambda u: InputError(
+            f"{u.name(field)}[{j + 1}]", _point(u, p[j + 1]),
+            f"distinct from {u.name(field)}[{j}] by at least {_chord(u)}",
+            f"{u.name(field)}[{j + 1}] repeats {u.name(field)}[{j}] (zero chord): remove the "
+            "duplicate",
+        ))
     return length
+
+
+def _chord(u: Units) -> str:
+    """The shortest chord, in ``u``'s units (``"1e-06 m"``, ``"0.001 mm"``)."""
+    return f"{MIN_CHORD_M * u.factor('m'):g} {u.unit('m')}"
 
 
 def make_freeform(waypoints_m, duration_s: float, *, closed: bool = False) -> FreeformCurve:
@@ -293,7 +297,7 @@ def make_freeform(waypoints_m, duration_s: float, *, closed: bool = False) -> Fr
         closed: a periodic C2 cubic spline instead of a rest-to-rest curve.
 
     Raises:
-        InputError: with field ``waypoints_mm`` / ``waypoints_mm[i]`` / ``duration_s``
+        InputError: with field ``waypoints_m`` / ``waypoints_m[i]`` / ``duration_s``
             / ``closed`` for a wrong shape, too few points, NaN/inf, a point farther than
             10 m, consecutive duplicates (chord < 1 um), or a bad duration.
     """
@@ -301,17 +305,17 @@ def make_freeform(waypoints_m, duration_s: float, *, closed: bool = False) -> Fr
         raise InputError("closed", closed, "true or false", "closed must be a boolean")
     closed = bool(closed)
     min_n = 3 if closed else 2
-    p = _points("waypoints_mm", waypoints_m, min_count=min_n, max_count=MAX_WAYPOINTS)
+    p = _points("waypoints_m", waypoints_m, min_count=min_n, max_count=MAX_WAYPOINTS)
     T = _number("duration_s", duration_s, lo=_bounds.MIN_TIME_S, lo_open=False, hi=MAX_DURATION_S,
                 unit="s")
-    chord = _chords("waypoints_mm", p, closed)
+    chord = _chords("waypoints_m", p, closed)
     cum = np.concatenate([[0.0], np.cumsum(chord)])
     knots = T * cum / cum[-1]
     knots[-1] = T
     h = np.diff(knots)
     if np.any(h <= 0.0):  # only for absurd ratios of chord lengths
         j = int(np.flatnonzero(h <= 0.0)[0])
-        raise InputError("waypoints_mm", None, "chords of comparable length",
+        raise InputError("waypoints_m", None, "chords of comparable length",
                          f"piece {j} gets no time: its chord is negligible next to the "
                          "curve's length")
     coef = _closed_coefficients(p, h) if closed else _open_coefficients(p, h)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, Units
 from ..workspace import Workspace
 from .circles import TANGENCY_SIGN
 
@@ -25,9 +25,10 @@ __all__ = ["Line", "LinePlan", "plan_lines", "ray_exit_m"]
 _SPAN_TOL = 1e-9  # rad
 
 
-def _deg(rad: float) -> float:
-    """Degrees as the user typed them (12 significant digits: no round-trip noise)."""
-    return float(f"{math.degrees(rad):.12g}")
+def _shown(u: Units, rad: float) -> float:
+    """An angle for a message in ``u``'s units (as the user typed it: 12 significant
+    digits when it is scaled, no round-trip noise)."""
+    return u.shown(float(rad), "rad")
 
 
 @dataclass(frozen=True)
@@ -128,18 +129,22 @@ def plan_lines(ws: Workspace, *, angle_min_rad: float = math.radians(-60),
         InputError: min above max, a non-positive step, or more than ``max_lines`` angles.
     """
     if not angle_min_rad <= angle_max_rad:
-        raise InputError("angle_min_deg", _deg(angle_min_rad),
-                         f"<= angle_max_deg = {math.degrees(angle_max_rad):g}",
-                         "angle_min_deg must not exceed angle_max_deg")
+        raise InputError.written(lambda u: InputError(
+            u.name("angle_min_rad"), _shown(u, angle_min_rad),
+            f"<= {u.name('angle_max_rad')} = {angle_max_rad * u.factor('rad'):g}",
+            f"{u.name('angle_min_rad')} must not exceed {u.name('angle_max_rad')}"))
     if not angle_step_rad > 0:
-        raise InputError("angle_step_deg", _deg(angle_step_rad), "> 0 deg")
+        raise InputError.written(lambda u: InputError(
+            u.name("angle_step_rad"), _shown(u, angle_step_rad), f"> 0 {u.unit('rad')}"))
     if min_length_m < 0:
-        raise InputError("min_length_mm", min_length_m * 1e3, ">= 0 mm")
+        raise InputError.written(lambda u: InputError(
+            u.name("min_length_m"), min_length_m * u.factor("m"), f">= 0 {u.unit('m')}"))
     n = int(math.floor((angle_max_rad - angle_min_rad) / angle_step_rad + 1e-9)) + 1
     if n > max_lines:
-        raise InputError("angle_step_deg", _deg(angle_step_rad),
-                         f">= {math.degrees(angle_max_rad - angle_min_rad) / max_lines:.3g} deg",
-                         f"the angles would make {n} lines (at most {max_lines})")
+        raise InputError.written(lambda u: InputError(
+            u.name("angle_step_rad"), _shown(u, angle_step_rad),
+            f">= {(angle_max_rad - angle_min_rad) * u.factor('rad') / max_lines:.3g} "
+            f"{u.unit('rad')}", f"the angles would make {n} lines (at most {max_lines})"))
     angles = angle_min_rad + angle_step_rad * np.arange(n)
     K = np.asarray(ws.corners_m["K"], dtype=float)
     t, which = ray_exit_m(ws, K, angles)

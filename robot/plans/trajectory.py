@@ -73,8 +73,8 @@ from .freeform import (
     FreeformCurve,
     _count,
     _float_array,
-    _mm_list,
     _number,
+    _point,
     _points,
     _readonly,
     make_freeform,
@@ -188,15 +188,21 @@ def _times(t_s) -> np.ndarray:
 
 
 def _pair(fieldname: str, value: Any) -> tuple[float, float]:
-    """A finite [x, y] in metres (message in mm)."""
-    lim = MAX_COORD_M * 1e3
-    allowed = f"[x, y], finite, |x|, |y| <= {lim:g} mm"
+    """A finite [x, y] in metres."""
+    def lim(u) -> str:
+        return f"{MAX_COORD_M * u.factor('m'):g} {u.unit('m')}"
+
+    def allowed(u) -> str:
+        return f"[x, y], finite, |x|, |y| <= {lim(u)}"
+
     arr = _float_array(value)
     if arr is None or arr.shape != (2,):
-        raise InputError(fieldname, value, allowed, f"{fieldname} must be [x, y]")
+        raise InputError.written(lambda u: InputError(
+            u.name(fieldname), value, allowed(u), f"{u.name(fieldname)} must be [x, y]"))
     if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > MAX_COORD_M):
-        raise InputError(fieldname, _mm_list(arr), allowed,
-                         f"{fieldname} must be finite and within {lim:g} mm of the hip")
+        raise InputError.written(lambda u: InputError(
+            u.name(fieldname), _point(u, arr), allowed(u),
+            f"{u.name(fieldname)} must be finite and within {lim(u)} of the hip"))
     return float(arr[0]), float(arr[1])
 
 
@@ -362,15 +368,15 @@ class CircleTrajectory:
 
     def __post_init__(self):
         s = object.__setattr__
-        s(self, "center_m", _pair("center_mm", self.center_m))
-        s(self, "radius_m", _number("radius_mm", self.radius_m, lo=0.0, hi=_bounds.MAX_RADIUS_M,
-                                    unit="mm", scale=1e3))
+        s(self, "center_m", _pair("center_m", self.center_m))
+        s(self, "radius_m", _number("radius_m", self.radius_m, lo=0.0, hi=_bounds.MAX_RADIUS_M,
+                                    unit="m"))
         s(self, "period_s", _number("period_s", self.period_s, lo=_bounds.MIN_TIME_S,
                                     lo_open=False, hi=MAX_DURATION_S, unit="s"))
         s(self, "cycles", _count("cycles", self.cycles, lo=1, hi=MAX_CYCLES))
-        s(self, "start_angle_rad", _number("start_angle_deg", self.start_angle_rad,
+        s(self, "start_angle_rad", _number("start_angle_rad", self.start_angle_rad,
                                            lo=-2.0 * math.pi, hi=2.0 * math.pi,
-                                           lo_open=False, unit="deg", scale=180.0 / math.pi))
+                                           lo_open=False, unit="rad"))
         if isinstance(self.direction, bool) or self.direction not in (1, -1):
             raise InputError("direction", self.direction, "'ccw' (+1) or 'cw' (-1)",
                              f"unknown direction {self.direction!r}")
@@ -456,15 +462,17 @@ class LineTrajectory:
 
     def __post_init__(self):
         s = object.__setattr__
-        s(self, "start_m", _pair("start_mm", self.start_m))
-        s(self, "end_m", _pair("end_mm", self.end_m))
+        s(self, "start_m", _pair("start_m", self.start_m))
+        s(self, "end_m", _pair("end_m", self.end_m))
         s(self, "duration_s", _number("duration_s", self.duration_s, lo=_bounds.MIN_TIME_S,
                                       lo_open=False, hi=MAX_DURATION_S, unit="s"))
         s(self, "cycles", _count("cycles", self.cycles, lo=1, hi=MAX_CYCLES))
         if self.length_m < MIN_CHORD_M:
-            raise InputError("end_mm", _mm_list(self.end_m),
-                             f"at least {MIN_CHORD_M * 1e3:g} mm from start_mm",
-                             "end_mm coincides with start_mm: the line has no length")
+            end_m = self.end_m
+            raise InputError.written(lambda u: InputError(
+                u.name("end_m"), _point(u, end_m),
+                f"at least {MIN_CHORD_M * u.factor('m'):g} {u.unit('m')} from {u.name('start_m')}",
+                f"{u.name('end_m')} coincides with {u.name('start_m')}: the line has no length"))
 
     @property
     def length_m(self) -> float:
@@ -675,7 +683,7 @@ class SampledTrajectory:
             raise InputError(f"t_s[{i}]", float(t[i]), f"> t_s[{i - 1}] = {t[i - 1]:g} s",
                              f"t_s must be strictly increasing: t_s[{i}] = {t[i]:g} s "
                              f"is not after t_s[{i - 1}] = {t[i - 1]:g} s")
-        p = _points("points_mm", self.p_m, min_count=t.shape[0], max_count=t.shape[0])
+        p = _points("p_m", self.p_m, min_count=t.shape[0], max_count=t.shape[0])
         coef = _spline(t, p)
         s(self, "t_s", _readonly(t))
         s(self, "p_m", _readonly(p))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from robot import _checks as c
-from robot.errors import InputError
+from robot.errors import InputError, Units
 
 
 def refusal(fn, *args, **kw) -> InputError:
@@ -53,10 +53,16 @@ def test_a_value_just_beyond_either_bound_is_refused_with_the_value_given():
         assert err.reason == f"x = {v:g} m is out of range"
 
 
-def test_the_scale_changes_the_message_units_but_not_the_value_returned():
-    assert c.number("r_mm", 0.25, lo=0.0, hi=0.5, lo_open=True, unit="mm", scale=1e3) == 0.25
-    err = refusal(c.number, "r_mm", 0.6, lo=0.0, hi=0.5, lo_open=True, unit="mm", scale=1e3)
-    assert err.allowed == "0 < r_mm <= 500 mm" and err.value == 600.0
+def test_an_si_error_is_written_again_in_a_callers_names_and_units():
+    assert c.number("r_m", 0.25, lo=0.0, hi=0.5, lo_open=True, unit="m") == 0.25
+    err = refusal(c.number, "r_m", 0.6, lo=0.0, hi=0.5, lo_open=True, unit="m")
+    assert err.allowed == "0 < r_m <= 0.5 m" and err.value == 0.6
+    shown = err.shown_in(Units({"r_m": "r_mm"}, {"m": ("mm", 1e3)}))
+    assert shown.field == "r_mm" and shown.value == 600.0
+    assert str(shown) == "r_mm = 600 mm is out of range; allowed: 0 < r_mm <= 500 mm"
+    nan = refusal(c.number, "r_m", math.nan, lo=0.0, hi=0.5, unit="m")
+    assert str(nan.shown_in(Units({"r_m": "r_mm"}, {"m": ("mm", 1e3)}))) == \
+        "r_mm must be finite, got NaN; allowed: 0 <= r_mm <= 500 mm"
 
 
 def test_one_sided_bounds_are_written_as_a_finite_number_beyond_the_bound():
@@ -112,7 +118,7 @@ def test_a_finite_array_keeps_its_shape_and_names_the_first_non_finite_value():
 
 def test_points_are_a_new_n_by_2_float_array_within_the_coordinate_limit():
     given = np.array([[0.0, 0.1], [0.2, -0.3]])
-    out = c.points("p", given, min_count=2, max_count=3, max_abs=0.5, unit="mm", scale=1e3)
+    out = c.points("p", given, min_count=2, max_count=3, max_abs=0.5, unit="m")
     assert out.dtype == float and out.shape == (2, 2) and np.array_equal(out, given)
     assert out is not given and not np.shares_memory(out, given)
 
@@ -123,15 +129,17 @@ def test_points_are_a_new_n_by_2_float_array_within_the_coordinate_limit():
     ([[0.0, 0.0, 0.0]] * 2, "p", "2..3 [x, y] pairs"),
     ([["a", 0.0], [0.0, 0.0]], "p", "2..3 [x, y] pairs"),
     ([[True, False], [False, True]], "p", "2..3 [x, y] pairs"),
-    ([[0.0, 0.0], [math.nan, 0.0]], "p[1]", "finite numbers, |x|, |y| <= 500 mm"),
-    ([[0.0, 0.0], [0.0, 0.6]], "p[1]", "|x|, |y| <= 500 mm"),
+    ([[0.0, 0.0], [math.nan, 0.0]], "p[1]", "finite numbers, |x|, |y| <= 0.5 m"),
+    ([[0.0, 0.0], [0.0, 0.6]], "p[1]", "|x|, |y| <= 0.5 m"),
 ])
 def test_points_refuse_a_wrong_count_shape_type_or_coordinate_naming_the_point(value, field, allowed):
-    err = refusal(c.points, "p", value, min_count=2, max_count=3, max_abs=0.5, unit="mm", scale=1e3)
+    err = refusal(c.points, "p", value, min_count=2, max_count=3, max_abs=0.5, unit="m")
     assert (err.field, err.allowed) == (field, allowed)
 
 
 def test_a_point_beyond_the_limit_is_shown_in_the_callers_units():
     err = refusal(c.points, "p", [[0.0, 0.0], [0.4, 0.6]], min_count=2, max_count=3, max_abs=0.5,
-                  unit="mm", scale=1e3, beyond="from the hip")
-    assert err.value == [400.0, 600.0] and err.reason == "p[1] lies more than 500 mm from the hip"
+                  unit="m", beyond="from the hip")
+    assert err.value == [0.4, 0.6] and err.reason == "p[1] lies more than 0.5 m from the hip"
+    mm = err.shown_in(Units({"p": "p_mm"}, {"m": ("mm", 1e3)}))
+    assert mm.value == [400.0, 600.0] and mm.reason == "p_mm[1] lies more than 500 mm from the hip"

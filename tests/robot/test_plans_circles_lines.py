@@ -88,7 +88,7 @@ def test_circles_refuse_a_step_that_would_make_millions():
     ws = Workspace(make_leg(**SIM_LEG, device="llr-ro-2018"))
     with pytest.raises(InputError) as e:
         plan_circles(ws, radius_step_m=1e-7)
-    assert e.value.field == "radius_step_mm"
+    assert e.value.field == "radius_step_m"
 
 
 def ray_march_length(ws, start, angle, step=1e-5, max_len=1.6):
@@ -144,7 +144,7 @@ def test_lines_refuse_min_above_max():
     ws = Workspace(make_leg(**SIM_LEG, device="llr-ro-2018"))
     with pytest.raises(InputError) as e:
         plan_lines(ws, angle_min_rad=0.5, angle_max_rad=0.1)
-    assert e.value.field == "angle_min_deg"
+    assert e.value.field == "angle_min_rad"
 
 
 @pytest.mark.parametrize("path", ["/api/plans/circles", "/api/plans/lines"])
