@@ -5,6 +5,9 @@
 - trajectories: :func:`from_request` parses a request's (or a stored plan's)
   ``trajectory`` into an SI value of :mod:`robot.plans.trajectory`, :func:`to_request`
   writes one back, time-scaled ones (:func:`robot.plans.trajectory.time_scaled`) included;
+- limits: :func:`limits_from_request` reads a request's ``limits`` (REST names, checked to
+  tighten the device's only) into :class:`robot.validation.Limits`, :func:`limits_to_rest`
+  writes them back;
 - errors: :func:`rest_error` writes a robot error again in the REST names and units
   (:data:`REST`), so a client reads the field it sent.
 """
@@ -17,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from robot._checks import float_array
+from robot._checks import finite, float_array
+from robot.devices import Device
 from robot.errors import InputError, Units
 from robot.plans.trajectory import (
     CircleTrajectory,
@@ -27,8 +31,10 @@ from robot.plans.trajectory import (
     TimeScaled,
     Trajectory,
 )
+from robot.validation.limits import JOINTS, Limits, device_values, make_limits
 
-__all__ = ["KINDS", "REST", "rest_error", "from_request", "to_request"]
+__all__ = ["KINDS", "REST", "rest_error", "from_request", "to_request", "LIMIT_FIELDS",
+           "limits_from_request", "limits_to_rest"]
 
 #: robot's SI field names -> the REST fields they are asked as
 REST_NAMES = {
@@ -226,4 +232,117 @@ def to_request(traj) -> dict[str, Any]:
                 r[key] = r[key] * f
         return r
     return _WRITERS[traj.kind](traj)
+
+
+# -- limits ---------------------------------------------------------------------------
+
+def _limit_fields() -> dict[str, tuple[float, float, str]]:
+    """REST limit fields: name -> (lowest, highest, unit) of what a request may ask."""
+    f = {"margin_deg": (0.0, 30.0, "deg"), "singularity_warn_deg": (0.0, 45.0, "deg"),
+         "max_step_mm": (0.01, 100.0, "mm")}
+    for j in JOINTS:
+        f[f"{j}_max_speed_dps"] = (0.0, math.inf, "deg/s")
+        f[f"{j}_max_accel_dps2"] = (0.0, math.inf, "deg/s^2")
+        f[f"{j}_max_torque_nm"] = (0.0, math.inf, "N m")
+    f["screw_max_speed_mm_s"] = (0.0, math.inf, "mm/s")
+    return f
+
+
+#: the REST limit fields a request may give, with (lowest, highest, unit)
+LIMIT_FIELDS = _limit_fields()
+
+
+def _limit_si(key: str) -> tuple[str, Any]:
+    """A REST limit field's SI name (:data:`robot.validation.limits.LIMIT_NAMES`) and the
+    conversion of its value to SI."""
+    if key.endswith("_deg"):
+        return key[:-4] + "_rad", math.radians
+    if key.endswith("_dps"):
+        return key[:-4] + "_rad_s", math.radians
+    if key.endswith("_dps2"):
+        return key[:-5] + "_rad_s2", math.radians
+    if key.endswith("_mm"):
+        return key[:-3] + "_m", lambda v: v * 1e-3
+    if key.endswith("_mm_s"):
+        return key[:-5] + "_m_s", lambda v: v * 1e-3
+    return key, lambda v: v
+
+
+def _device_rest(device: Device) -> tuple[dict[str, float], dict[str, float]]:
+    """The device's limits a request may only lower, and the console defaults it may only
+    raise (a larger margin narrows the ROM, a larger warning angle warns earlier), by REST
+    name and in REST units."""
+    si, _ = device_values(device)
+    floor = {"margin_deg": math.degrees(si["margin_rad"]),
+             "singularity_warn_deg": math.degrees(si["singularity_warn_rad"])}
+    value: dict[str, float] = {"max_step_mm": si["max_step_m"] * 1e3}
+    for j in JOINTS:
+        value[f"{j}_max_speed_dps"] = math.degrees(si[f"{j}_max_speed_rad_s"])
+        value[f"{j}_max_accel_dps2"] = math.degrees(si[f"{j}_max_accel_rad_s2"])
+        value[f"{j}_max_torque_nm"] = float(si[f"{j}_max_torque_nm"])
+    if si["screw_max_speed_m_s"] is not None:
+        value["screw_max_speed_mm_s"] = si["screw_max_speed_m_s"] * 1e3
+    return value, floor
+
+
+def _checked_limit(key: str, value: Any, fname: str, device: Device,
+                   device_value: Mapping[str, float], floor: Mapping[str, float]) -> float:
+    """A request's limit ``key``, refused unless finite, in range, and tightening."""
+    lo, hi, unit = LIMIT_FIELDS[key]
+    v = finite(fname, value, f"a finite number in {unit}")
+    if key in device_value:
+        dv = device_value[key]
+        if not 0 < v <= dv * (1 + 1e-12):
+            raise InputError(fname, v, f"0 < {key} <= {dv:g} {unit} (device {device.id!r})",
+                             f"{fname} = {v:g} {unit} would loosen the device's limit of "
+                             f"{dv:g} {unit}; a request may only tighten it" if v > dv else
+                             f"{fname} must be positive")
+    elif key in floor and v < floor[key]:
+        fv = floor[key]
+        raise InputError(fname, v, f"{fv:g}..{hi:g} {unit} (device {device.id!r}: {fv:g} {unit})",
+                         f"{fname} = {v:g} {unit} would loosen the device's {fv:g} {unit}; a "
+                         "request may only tighten it")
+    elif not lo <= v <= hi:
+        raise InputError(fname, v, f"{lo:g}..{hi:g} {unit}")
+    return v
+
+
+def limits_from_request(device: Device, raw: Mapping[str, Any] | None = None, *,
+                        prefix: str = "limits") -> Limits:
+    """The device's limits, tightened by a request's ``limits`` (REST names and units).
+
+    Raises:
+        InputError: an unknown field, a non-finite or negative value, or a value that
+            would loosen a device limit (``allowed`` says the device's value).
+    """
+    device_value, floor = _device_rest(device)
+    si: dict[str, float] = {}
+    own: list[str] = []
+    for key, value in dict(raw or {}).items():
+        fname = f"{prefix}.{key}"
+        if key not in LIMIT_FIELDS:
+            raise InputError(fname, value, "one of " + ", ".join(sorted(LIMIT_FIELDS)),
+                             f"unknown limit {key!r}")
+        if value is None:
+            continue
+        v = _checked_limit(key, value, fname, device, device_value, floor)
+        name, to_si = _limit_si(key)
+        if key in device_value and key != "max_step_mm" and v < device_value[key]:
+            own.append(name)  # the patient's own limit applies, not the device's assumed one
+        si[name] = to_si(v)
+    return make_limits(device, si, own=own)
+
+
+def limits_to_rest(lim: Limits) -> dict[str, float | None]:
+    """Limits in REST names and units (what a validation answer shows)."""
+    d: dict[str, float | None] = {"margin_deg": math.degrees(lim.margin_rad),
+                                  "singularity_warn_deg": math.degrees(lim.singularity_warn_rad),
+                                  "max_step_mm": lim.max_step_m * 1e3}
+    for j in JOINTS:
+        d[f"{j}_max_speed_dps"] = math.degrees(lim.max_speed_rad_s[j])
+        d[f"{j}_max_accel_dps2"] = math.degrees(lim.max_accel_rad_s2[j])
+        d[f"{j}_max_torque_nm"] = lim.max_torque_nm[j]
+    d["screw_max_speed_mm_s"] = (None if lim.screw_max_speed_m_s is None
+                                 else lim.screw_max_speed_m_s * 1e3)
+    return d
 

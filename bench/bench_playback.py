@@ -7,6 +7,7 @@ smoothstep ramp needs 15/8 of that at best).  Prints figures; asserts nothing.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -32,8 +33,9 @@ def main() -> None:
 
     leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
                    knee_max_deg=-10)
-    tight = {"hip_max_speed_dps": 50.0, "knee_max_speed_dps": 58.0, "hip_max_accel_dps2": 185.0,
-             "knee_max_accel_dps2": 195.0}
+    r = math.radians
+    tight = {"hip_max_speed_rad_s": r(50.0), "knee_max_speed_rad_s": r(58.0),
+             "hip_max_accel_rad_s2": r(185.0), "knee_max_accel_rad_s2": r(195.0)}
     circle = CircleTrajectory((0.45, -0.15), 0.08, 2.0, cycles=3)
     slow = CircleTrajectory((0.45, -0.15), 0.08, 4.0, cycles=3)
     cases = [("circle r 80 mm, 2 s, limits at ~90 %", circle, tight),

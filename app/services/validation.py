@@ -14,10 +14,10 @@ from robot.ankle_profile import AnkleProfile
 from robot.errors import InputError
 from robot.leg import Leg
 from robot.plans.trajectory import Trajectory, time_scaled
-from robot.validation import Report, make_limits, validate_motion
+from robot.validation import Report, validate_motion
 
 from ..api_errors import Refused
-from ..convert import from_request
+from ..convert import from_request, limits_from_request, limits_to_rest
 from ..deps import heavy_work, to_leg
 from ..rest_params import rest_params
 from ..schemas import AnkleIn, LimitsIn, ValidateRequest
@@ -80,7 +80,7 @@ def stored_trajectory(d: dict) -> tuple[Trajectory, AnkleProfile | None]:
 
 
 def limits_of(leg: Leg, limits: LimitsIn | None):
-    return make_limits(leg.device, limits.model_dump(exclude_none=True) if limits else None)
+    return limits_from_request(leg.device, limits.model_dump(exclude_none=True) if limits else None)
 
 
 def violation_codes(d: dict, v) -> dict:
@@ -137,7 +137,7 @@ def report_payload(rep: Report, duration_s: float, *, include_samples: bool = Tr
         "checked": dict(rep.checked),
         "checks": checks,
         "violations": violations,
-        "limits": {k: _r(v) for k, v in rep.limits.to_rest().items()},
+        "limits": {k: _r(v) for k, v in limits_to_rest(rep.limits).items()},
         "samples": samples,
     }
 

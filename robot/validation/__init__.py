@@ -18,16 +18,16 @@ and checks them:
 check                  severity  fails when
 =====================  ========  ==================================================
 ``workspace``          error     a sample is unreachable or past a joint limit (the
-                                 patient's ROM, posture cap, tightened by margin_deg)
+                                 patient's ROM, posture cap, tightened by margin_rad)
 ``joint_speed``        error     a joint turns faster than its limit
 ``joint_acceleration`` error     a joint accelerates harder than its limit
 ``actuator_stroke``    error     a screw leaves its stroke, or d2 its range
 ``actuator_speed``     error     a screw runs faster than its limit
 ``joint_torque``       error     a joint needs more torque than the device has
-``singularity``        warning   the knee comes within singularity_warn_deg of full
+``singularity``        warning   the knee comes within singularity_warn_rad of full
                                  extension (the speed and acceleration checks decide
                                  whether that is feasible)
-``continuity``         error     consecutive samples jump more than max_step_mm
+``continuity``         error     consecutive samples jump more than max_step_m
 =====================  ========  ==================================================
 
 Where things are: :mod:`.limits` (the limits and :func:`make_limits`), :mod:`.report`
@@ -37,10 +37,10 @@ validator, one function per check), :mod:`.motion` (the continuous-time validato
 passes), :mod:`.sources` (the motions it checks), :mod:`.ankle` (a moving ankle),
 :mod:`.describe` (messages, codes and summaries).
 
-Limits (:func:`make_limits`): the device's maxima by default; a request may tighten any
-of them and never loosen one past the device's.  Patient caps default to the device
-maxima (documented in the README); the device files mark the values that no seed
-publishes as assumed, and every check carries that mark.
+Limits (:func:`make_limits`, SI): the device's maxima by default; a caller may tighten any
+of them (a request never loosens one past the device's: :mod:`app.convert` checks that).
+Patient caps default to the device maxima (documented in the README); the device files
+mark the values that no seed publishes as assumed, and every check carries that mark.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ from ..leg import Leg
 from ..plans.trajectory import Samples
 from .ankle import _ankle_kernel
 from .kernel import _per_sample
-from .limits import JOINTS, LIMIT_FIELDS, Limits, _screw_speed_limit, make_limits
+from .limits import JOINTS, LIMIT_NAMES, Limits, _screw_speed_limit, make_limits
 from .motion import validate_motion
 from .report import (
     ANKLE_CHECKS,
@@ -70,7 +70,7 @@ from .samples import validate_samples
 from .sources import _JointSource, _PlayedSource, _WarpedSource
 
 __all__ = ["Limits", "Check", "Violation", "Report", "make_limits", "validate", "validate_motion",
-           "validate_samples", "CHECK_NAMES", "ANKLE_CHECKS", "LIMIT_FIELDS", "warm_up"]
+           "validate_samples", "CHECK_NAMES", "ANKLE_CHECKS", "LIMIT_NAMES", "warm_up"]
 
 #: kept for importers of the former module's internals (robot.motion, robot.plans.timeopt,
 #: robot.sim.orthosis, app.routes.plans, tests)

@@ -23,9 +23,9 @@ _OVER = {"joint_speed": "speed_over", "joint_acceleration": "acceleration_over",
 #: the SI unit of each over-the-limit check's params (``worst_rad_s``, ``limit_nm``)
 _SI_UNIT = {"joint_speed": "rad_s", "joint_acceleration": "rad_s2", "joint_torque": "nm",
             "ankle_speed": "rad_s", "ankle_acceleration": "rad_s2"}
-_ASSUMED_KEY = {"joint_speed": "max_speed_dps", "joint_acceleration": "max_accel_dps2",
-                "joint_torque": "max_torque_nm", "ankle_speed": "max_speed_dps",
-                "ankle_acceleration": "max_accel_dps2"}
+_ASSUMED_KEY = {"joint_speed": "max_speed_rad_s", "joint_acceleration": "max_accel_rad_s2",
+                "joint_torque": "max_torque_nm", "ankle_speed": "max_speed_rad_s",
+                "ankle_acceleration": "max_accel_rad_s2"}
 
 
 
@@ -190,7 +190,7 @@ def _summarise_over(name, entries, vs, unit, conv, lim, segs, first, known, msg)
     peak = tr.peak
     L = conv(itm.limit)
     if name == "actuator_speed":
-        is_assumed = lim.assumed.get("screw_max_speed_mm_s", False)
+        is_assumed = lim.assumed.get("screw_max_speed_m_s", False)
         summary = msg or f"{itm.joint} screw peaks at {conv(peak):.1f} mm/s of {L:g} mm/s"
     else:
         is_assumed = any(lim.assumed.get(f"{i.joint}_{_ASSUMED_KEY[name]}", False)

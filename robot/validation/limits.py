@@ -1,42 +1,36 @@
-"""The limits a trajectory is validated against: the device's maxima, tightened by a request.
+"""The limits a trajectory is validated against: the device's maxima, tightened by a caller.
 
-:func:`make_limits` reads the request's ``limits`` (REST names and units, :data:`LIMIT_FIELDS`)
-and gives :class:`Limits` in SI; a request may tighten any limit and never loosen one past
-the device's (or past the console's default for the margin, the singularity warning and the
-step).
+:func:`make_limits` gives :class:`Limits` in SI: the device's, with the values a caller
+tightens them to (SI names, :data:`LIMIT_NAMES`).  A request's ``limits`` (REST names and
+units) are read, and checked never to loosen a device limit, at the web boundary
+(:func:`app.convert.limits_from_request`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
-from .._checks import finite
 from ..devices import Device
 from ..errors import InputError
 
-__all__ = ["JOINTS", "LIMIT_FIELDS", "Limits", "make_limits"]
+__all__ = ["JOINTS", "LIMIT_NAMES", "Limits", "make_limits", "device_values"]
 
 JOINTS = ("hip", "knee", "ankle")
-#: console defaults a request may only tighten
+#: console defaults a caller may only tighten
 _DEFAULT_MARGIN_RAD, _DEFAULT_WARN_RAD, _DEFAULT_STEP_M = 0.0, math.radians(5.0), 0.010
 
 
-def _limit_fields() -> dict[str, tuple[float, float, str]]:
-    """REST limit fields: name -> (lowest, highest, unit) of what a request may ask."""
-    f = {"margin_deg": (0.0, 30.0, "deg"), "singularity_warn_deg": (0.0, 45.0, "deg"),
-         "max_step_mm": (0.01, 100.0, "mm")}
+def _limit_names() -> tuple[str, ...]:
+    names = ["margin_rad", "singularity_warn_rad", "max_step_m"]
     for j in JOINTS:
-        f[f"{j}_max_speed_dps"] = (0.0, math.inf, "deg/s")
-        f[f"{j}_max_accel_dps2"] = (0.0, math.inf, "deg/s^2")
-        f[f"{j}_max_torque_nm"] = (0.0, math.inf, "N m")
-    f["screw_max_speed_mm_s"] = (0.0, math.inf, "mm/s")
-    return f
+        names += [f"{j}_max_speed_rad_s", f"{j}_max_accel_rad_s2", f"{j}_max_torque_nm"]
+    return (*names, "screw_max_speed_m_s")
 
 
-LIMIT_FIELDS = _limit_fields()
+#: the limits a caller may tighten, by SI name
+LIMIT_NAMES = _limit_names()
 
 
 @dataclass(frozen=True)
@@ -51,18 +45,6 @@ class Limits:
     singularity_warn_rad: float
     max_step_m: float
     assumed: Mapping[str, bool] = field(default_factory=dict)
-
-    def to_rest(self) -> dict[str, float | None]:
-        d: dict[str, float | None] = {"margin_deg": math.degrees(self.margin_rad),
-                                      "singularity_warn_deg": math.degrees(self.singularity_warn_rad),
-                                      "max_step_mm": self.max_step_m * 1e3}
-        for j in JOINTS:
-            d[f"{j}_max_speed_dps"] = math.degrees(self.max_speed_rad_s[j])
-            d[f"{j}_max_accel_dps2"] = math.degrees(self.max_accel_rad_s2[j])
-            d[f"{j}_max_torque_nm"] = self.max_torque_nm[j]
-        d["screw_max_speed_mm_s"] = (None if self.screw_max_speed_m_s is None
-                                     else self.screw_max_speed_m_s * 1e3)
-        return d
 
 
 def _screw_speed_limit(device: Device) -> tuple[float | None, bool]:
@@ -83,87 +65,52 @@ def _screw_speed_limit(device: Device) -> tuple[float | None, bool]:
     return (min(vals), assumed) if vals else (None, False)
 
 
-def _device_values(device: Device) -> tuple[dict[str, float], dict[str, float], dict[str, bool]]:
-    """The device's limits by REST name: in the REST units (what a request may only
-    lower), in SI (the default), and which of them are assumed figures."""
-    value: dict[str, float] = {"max_step_mm": _DEFAULT_STEP_M * 1e3}
-    si: dict[str, float | None] = {"max_step_mm": _DEFAULT_STEP_M, "margin_deg": _DEFAULT_MARGIN_RAD,
-                                   "singularity_warn_deg": _DEFAULT_WARN_RAD}
+def device_values(device: Device) -> tuple[dict[str, float | None], dict[str, bool]]:
+    """The device's limits by SI name (:data:`LIMIT_NAMES`; the console defaults for the
+    margin, the singularity warning and the step), and which of them are assumed figures
+    (``screw_max_speed_m_s`` is None for a device without lead screws)."""
+    si: dict[str, float | None] = {"max_step_m": _DEFAULT_STEP_M, "margin_rad": _DEFAULT_MARGIN_RAD,
+                                   "singularity_warn_rad": _DEFAULT_WARN_RAD}
     assumed: dict[str, bool] = {}
     for j in JOINTS:
         js = device.joint(j)
-        for key, lim, conv in ((f"{j}_max_speed_dps", js.max_speed_rad_s, math.degrees),
-                               (f"{j}_max_accel_dps2", js.max_accel_rad_s2, math.degrees),
-                               (f"{j}_max_torque_nm", js.max_torque_nm, float)):
-            value[key], si[key] = conv(lim.value), lim.value
+        for key, lim in ((f"{j}_max_speed_rad_s", js.max_speed_rad_s),
+                         (f"{j}_max_accel_rad_s2", js.max_accel_rad_s2),
+                         (f"{j}_max_torque_nm", js.max_torque_nm)):
+            si[key] = lim.value
             assumed[key] = lim.assumed
-    screw, assumed["screw_max_speed_mm_s"] = _screw_speed_limit(device)
-    si["screw_max_speed_mm_s"] = screw
-    if screw is not None:
-        value["screw_max_speed_mm_s"] = screw * 1e3
-    return value, si, assumed
+    si["screw_max_speed_m_s"], assumed["screw_max_speed_m_s"] = _screw_speed_limit(device)
+    return si, assumed
 
 
-#: the console defaults a request may only raise (a larger margin narrows the ROM, a larger
-#: warning angle warns earlier)
-_FLOOR = {"margin_deg": math.degrees(_DEFAULT_MARGIN_RAD),
-          "singularity_warn_deg": math.degrees(_DEFAULT_WARN_RAD)}
+def make_limits(device: Device, tightened: Mapping[str, float] | None = None, *,
+                own: Collection[str] | None = None) -> Limits:
+    """The device's limits (SI), with the values of ``tightened`` (SI names,
+    :data:`LIMIT_NAMES`) in place of the device's.
 
-
-def _checked_value(key: str, value: Any, fname: str, device: Device,
-                   device_value: Mapping[str, float]) -> float:
-    """A request's limit ``key``, refused unless finite, in range, and tightening."""
-    lo, hi, unit = LIMIT_FIELDS[key]
-    v = finite(fname, value, f"a finite number in {unit}")
-    if key in device_value:
-        dv = device_value[key]
-        if not 0 < v <= dv * (1 + 1e-12):
-            raise InputError(fname, v, f"0 < {key} <= {dv:g} {unit} (device {device.id!r})",
-                             f"{fname} = {v:g} {unit} would loosen the device's limit of "
-                             f"{dv:g} {unit}; a request may only tighten it" if v > dv else
-                             f"{fname} must be positive")
-    elif key in _FLOOR and v < _FLOOR[key]:
-        fv = _FLOOR[key]
-        raise InputError(fname, v, f"{fv:g}..{hi:g} {unit} (device {device.id!r}: {fv:g} {unit})",
-                         f"{fname} = {v:g} {unit} would loosen the device's {fv:g} {unit}; a "
-                         "request may only tighten it")
-    elif not lo <= v <= hi:
-        raise InputError(fname, v, f"{lo:g}..{hi:g} {unit}")
-    return v
-
-
-def _si(key: str, v: float) -> float:
-    """A REST limit value in SI."""
-    if key.endswith(("_deg", "_dps", "_dps2")):
-        return math.radians(v)
-    if key.endswith(("_mm", "_mm_s")):
-        return v * 1e-3
-    return v
-
-
-def make_limits(device: Device, raw: Mapping[str, Any] | None = None, *, prefix: str = "limits"
-                ) -> Limits:
-    """The device's limits, tightened by a request's ``limits`` (REST names and units).
+    The caller gives values that tighten the device's (a request's are checked at the web
+    boundary, :func:`app.convert.limits_from_request`).  ``own``: the names whose value is
+    the patient's own, no longer the device's assumed figure (default: those given below
+    the device's value).
 
     Raises:
-        InputError: an unknown field, a non-finite or negative value, or a value that
-            would loosen a device limit (``allowed`` says the device's value).
+        InputError: a name that is not a limit's.
     """
-    device_value, si, assumed = _device_values(device)
-    for key, value in dict(raw or {}).items():
-        fname = f"{prefix}.{key}"
-        if key not in LIMIT_FIELDS:
-            raise InputError(fname, value, "one of " + ", ".join(sorted(LIMIT_FIELDS)),
+    si, assumed = device_values(device)
+    given = dict(tightened or {})
+    for key in given:
+        if key not in LIMIT_NAMES:
+            raise InputError(key, given[key], "one of " + ", ".join(sorted(LIMIT_NAMES)),
                              f"unknown limit {key!r}")
-        if value is None:
-            continue
-        v = _checked_value(key, value, fname, device, device_value)
-        if key in assumed and key in device_value and v < device_value[key]:
+    if own is None:
+        own = [k for k, v in given.items() if si[k] is not None and v < si[k]]
+    for key in own:
+        if key in assumed:
             assumed[key] = False  # the patient's own limit applies, not the device's assumed one
-        si[key] = _si(key, v)
-    return Limits(si["margin_deg"],
-                  {j: si[f"{j}_max_speed_dps"] for j in JOINTS},
-                  {j: si[f"{j}_max_accel_dps2"] for j in JOINTS},
+    si.update(given)
+    return Limits(si["margin_rad"],
+                  {j: si[f"{j}_max_speed_rad_s"] for j in JOINTS},
+                  {j: si[f"{j}_max_accel_rad_s2"] for j in JOINTS},
                   {j: si[f"{j}_max_torque_nm"] for j in JOINTS},
-                  si["screw_max_speed_mm_s"], si["singularity_warn_deg"], si["max_step_mm"],
+                  si["screw_max_speed_m_s"], si["singularity_warn_rad"], si["max_step_m"],
                   assumed)

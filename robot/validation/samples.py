@@ -141,9 +141,9 @@ def _check_workspace(d: _Sampled) -> _Verdict:
 #: key, the code, the params' SI unit and the joints
 _JOINT_CHECKS = {
     "joint_speed": (("hd", "kd", None), "max_speed_rad_s", "deg/s", math.degrees, "turns at",
-                    "max_speed_dps", "speed_over", "rad_s", ("hip", "knee")),
+                    "max_speed_rad_s", "speed_over", "rad_s", ("hip", "knee")),
     "joint_acceleration": (("hdd", "kdd", None), "max_accel_rad_s2", "deg/s^2", math.degrees,
-                           "accelerates at", "max_accel_dps2", "acceleration_over", "rad_s2",
+                           "accelerates at", "max_accel_rad_s2", "acceleration_over", "rad_s2",
                            ("hip", "knee")),
     "joint_torque": (("tau_hip", "tau_knee", "tau_ankle"), "max_torque_nm", "N m", float, "needs",
                      "max_torque_nm", "torque_over", "nm", JOINTS),
@@ -301,7 +301,7 @@ def _check_screw_speed(d: _Sampled, act: Mapping[str, np.ndarray]) -> _Verdict:
             f"the limit is {L * 1e3:g} mm/s", "screw_speed_over",
             {"joint": j, "worst_m_s": float(a[i]), "limit_m_s": L, "t_s": float(t[i])}), "mm/s", j)
     vs.sort(key=lambda v: v.start_s)
-    assumed = d.lim.assumed.get("screw_max_speed_mm_s", False)
+    assumed = d.lim.assumed.get("screw_max_speed_m_s", False)
     summary = (vs[0].message if vs else
                f"{best[1]} screw peaks at {best[0] * 1e3:.1f} mm/s of {L * 1e3:g} mm/s")
     if assumed:

@@ -1,5 +1,6 @@
-"""The one REST boundary of trajectories (app.convert): REST dicts in mm/deg/s become SI
-trajectory values and back, and a bad field is refused naming it as the client spelt it."""
+"""The one REST boundary (app.convert): REST dicts in mm/deg/s become SI trajectory values
+and limits and back, and a bad field is refused naming it as the client spelt it (robot's
+errors name SI fields; the boundary writes them again in the REST names and units)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,16 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from app.convert import from_request, to_request
+from app.convert import (
+    from_request,
+    limits_from_request,
+    limits_to_rest,
+    rest_error,
+    to_request,
+)
+from robot.devices import get_device
 from robot.errors import InputError
+from robot.plans.freeform import make_freeform
 from robot.plans.trajectory import (
     CircleTrajectory,
     LineTrajectory,
@@ -19,6 +28,7 @@ from robot.plans.trajectory import (
     time_scaled,
     to_points_mm,
 )
+from robot.validation import make_limits
 
 WAY = np.array([[0.45, -0.5], [0.5, -0.42], [0.58, -0.45], [0.62, -0.38], [0.55, -0.33]])
 
@@ -128,3 +138,62 @@ def test_a_time_scaled_value_is_written_with_its_times_divided_by_the_speed():
                       "points_mm": [[400, -400], [401, -400], [403, -399]]})
     assert to_request(time_scaled(s, 2.0))["t_s"] == [1.0, 1.5, 2.0]
     assert to_request(time_scaled(c, 1.0)) == to_request(c)
+
+
+def test_a_robot_error_names_the_si_field_and_the_boundary_writes_it_in_rest_units():
+    with pytest.raises(InputError) as e:
+        CircleTrajectory(center_m=(0.65, 0.06), radius_m=2.5, period_s=4.0)
+    assert (e.value.field, e.value.value) == ("radius_m", 2.5)
+    assert str(e.value) == "radius_m = 2.5 m is out of range; allowed: 0 < radius_m <= 2 m"
+    rest = rest_error(e.value)
+    assert (rest.field, rest.value) == ("radius_mm", 2500.0)
+    assert str(rest) == "radius_mm = 2500 mm is out of range; allowed: 0 < radius_mm <= 2000 mm"
+    assert str(rest_error(e.value.prefixed("trajectory"))).startswith("trajectory.radius_mm = 2500 mm")
+
+
+def test_a_drawn_curves_errors_are_written_in_mm_at_the_boundary():
+    with pytest.raises(InputError) as e:
+        make_freeform([[0.4, -0.4], [0.4, -0.4], [0.5, 0.1]], 2.0)
+    assert e.value.field == "waypoints_m[1]" and e.value.value == [0.4, -0.4]
+    rest = rest_error(e.value)
+    assert rest.field == "waypoints_mm[1]" and rest.value == [400.0, -400.0]
+    assert rest.allowed == "distinct from waypoints_mm[0] by at least 0.001 mm"
+    with pytest.raises(InputError) as e:
+        make_freeform([[0.4, -0.4], [50.0, 0.0]], 2.0)
+    assert rest_error(e.value).reason == "waypoints_mm[1] lies more than 10000 mm from the hip"
+
+
+def test_an_error_with_no_si_name_is_left_as_it_is():
+    e = InputError("duration_s", 0.0, "0.1 <= duration_s <= 3600 s")
+    assert rest_error(e) is e
+
+
+def test_request_limits_tighten_the_devices_and_never_loosen_them():
+    dev = get_device("orthosis-2014")
+    lim = limits_from_request(dev, {"hip_max_speed_dps": 30, "max_step_mm": 5})
+    assert lim.max_speed_rad_s["hip"] == math.radians(30) and lim.max_step_m == 5 * 1e-3
+    assert lim == make_limits(dev, {"hip_max_speed_rad_s": math.radians(30), "max_step_m": 5e-3})
+    with pytest.raises(InputError) as e:
+        limits_from_request(dev, {"hip_max_speed_dps": 61})
+    assert e.value.field == "limits.hip_max_speed_dps" and "60" in e.value.allowed
+    with pytest.raises(InputError) as e:
+        limits_from_request(dev, {"hip_speed": 10})
+    assert e.value.field == "limits.hip_speed"
+    with pytest.raises(InputError):
+        limits_from_request(dev, {"knee_max_torque_nm": float("nan")})
+    with pytest.raises(InputError) as e:
+        limits_from_request(dev, {"singularity_warn_deg": 2})
+    assert "would loosen the device's 5 deg" in str(e.value)
+
+
+def test_a_limit_equal_to_the_devices_stays_its_assumed_figure():
+    dev = get_device("llr-ro-2018")
+    assert limits_from_request(dev, {"hip_max_speed_dps": 60}).assumed["hip_max_speed_rad_s"]
+    assert not limits_from_request(dev, {"hip_max_speed_dps": 59}).assumed["hip_max_speed_rad_s"]
+
+
+def test_limits_are_written_back_in_rest_names_and_units():
+    dev = get_device("orthosis-2014")
+    rest = limits_to_rest(limits_from_request(dev, {"hip_max_speed_dps": 30, "margin_deg": 2}))
+    assert rest["hip_max_speed_dps"] == pytest.approx(30) and rest["margin_deg"] == pytest.approx(2)
+    assert set(rest) >= {"max_step_mm", "singularity_warn_deg", "screw_max_speed_mm_s"}

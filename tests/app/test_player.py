@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pytest
 
+from app.convert import limits_from_request
 from app.playback import (
     FINISHED,
     IDLE,
@@ -64,7 +65,7 @@ def leg():
 
 @pytest.fixture(scope="module")
 def limits(leg):
-    return make_limits(leg.device, TIGHT)
+    return limits_from_request(leg.device, TIGHT)
 
 
 def vmax(limits) -> np.ndarray:

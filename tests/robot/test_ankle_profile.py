@@ -180,8 +180,8 @@ def test_a_flexion_just_inside_the_ankle_minimum_passes_and_just_outside_fails(l
 def test_a_flexion_just_under_the_ankle_speed_limit_passes_and_just_over_fails(leg, rel):
     T = circle().total_duration_s
     peak = 20.0 * 2 * math.pi * 2 / T  # A w, deg/s
-    ok = _flexion(leg, 0.0, limits={"ankle_max_speed_dps": peak * (1 + rel)})
-    bad = _flexion(leg, 0.0, limits={"ankle_max_speed_dps": peak * (1 - rel)})
+    ok = _flexion(leg, 0.0, limits={"ankle_max_speed_rad_s": math.radians(peak * (1 + rel))})
+    bad = _flexion(leg, 0.0, limits={"ankle_max_speed_rad_s": math.radians(peak * (1 - rel))})
     assert ok.check("ankle_speed").ok and ok.valid
     c = bad.check("ankle_speed")
     assert not c.ok and not bad.valid
@@ -196,8 +196,8 @@ def test_a_flexion_just_under_the_ankle_speed_limit_passes_and_just_over_fails(l
 def test_a_flexion_just_under_the_ankle_acceleration_limit_passes_and_just_over_fails(leg):
     T = circle().total_duration_s
     peak = 20.0 * (2 * math.pi * 2 / T) ** 2
-    assert _flexion(leg, 0.0, limits={"ankle_max_accel_dps2": peak * (1 + 1e-4)}).valid
-    c = _flexion(leg, 0.0, limits={"ankle_max_accel_dps2": peak * (1 - 1e-4)}).check(
+    assert _flexion(leg, 0.0, limits={"ankle_max_accel_rad_s2": math.radians(peak * (1 + 1e-4))}).valid
+    c = _flexion(leg, 0.0, limits={"ankle_max_accel_rad_s2": math.radians(peak * (1 - 1e-4))}).check(
         "ankle_acceleration")
     assert not c.ok and c.worst == pytest.approx(peak, rel=1e-6)
 
@@ -233,10 +233,10 @@ def test_a_foot_kept_level_passes_just_under_its_oracle_speed_and_fails_just_ove
     tol = math.degrees(between(da))
     eps = max(1e-3 * peak, 20 * tol)
     prof = profile("foot_angle", foot_deg=0.0)
-    ok = validate_motion(leg, traj, make_limits(leg.device, {"ankle_max_speed_dps": peak + eps}),
-                         ankle=prof)
-    bad = validate_motion(leg, traj, make_limits(leg.device, {"ankle_max_speed_dps": peak - eps}),
-                          ankle=prof)
+    ok = validate_motion(leg, traj, make_limits(
+        leg.device, {"ankle_max_speed_rad_s": math.radians(peak + eps)}), ankle=prof)
+    bad = validate_motion(leg, traj, make_limits(
+        leg.device, {"ankle_max_speed_rad_s": math.radians(peak - eps)}), ankle=prof)
     assert ok.check("ankle_speed").ok
     assert not bad.check("ankle_speed").ok and bad.check("ankle_speed").joint == "ankle"
 

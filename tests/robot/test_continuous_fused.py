@@ -13,6 +13,8 @@ passes: with the fused passes made to raise, it gives the same report.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -85,7 +87,8 @@ def _detailed(monkeypatch, *args, **kw):
 
 
 #: tight limits make some motions fail, in several checks
-TIGHT = {"knee_max_speed_dps": 40, "hip_max_accel_dps2": 120, "screw_max_speed_mm_s": 60}
+TIGHT = {"knee_max_speed_rad_s": math.radians(40), "hip_max_accel_rad_s2": math.radians(120),
+         "screw_max_speed_m_s": 60e-3}
 
 
 @pytest.mark.parametrize("tight", [False, True], ids=["device limits", "tight limits"])
@@ -187,7 +190,7 @@ def test_a_pedal_legs_fused_joint_speed_is_the_pedals_own_by_an_oracle_not_the_a
     for joint in ("hip", "knee"):
         # the check's worst is the joint nearest its limit: a 1 deg/s limit on this joint
         # makes it the one (limits only tighten)
-        lim = make_limits(PEDAL.device, {f"{joint}_max_speed_dps": 1.0})
+        lim = make_limits(PEDAL.device, {f"{joint}_max_speed_rad_s": math.radians(1.0)})
         got = validate_motion(PEDAL, traj, lim, sample_hz=20).check("joint_speed")
         peak, tol = want[joint]
         assert got.joint == joint

@@ -18,15 +18,19 @@ LEG = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_m
 CIRCLE = CircleTrajectory((0.45, -0.25), 0.06, 2.3, cycles=2, start_angle_rad=0.3)
 HZ = 1.0  # one returned sample a second: every peak falls between samples
 
-#: check -> (REST limit field, the report's per-sample array giving that quantity, eps)
+#: check -> (limit name (SI), the report's per-sample array giving that quantity, eps)
 CASES = {
-    "joint_speed": ("knee_max_speed_dps", lambda r: np.degrees(np.abs(r.knee_rate)), 1e-4),
-    "joint_acceleration": ("knee_max_accel_dps2", lambda r: np.degrees(np.abs(r.knee_acc)), 1e-3),
+    "joint_speed": ("knee_max_speed_rad_s", lambda r: np.degrees(np.abs(r.knee_rate)), 1e-4),
+    "joint_acceleration": ("knee_max_accel_rad_s2", lambda r: np.degrees(np.abs(r.knee_acc)), 1e-3),
     "joint_torque": ("knee_max_torque_nm", lambda r: np.abs(r.torque_nm[:, 1]), 1e-3),
-    "actuator_speed": ("screw_max_speed_mm_s",
+    "actuator_speed": ("screw_max_speed_m_s",
                        lambda r: 1e3 * np.maximum(np.abs(r.actuators["hip_screw_m_s"]),
                                                   np.abs(r.actuators["knee_screw_m_s"])), 1e-3),
 }
+
+#: the report's unit -> SI, per check
+_SI = {"joint_speed": math.radians, "joint_acceleration": math.radians,
+       "joint_torque": float, "actuator_speed": lambda v: v * 1e-3}
 
 
 def _check(rep, name):
@@ -48,9 +52,10 @@ def test_a_rate_check_passes_just_above_its_continuous_peak_and_fails_just_below
                          "joint_torque": lambda r: np.abs(r.torque_nm[:, 0])}[name]
     else:
         per_sample_fn = per_sample
-    above = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {field: peak * (1 + eps)}),
+    si = _SI[name]  # the check's worst is in the report's units (deg/s, deg/s^2, N m, mm/s)
+    above = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {field: si(peak * (1 + eps))}),
                             sample_hz=HZ)
-    below = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {field: peak * (1 - eps)}),
+    below = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {field: si(peak * (1 - eps))}),
                             sample_hz=HZ)
     assert _check(above, name).ok, _check(above, name).summary
     assert not _check(below, name).ok
@@ -65,9 +70,9 @@ def test_the_workspace_passes_with_a_margin_just_under_its_clearance_and_fails_j
     inside = -_check(ref, "workspace").worst  # deg to spare at the closest instant
     assert inside > 0
     eps = 1e-4
-    ok = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {"margin_deg": inside - eps}),
+    ok = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {"margin_rad": math.radians(inside - eps)}),
                          sample_hz=HZ)
-    bad = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {"margin_deg": inside + eps}),
+    bad = validate_motion(LEG, CIRCLE, make_limits(LEG.device, {"margin_rad": math.radians(inside + eps)}),
                           sample_hz=HZ)
     assert _check(ok, "workspace").ok and not _check(bad, "workspace").ok
     # the returned samples keep more clearance than the continuous motion
@@ -104,7 +109,7 @@ def test_samples_continuity_passes_at_the_largest_step_and_fails_just_below_it()
     traj = SampledTrajectory(t, p)
     step_mm = np.hypot(*np.diff(p, axis=0).T).max() * 1e3
     eps = 1e-6
-    ok = validate_motion(LEG, traj, make_limits(LEG.device, {"max_step_mm": step_mm * (1 + eps)}))
-    bad = validate_motion(LEG, traj, make_limits(LEG.device, {"max_step_mm": step_mm * (1 - eps)}))
+    ok = validate_motion(LEG, traj, make_limits(LEG.device, {"max_step_m": step_mm * (1 + eps) * 1e-3}))
+    bad = validate_motion(LEG, traj, make_limits(LEG.device, {"max_step_m": step_mm * (1 - eps) * 1e-3}))
     assert _check(ok, "continuity").ok and not _check(bad, "continuity").ok
     assert _check(bad, "continuity").worst == pytest.approx(step_mm)

@@ -17,8 +17,9 @@ from robot.validation.report import Verdicts
 
 LEG = dict(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
            knee_max_deg=-10)
-TIGHT = {"margin_deg": 10, "hip_max_speed_dps": 5, "knee_max_accel_dps2": 3, "hip_max_torque_nm": 2,
-         "singularity_warn_deg": 40, "screw_max_speed_mm_s": 1, "max_step_mm": 0.05}
+TIGHT = {"margin_rad": math.radians(10), "hip_max_speed_rad_s": math.radians(5),
+         "knee_max_accel_rad_s2": math.radians(3), "hip_max_torque_nm": 2,
+         "singularity_warn_rad": math.radians(40), "screw_max_speed_m_s": 1e-3, "max_step_m": 0.05e-3}
 
 
 @pytest.fixture(scope="module")

@@ -108,7 +108,7 @@ def test_a_failing_motion_gets_the_same_report_and_stops_at_the_same_group(leg, 
     that group on any number of threads (the groups computed ahead are dropped, not
     merged)."""
     m = _samples_motion(30_000)
-    lim = make_limits(get_device(), {"knee_max_speed_dps": 0.7 * _knee_peak_dps(leg, m)})
+    lim = make_limits(get_device(), {"knee_max_speed_rad_s": math.radians(0.7 * _knee_peak_dps(leg, m))})
     reps = _each_threads(lambda: _report(validate_motion(leg, m, lim, sample_hz=5,
                                                          first_failure=first_failure)))
     assert reps[1]["valid"] is False
@@ -123,7 +123,7 @@ def test_undecided_cells_are_refined_the_same_on_every_number_of_threads(leg):
     m = _samples_motion(30_000)
     _threads.set_threads(1)
     c = validate_motion(leg, m, sample_hz=1, max_samples=2).check("joint_speed")
-    lim = make_limits(get_device(), {f"{c.joint}_max_speed_dps": c.worst * (1 + 1e-7)})
+    lim = make_limits(get_device(), {f"{c.joint}_max_speed_rad_s": math.radians(c.worst * (1 + 1e-7))})
     reps = _each_threads(lambda: _report(validate_motion(leg, m, lim, sample_hz=5)))
     assert reps[1]["checked"]["refined_points"] > 0
     assert reps[2] == reps[1]
