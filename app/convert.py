@@ -8,6 +8,7 @@
 - limits: :func:`limits_from_request` reads a request's ``limits`` (REST names, checked to
   tighten the device's only) into :class:`robot.validation.Limits`, :func:`limits_to_rest`
   writes them back;
+- devices: :func:`device_to_rest` writes a device preset as ``GET /api/devices`` shows it;
 - errors: :func:`rest_error` writes a robot error again in the REST names and units
   (:data:`REST`), so a client reads the field it sent.
 """
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from robot._checks import finite, float_array
-from robot.devices import Device
+from robot.devices import Device, Limit
 from robot.errors import InputError, Units
 from robot.plans.trajectory import (
     CircleTrajectory,
@@ -34,7 +35,7 @@ from robot.plans.trajectory import (
 from robot.validation.limits import JOINTS, Limits, device_values, make_limits
 
 __all__ = ["KINDS", "REST", "rest_error", "from_request", "to_request", "LIMIT_FIELDS",
-           "limits_from_request", "limits_to_rest"]
+           "limits_from_request", "limits_to_rest", "device_to_rest"]
 
 #: robot's SI field names -> the REST fields they are asked as
 REST_NAMES = {
@@ -346,3 +347,52 @@ def limits_to_rest(lim: Limits) -> dict[str, float | None]:
                                  else lim.screw_max_speed_m_s * 1e3)
     return d
 
+
+# -- devices --------------------------------------------------------------------------
+
+def device_to_rest(device: Device) -> dict[str, Any]:
+    """The device as the REST API shows it (mm, deg); ``ankle_height_mm`` (the
+    ankle-pedal range, seed 000 Table 1) only for a device whose file gives it."""
+    joints = {}
+    for name, j in device.joints.items():
+        joints[name] = {
+            "min_deg": j.min_deg,
+            "max_deg": j.max_deg,
+            "max_torque_nm": j.max_torque_nm.to_dict(),
+            "max_speed_dps": _deg_limit(j.max_speed_rad_s),
+            "max_accel_dps2": _deg_limit(j.max_accel_rad_s2),
+        }
+    return {
+        "id": device.id,
+        "name": device.name,
+        "source": device.source,
+        "thigh_mm": {"min": device.thigh_range_m[0] * 1e3, "max": device.thigh_range_m[1] * 1e3},
+        "shank_mm": {"min": device.shank_range_m[0] * 1e3, "max": device.shank_range_m[1] * 1e3},
+        "lengths_assumed": device.lengths_assumed,
+        "joints": joints,
+        "actuators": _plain(device.actuators),
+        "links": {k: v.to_dict() for k, v in device.links.items()},
+        "posture": {name: {"backrest_deg": _deg_limit(ps.backrest_rad),
+                           "safety_angle_deg": _deg_limit(ps.safety_angle_rad),
+                           "hip_cap_deg": _deg(ps.backrest_rad.value - ps.safety_angle_rad.value),
+                           "assumed": ps.assumed}
+                    for name, ps in device.postures.items()},
+        **({"ankle_height_mm": {"min": float(ah["min"]), "max": float(ah["max"])}}
+           if isinstance(ah := device.raw.get("ankle_height_mm"), Mapping) else {}),
+    }
+
+
+def _deg(rad: float) -> float:
+    return float(f"{math.degrees(rad):.12g}")
+
+
+def _deg_limit(limit: Limit) -> dict[str, Any]:
+    """In degrees as the file gives it: 12 significant digits drop the round trip's
+    noise (60 deg/s, not 59.99999999999999)."""
+    return Limit(float(f"{math.degrees(limit.value):.12g}"), limit.assumed, limit.basis).to_dict()
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {k: _plain(v) for k, v in obj.items()}
+    return obj

@@ -187,53 +187,6 @@ class Device:
     def joint(self, name: str) -> JointSpec:
         return self.joints[name]
 
-    def to_dict(self) -> dict[str, Any]:
-        """The device as the REST API shows it (mm, deg); ``ankle_height_mm`` (the
-        ankle-pedal range, seed 000 Table 1) only for a device whose file gives it."""
-        joints = {}
-        for name, j in self.joints.items():
-            joints[name] = {
-                "min_deg": j.min_deg,
-                "max_deg": j.max_deg,
-                "max_torque_nm": j.max_torque_nm.to_dict(),
-                "max_speed_dps": _deg_limit(j.max_speed_rad_s),
-                "max_accel_dps2": _deg_limit(j.max_accel_rad_s2),
-            }
-        return {
-            "id": self.id,
-            "name": self.name,
-            "source": self.source,
-            "thigh_mm": {"min": self.thigh_range_m[0] * 1e3, "max": self.thigh_range_m[1] * 1e3},
-            "shank_mm": {"min": self.shank_range_m[0] * 1e3, "max": self.shank_range_m[1] * 1e3},
-            "lengths_assumed": self.lengths_assumed,
-            "joints": joints,
-            "actuators": _plain(self.actuators),
-            "links": {k: v.to_dict() for k, v in self.links.items()},
-            "posture": {name: {"backrest_deg": _deg_limit(ps.backrest_rad),
-                               "safety_angle_deg": _deg_limit(ps.safety_angle_rad),
-                               "hip_cap_deg": _deg(ps.backrest_rad.value - ps.safety_angle_rad.value),
-                               "assumed": ps.assumed}
-                        for name, ps in self.postures.items()},
-            **({"ankle_height_mm": {"min": float(ah["min"]), "max": float(ah["max"])}}
-               if isinstance(ah := self.raw.get("ankle_height_mm"), Mapping) else {}),
-        }
-
-
-def _deg(rad: float) -> float:
-    return float(f"{math.degrees(rad):.12g}")
-
-
-def _deg_limit(limit: Limit) -> dict[str, Any]:
-    """In degrees as the file gives it: 12 significant digits drop the round trip's
-    noise (60 deg/s, not 59.99999999999999)."""
-    return Limit(float(f"{math.degrees(limit.value):.12g}"), limit.assumed, limit.basis).to_dict()
-
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {k: _plain(v) for k, v in obj.items()}
-    return obj
-
 
 def _canonical(obj: Any) -> Any:
     """A hashable form of a value made of mappings, sequences and hashable leaves."""

@@ -53,6 +53,7 @@ from robot.errors import InputError, UnknownDeviceError
 from robot.mechanism import HipESCM, KneeESCM, KneeLimits
 
 from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
+from ..convert import device_to_rest
 from ..deps import state_of, store_of
 from ..responses import FastJSON
 from ..schemas import DeviceOut, In, NoteOut, Out
@@ -420,7 +421,7 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
         saved = get_device(req.id)
     _audit_device(request, "device.create" if existing is None else "device.replace", req.id,
                   {"file": path.name, "base": req.base})
-    return FastJSON({"device": saved.to_dict(), "custom": True, "file": path.name,
+    return FastJSON({"device": device_to_rest(saved), "custom": True, "file": path.name,
                      "created": existing is None, "mechanism": mechanism,
                      "warnings": [w["message"] for w in warnings], "warning_items": warnings},
                     status_code=201 if existing is None else 200)

@@ -6,6 +6,7 @@ from robot import list_devices
 from robot.devices import skipped_device_files
 
 from .. import __version__
+from ..convert import device_to_rest
 from ..deps import state_of
 from ..responses import FastJSON
 from ..schemas import DeviceOut, HealthOut, ViewerAccessOut
@@ -70,4 +71,4 @@ def delete_viewer_access(request: Request):
 @router.get("/devices", response_model=list[DeviceOut])
 def read_devices():
     """Device presets with their adjustment ranges and limits (assumed values marked)."""
-    return FastJSON([d.to_dict() for d in list_devices()])
+    return FastJSON([device_to_rest(d) for d in list_devices()])

@@ -153,7 +153,7 @@ def _report_html(session_id: int, request: Request) -> str:
         if traj:
             try:
                 planned = np.asarray(from_request({k: v for k, v in traj.items() if k != "ankle"})
-                                     .sample(50.0).points_mm, float)
+                                     .sample(50.0).p_m * 1e3, float)
             except Exception:  # noqa: BLE001
                 planned = None
     starts = [a for a in store.list_audit(patient_id=rec.patient_id)

@@ -93,7 +93,6 @@ __all__ = [
     "Segments",
     "time_scaled",
     "compiled",
-    "to_points_mm",
     "sample_times",
     "MAX_CYCLES",
     "MAX_SAMPLES",
@@ -106,11 +105,6 @@ DEFAULT_SAMPLE_HZ = 100.0
 def _ro(a) -> np.ndarray:
     """A read-only float64 copy."""
     return _readonly(np.array(a, dtype=float, copy=True))
-
-
-def to_points_mm(p_m) -> np.ndarray:
-    """Points in metres -> a new read-only array in millimetres (same shape)."""
-    return _readonly(np.asarray(p_m, dtype=float) * 1e3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,19 +139,6 @@ class Samples:
         if s == 1.0:
             return self
         return Samples(self.t_s / s, self.p_m, self.v_m_s * s, self.a_m_s2 * (s * s))
-
-    @property
-    def points_mm(self) -> np.ndarray:
-        return to_points_mm(self.p_m)
-
-    def to_dict(self) -> dict[str, list]:
-        """REST units: ``t_s``, ``points_mm``, ``velocity_mm_s``, ``acceleration_mm_s2``."""
-        return {
-            "t_s": self.t_s.tolist(),
-            "points_mm": (self.p_m * 1e3).tolist(),
-            "velocity_mm_s": (self.v_m_s * 1e3).tolist(),
-            "acceleration_mm_s2": (self.a_m_s2 * 1e3).tolist(),
-        }
 
 
 @runtime_checkable

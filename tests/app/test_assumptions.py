@@ -10,6 +10,7 @@ import math
 
 import pytest
 
+from app.convert import device_to_rest
 from robot import make_leg
 from robot.devices import PRESET_DIR, drive_value, get_device, parse_device
 from robot.mechanism import HipESCM
@@ -46,7 +47,7 @@ def test_every_posture_number_of_a_preset_is_assumed_with_a_basis(dev_id):
             v = pz[name][key]
             assert v["value"] == value and v["assumed"] is True and len(v["basis"]) > 10
     dev = get_device(dev_id)
-    out = dev.to_dict()["posture"]
+    out = device_to_rest(dev)["posture"]
     assert out["sitting"]["hip_cap_deg"] == 70 and out["lying"]["hip_cap_deg"] == 130
     assert out["sitting"]["assumed"] and out["sitting"]["backrest_deg"]["assumed"]
 

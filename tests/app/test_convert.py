@@ -26,7 +26,6 @@ from robot.plans.trajectory import (
     Samples,
     Trajectory,
     time_scaled,
-    to_points_mm,
 )
 from robot.validation import make_limits
 
@@ -56,10 +55,7 @@ def test_a_request_in_mm_becomes_si_and_round_trips(req):
     for x, y in zip((a.t_s, a.p_m, a.v_m_s, a.a_m_s2), (b.t_s, b.p_m, b.v_m_s, b.a_m_s2),
                     strict=True):
         assert_allclose(x, y, atol=1e-12)
-    assert_allclose(a.points_mm, a.p_m * 1e3)
     assert a.t_s[-1] - a.t_s[0] == pytest.approx(traj.total_duration_s)
-    d = a.to_dict()
-    assert len(d["points_mm"]) == len(d["t_s"]) == len(a)
 
 
 def test_units_are_converted_once_at_the_boundary():
@@ -67,7 +63,6 @@ def test_units_are_converted_once_at_the_boundary():
     assert c.center_m == pytest.approx((0.65, 0.06)) and c.radius_m == pytest.approx(0.1)
     assert c.start_angle_rad == pytest.approx(math.pi) and c.direction == -1
     assert_allclose(c.evaluate([0.0])[0], [[0.55, 0.06]], atol=1e-15)
-    assert_allclose(to_points_mm([[0.55, 0.06]]), [[550.0, 60.0]])
     assert from_request(dict(REQUESTS[0], cycles=None)).cycles == 1  # None means absent
 
 

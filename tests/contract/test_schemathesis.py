@@ -68,6 +68,7 @@ from schemathesis.config import SchemathesisConfig
 from schemathesis.core.marks import METADATA_ATTR
 from schemathesis.pytest import _test_builder
 
+from app.convert import device_to_rest
 from app.main import create_app
 from app.settings import Settings
 from robot import list_devices
@@ -153,7 +154,7 @@ _test_builder.build_operation_test = _build_when_run
 
 # -- valid cases a device accepts ----------------------------------------------------------
 
-_DEVICES = [d.to_dict() for d in list_devices()]
+_DEVICES = [device_to_rest(d) for d in list_devices()]
 
 
 def _span(lo: float, hi: float, min_width: float):
