@@ -12,7 +12,7 @@ from robot.plans.circles import Circle, plan_circles
 from robot.plans.fastest import fastest_safe
 from robot.plans.fit import fit_into_workspace
 from robot.plans.freeform import make_freeform
-from robot.plans.lines import Line, longest_segment, plan_lines
+from robot.plans.lines import Line, RejectedAngle, longest_segment, plan_lines
 from robot.plans.timeopt import time_optimal
 from robot.plans.trajectory import time_scaled
 from robot.validation import _runs, validate_motion
@@ -52,6 +52,15 @@ def line_payload(ln: Line) -> dict:
             "exits_through": ln.exits_through}
 
 
+def rejected_reason(x: RejectedAngle, min_length_m: float) -> str:
+    """Why an angle has no line, in the page's units."""
+    if x.code == "leaves_at_k":
+        return (f"at {math.degrees(x.angle_rad):g} deg the line leaves the workspace at K "
+                "(it points across S2 or S3)")
+    return (f"at {math.degrees(x.angle_rad):g} deg the line is {x.length_m * 1e3:.1f} mm, "
+            f"shorter than the minimum {min_length_m * 1e3:g} mm")
+
+
 @router.post("/circles", response_model=CirclesOut)
 def create_circles(req: CirclesRequest):
     """Circles tangent to two arcs in each domain O12, O13, O24, O34 (seed 001 eq. 5),
@@ -76,11 +85,11 @@ def create_lines(req: LinesRequest):
     when at least ``min_length_mm``; the longest; and the angles refused, with why."""
     ws = Workspace(to_leg(req.leg, req.device))
     r = math.radians
+    min_length_m = req.min_length_mm * 1e-3
     try:
         plan = plan_lines(ws, angle_min_rad=r(req.angle_min_deg),
                           angle_max_rad=r(req.angle_max_deg),
-                          angle_step_rad=r(req.angle_step_deg),
-                          min_length_m=req.min_length_mm * 1e-3)
+                          angle_step_rad=r(req.angle_step_deg), min_length_m=min_length_m)
     except InputError as e:
         raise rest_error(e) from None
     return FastJSON({
@@ -88,7 +97,7 @@ def create_lines(req: LinesRequest):
         "lines": [line_payload(ln) for ln in plan.lines],
         "longest": line_payload(plan.longest) if plan.longest else None,
         "rejected": [{"angle_deg": round(math.degrees(x.angle_rad), 9), "length_mm": x.length_m * 1e3,
-                      "reason": x.reason} for x in plan.rejected],
+                      "reason": rejected_reason(x, min_length_m)} for x in plan.rejected],
         "longest_anywhere": line_payload(longest_segment(ws)) if req.anywhere else None,
     })
 

@@ -20,7 +20,7 @@ from ..errors import InputError, Units
 from ..workspace import Workspace
 from .circles import TANGENCY_SIGN
 
-__all__ = ["Line", "LinePlan", "plan_lines", "ray_exit_m"]
+__all__ = ["Line", "RejectedAngle", "LinePlan", "plan_lines", "ray_exit_m"]
 
 _SPAN_TOL = 1e-9  # rad
 
@@ -42,9 +42,13 @@ class Line:
 
 @dataclass(frozen=True)
 class RejectedAngle:
+    """An angle with no line: ``code`` ``"leaves_at_k"`` (the ray points across S2 or S3
+    and leaves the workspace at K; ``length_m`` 0) or ``"too_short"`` (shorter than the
+    minimum, ``length_m`` long)."""
+
     angle_rad: float
     length_m: float
-    reason: str
+    code: str
 
 
 @dataclass(frozen=True)
@@ -151,13 +155,9 @@ def plan_lines(ws: Workspace, *, angle_min_rad: float = math.radians(-60),
     lines, rejected = [], []
     for a, ti, wi in zip(angles, t, which, strict=True):
         if wi < 0 or ti <= 0:
-            rejected.append(RejectedAngle(float(a), 0.0, (
-                f"at {math.degrees(a):g} deg the line leaves the workspace at K "
-                "(it points across S2 or S3)")))
+            rejected.append(RejectedAngle(float(a), 0.0, "leaves_at_k"))
         elif ti < min_length_m:
-            rejected.append(RejectedAngle(float(a), float(ti), (
-                f"at {math.degrees(a):g} deg the line is {ti * 1e3:.1f} mm, shorter than "
-                f"the minimum {min_length_m * 1e3:g} mm")))
+            rejected.append(RejectedAngle(float(a), float(ti), "too_short"))
         else:
             end = K + ti * np.array([math.cos(a), math.sin(a)])
             lines.append(Line(float(a), (float(K[0]), float(K[1])), (float(end[0]), float(end[1])),
