@@ -2,7 +2,10 @@
 
 Every check raises :class:`~robot.errors.InputError` naming the field *as the caller
 spells it* (the caller passes it in: robot knows no REST names), the value given and the
-allowed range.  The wording is one family:
+allowed range.  A check given the value's SI ``unit`` writes the error so that a caller
+can have it written again in its own names and units
+(:meth:`~robot.errors.InputError.shown_in`: metres shown in mm, radians in degrees).
+The wording is one family:
 
 - not a number:  ``"<field> must be a number, got <value!r>"``
 - not finite:    ``"<field> must be finite, got NaN"``

@@ -3,6 +3,10 @@
 Every error says how to fix the input: which field, what value was given and what
 range is allowed.  The web layer turns :class:`InputError` into a 422 with the same
 words, so a therapist in the browser and an engineer with ``curl`` read one message.
+
+Errors of robot's SI values name the SI field and show SI values (``radius_m = 2.5 m``);
+a caller with names and units of its own has them written again in those
+(:class:`Units`, :meth:`InputError.shown_in`; the REST boundary is :mod:`app.convert`).
 """
 
 from __future__ import annotations
@@ -80,10 +84,10 @@ class InputError(RehabError):
 
     Attributes:
         field: dotted path of the offending field as the caller spelled it
-            (``"leg.thigh_mm"``, ``"points_mm[3]"``).
+            (``"leg.thigh_mm"``, ``"p_m[3]"``; an SI value's field is its SI name).
         value: the value that was given (may be ``None`` when a whole array is bad).
         allowed: the allowed range or choices, in the caller's units
-            (``"305..395 mm"``, ``"one of 'sitting', 'lying'"``).
+            (``"305..395 mm"``, ``"0 < radius_m <= 2 m"``, ``"one of 'sitting', 'lying'"``).
         reason: a plain sentence saying what is wrong.
         code: optionally, a machine code for what is wrong (``"out_of_range"``); the web
             layer reads one from ``allowed`` when none is given.
