@@ -32,6 +32,7 @@ from pydantic import Field
 
 from robot.devices import DEFAULT_DEVICE_ID
 
+from ..convert import device_to_rest
 from ..deps import state_of, store_of
 from ..responses import FastJSON
 from ..schemas import DeviceOut, In, NoteOut, Out
@@ -144,7 +145,7 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
     saved = devices.save_device(folder, raw, overwrite=req.overwrite)
     _audit_device(request, "device.create" if saved.created else "device.replace", req.id,
                   {"file": saved.file.name, "base": req.base})
-    return FastJSON({"device": saved.device.to_dict(), "custom": True, "file": saved.file.name,
+    return FastJSON({"device": device_to_rest(saved.device), "custom": True, "file": saved.file.name,
                      "created": saved.created, "mechanism": saved.mechanism,
                      "warnings": [w["message"] for w in saved.warnings],
                      "warning_items": saved.warnings},
