@@ -36,7 +36,7 @@ from .routes import (
 from .security import BodyLimitMiddleware, SecurityHeadersMiddleware, TokenMiddleware
 from .settings import Settings, is_loopback
 from .state import AppState
-from .viser_scene import client_script_hashes
+from .viewer.base import client_script_hashes
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 

@@ -1,7 +1,7 @@
 """The controls of a player as routes (``GET {prefix}`` and ``POST
 {prefix}/pause|resume|seek|speed|loop|stop``), registered by :func:`add_playback_controls`
 on the leg's router (``/api/playback``) and the ankle trainer's (``/api/ankle/playback``).
-They only drive the player (:mod:`app.playback`: every change of rate is a ramp checked as
+They only drive the player (:mod:`app.viewer.player`: every change of rate is a ramp checked as
 played; pause and stop decelerate; a seek moves along the path, only from rest); a control
 the state does not allow or the motion cannot take is a 409 naming the field and why, told
 on the live channel too."""
@@ -22,9 +22,9 @@ from robot.errors import InputError
 from .api_errors import ApiError, Conflict
 from .deps import state_of
 from .errors import STATE_CONFLICT, FieldErrorsOut, PlaybackRefusedOut
-from .playback import PlaybackRefused, PlaybackStateError, Player
 from .responses import FastJSON
 from .services.playback import format_state, redact
+from .viewer.player import PlaybackRefused, PlaybackStateError, Player
 
 __all__ = ["PlaybackStateOut", "SeekIn", "LoopIn", "SpeedIn", "SPEED_REFUSED", "PlaybackControls",
            "add_playback_controls"]

@@ -462,7 +462,7 @@ class RunManager:
 
     def __init__(self, hub, store=None, scene=None, *, keep_sim_pose: bool = False,
                  samples_period_s: float = SAMPLES_PERIOD_S):
-        """``scene``: the 3D view (an :class:`app.scene.OrthosisScene`, or a callable
+        """``scene``: the 3D view (an :class:`app.viewer.leg.OrthosisScene`, or a callable
         answering it or None) that shows a run's measured pose and its planned ghost.
         ``keep_sim_pose``: the simulated orthosis of a device starts a run where the last
         run on it left it (then the run moves to the plan's start first, as a real robot

@@ -22,10 +22,10 @@ from typing import TYPE_CHECKING, Any, Literal
 if TYPE_CHECKING:
     from .accounts import Accounts
     from .live import LiveHub
-    from .playback import Player
     from .runs import RunManager
     from .settings import Settings
     from .store import Store
+    from .viewer.player import Player
 
 __all__ = ["AppState", "View", "app_state", "AuthMode"]
 
@@ -61,7 +61,7 @@ class AppState:
     custom_devices_dir: Path | None = None
     leg_view: View | None = None
     ankle_view: View | None = None
-    #: viser's page and assets, per scene and path (app.viewer_proxy.proxy_get)
+    #: viser's page and assets, per scene and path (app.viewer.proxy.proxy_get)
     viewer_page_cache: dict = field(default_factory=dict)
     #: the session a playback of a plan keeps open until the leg's player finishes
     open_session: int | None = None

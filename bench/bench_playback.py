@@ -23,8 +23,8 @@ class _Clock:
 
 
 def main() -> None:
-    from app.playback import PAUSED, Player
     from app.routes.viewer import leg_accel_limits, leg_check
+    from app.viewer.player import PAUSED, Player
     from robot.leg import make_leg
     from robot.motion import TrajectoryMotion
     from robot.plans.trajectory import CircleTrajectory, LineTrajectory

@@ -67,7 +67,7 @@ def demo_motion(period_s: float = 4.0):
     """A circle inside the demonstration leg's workspace, as the leg's continuous motion."""
     import numpy as np
 
-    from app.scene import DEMO_LEG
+    from app.viewer.leg import DEMO_LEG
     from robot.leg import make_leg
     from robot.motion import TrajectoryMotion
     from robot.plans.trajectory import CircleTrajectory
@@ -93,7 +93,7 @@ def serve(port: int, rate_hz: float, deflate: bool) -> None:
     if getattr(app.state, "player", None) is None:
         install_viewer(app, settings)
     if abs(app.state.player.rate_hz - rate_hz) > 1e-9:
-        from app.playback import Player
+        from app.viewer.player import Player
 
         app.state.player.close()
         app.state.player = Player(rate_hz=rate_hz)

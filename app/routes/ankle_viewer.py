@@ -1,7 +1,7 @@
 """The ankle trainer in 3D: its own viser scene, proxied, and its own player.
 
 * ``GET /ankle-viewer/`` and ``/ankle-viewer/{path}``: viser's page of the ankle scene
-  (:class:`app.ankle_scene.AnkleScene`, its own loopback server, started on first use);
+  (:class:`app.viewer.ankle.AnkleScene`, its own loopback server, started on first use);
   websocket ``/ankle-viewer`` relays to it (as ``/viewer`` does for the orthosis).
 * ``POST /api/ankle/playback``: the body of ``POST /api/ankle/validate`` plus ``speed``
   and ``loop``; validates (ROM, inverse kinematics, k >= k_min) and plays the exercise's
@@ -21,7 +21,6 @@ from typing import Any
 
 from fastapi import APIRouter, FastAPI, Request
 
-from ..ankle_scene import AnkleScene
 from ..deps import ankle_view, state_of
 from ..errors import PLAYBACK_REFUSED
 from ..playback_controls import PlaybackStateOut, add_playback_controls
@@ -29,7 +28,8 @@ from ..schemas_ankle import AnklePlaybackRequest
 from ..services.ankle import describe_exercise, describe_exercise_code, play_ankle  # noqa: F401
 from ..services.playback import install_scene_player, state_answer
 from ..state import app_state
-from ..viewer_proxy import add_viewer_proxy
+from ..viewer.ankle import AnkleScene
+from ..viewer.proxy import add_viewer_proxy
 
 __all__ = ["router", "install_ankle_viewer", "AnklePlaybackRequest"]
 

@@ -4,10 +4,10 @@
   (loopback, free port); ``GET /viewer`` redirects to ``/viewer/``.
 * websocket ``/viewer``: viser's client opens its websocket at the page URL with the
   trailing slash stripped, so the page at ``/viewer/`` connects to ``ws://host/viewer``;
-  the route relays it both ways to viser's websocket (:mod:`app.viewer_proxy`).
+  the route relays it both ways to viser's websocket (:mod:`app.viewer.proxy`).
 * ``GET /api/playback`` (state), ``POST /api/playback/pause``, ``/resume``,
   ``/seek`` ``{t_s}`` (422 outside 0..duration_s), ``/speed`` ``{speed}``, ``/loop``
-  ``{loop}``, ``/stop``.  These only drive the player (:mod:`app.playback`: every change
+  ``{loop}``, ``/stop``.  These only drive the player (:mod:`app.viewer.player`: every change
   of rate is a ramp checked as played; pause and stop decelerate; a seek moves along the
   path, only from rest).  ``POST /api/playback``, which validates a trajectory and starts
   it, belongs to :mod:`app.routes.playback` (:mod:`app.services.playback` does the work).
@@ -16,8 +16,8 @@
   the live channel (``/api/live``) tells every page.
 
 :func:`install_viewer` puts the leg's :class:`app.state.View` on the app's state
-(``leg_view``: its scene an :class:`app.scene.OrthosisScene`, or ``None`` with
-``settings.enable_viewer`` false; its :class:`app.playback.Player`, always: playback
+(``leg_view``: its scene an :class:`app.viewer.leg.OrthosisScene`, or ``None`` with
+``settings.enable_viewer`` false; its :class:`app.viewer.player.Player`, always: playback
 state works without a 3D view; read as ``state.scene`` / ``state.player``) and includes
 this router.  viser starts on first use (the viewer page, its
 websocket, or a playback), so apps and tests that never show it open no port.
@@ -41,7 +41,6 @@ from ..playback_controls import (  # noqa: F401  (re-exported: the names' old ho
     add_playback_controls,
 )
 from ..responses import FastJSON
-from ..scene import OrthosisScene
 from ..schemas import DEVICE_FIELD, In, LegIn, Out
 from ..services.playback import (
     authorized,
@@ -56,7 +55,8 @@ from ..services.playback import (
     start_playback,
 )
 from ..state import app_state
-from ..viewer_proxy import add_viewer_proxy, proxy_get, relay_socket
+from ..viewer.leg import OrthosisScene
+from ..viewer.proxy import add_viewer_proxy, proxy_get, relay_socket
 
 __all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
            "add_viewer_proxy", "add_playback_controls", "install_scene_player", "PlaybackStateOut",

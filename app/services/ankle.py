@@ -15,10 +15,8 @@ from robot.ankle import trainer as at
 from robot.ankle.motion import AnkleMotion
 from robot.played import check_played_ankle
 
-from ..ankle_scene import AnkleScene
 from ..api_errors import Refused
 from ..deps import ankle_view, heavy_work
-from ..playback import PlaybackRefused, PlaybackStateError
 from ..schemas_ankle import (
     AnkleEllipseIn,
     AnkleFreeformIn,
@@ -29,6 +27,8 @@ from ..schemas_ankle import (
     AnklePlaybackRequest,
     AnkleValidateRequest,
 )
+from ..viewer.ankle import AnkleScene
+from ..viewer.player import PlaybackRefused, PlaybackStateError
 from .playback import refusal_409
 
 __all__ = ["build_path", "build_lift", "shows_mm", "validate_request", "play_ankle",

@@ -28,10 +28,10 @@ from ..api_errors import Refused
 from ..convert import to_request
 from ..deps import state_of, store_of
 from ..live import live_hub
-from ..playback import PlaybackRefused, PlaybackStateError, Player
 from ..responses import FastJSON
-from ..scene import OrthosisScene
 from ..state import AppState, View
+from ..viewer.leg import OrthosisScene
+from ..viewer.player import PlaybackRefused, PlaybackStateError, Player
 from .plans import profile_leg
 from .validation import ankle_of, refusal, speed_refusal, stored_trajectory
 
@@ -64,7 +64,7 @@ def install_scene_player(app: FastAPI, settings: Any, make_scene: Any, routes: A
 
 
 def format_state(st: dict, source: str, viewer: bool) -> dict:
-    """A player's state (:meth:`app.playback.Player.state`) in REST units: the pose in
+    """A player's state (:meth:`app.viewer.player.Player.state`) in REST units: the pose in
     degrees (and the leg's end point in mm) instead of radians."""
     out = {k: v for k, v in st.items() if k not in ("q_rad", "point_m")}
     q = st.get("q_rad")

@@ -1,4 +1,4 @@
-"""The ankle trainer's 3D scene (app.ankle_scene): node placement against an independent
+"""The ankle trainer's 3D scene (app.viewer.ankle): node placement against an independent
 inverse kinematics, the unreachable-pose behaviour, the trace, and the viser lifecycle.
 
 The geometry is checked against robot.ankle's ``inverse_kinematics`` (joint values)
@@ -17,7 +17,7 @@ import httpx
 import numpy as np
 import pytest
 
-from app.ankle_scene import (
+from app.viewer.ankle import (
     BAD,
     FOOT,
     FOOT_HALF_U,
@@ -410,7 +410,7 @@ def test_state_set_before_start_is_drawn_on_start_and_kept_after_stop(design):
         assert ports == [port] * 4 and sc.started and sc.port == port
         server = sc.server
         assert sc.start() == port and sc.server is server  # idempotent
-        from app.viser_scene import upstream_headers
+        from app.viewer.base import upstream_headers
 
         page = httpx.get(f"http://127.0.0.1:{port}/", headers=upstream_headers(), timeout=30)
         assert page.status_code == 200

@@ -359,8 +359,8 @@ def test_the_3d_panel_speaks_the_language_of_the_page_that_opens_it(ankle_server
 
 
 def test_the_scene_panel_texts_come_from_the_catalogue_in_each_language():
-    from app.ankle_scene import AnkleScene
     from app.i18n import catalogue, text
+    from app.viewer.ankle import AnkleScene
 
     sc = AnkleScene(a1_m=0.05)
     assert sc.lang == "en" and "a1 = 50 mm" in sc.legend_md and "0.18 m" in sc.legend_md
@@ -382,9 +382,9 @@ def test_the_title_viser_is_built_with_is_the_catalogues_in_the_panels_language(
     view and the leg's; no English title is written into app/."""
     import viser
 
-    from app.ankle_scene import AnkleScene
     from app.i18n import text
-    from app.scene import OrthosisScene
+    from app.viewer.ankle import AnkleScene
+    from app.viewer.leg import OrthosisScene
     from tests.conftest import ROOT, free_port
 
     built: list[str] = []

@@ -167,7 +167,7 @@ def test_a_device_without_an_ankle_height_refuses_the_pedal_naming_end_point(cli
 def test_in_the_3d_rig_the_pedal_target_is_the_foot_plate_at_the_pedal_offset_below_the_ankle():
     from scipy.spatial.transform import Rotation
 
-    from app.scene import LegRig
+    from app.viewer.leg import LegRig
     from robot.devices import get_device
 
     dev = get_device("orthosis-2014")

@@ -20,7 +20,8 @@ import math
 import numpy as np
 import pytest
 
-from app.playback import (
+from app.routes.viewer import leg_accel_limits, leg_check
+from app.viewer.player import (
     FINISHED,
     IDLE,
     PAUSED,
@@ -32,7 +33,6 @@ from app.playback import (
     PlaybackStateError,
     Player,
 )
-from app.routes.viewer import leg_accel_limits, leg_check
 from robot.leg import make_leg
 from robot.motion import JointState, TrajectoryMotion
 from robot.plans.trajectory import CircleTrajectory, FreeformTrajectory, LineTrajectory

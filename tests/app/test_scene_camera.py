@@ -1,6 +1,6 @@
 """The leg's 3D side view frames the whole machine on any canvas: a pinhole camera at the
 view's position, looking along +y with the preset's vertical field of view, sees the
-bench, the stand and the leg's reach (app.scene.SIDE_VIEW_SPAN_X) across the canvas."""
+bench, the stand and the leg's reach (app.viewer.leg.SIDE_VIEW_SPAN_X) across the canvas."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from app.scene import SIDE_VIEW, SIDE_VIEW_SPAN_X, side_view_for
+from app.viewer.leg import SIDE_VIEW, SIDE_VIEW_SPAN_X, side_view_for
 
 
 def _across(position, look_at, width_px, height_px, x):

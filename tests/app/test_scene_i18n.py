@@ -16,7 +16,7 @@ import httpx
 import pytest
 
 from app.i18n import catalogue, text
-from app.scene import OrthosisScene, legend_md
+from app.viewer.leg import OrthosisScene, legend_md
 from robot.devices import get_device
 from robot.leg import make_leg
 from tests.app.test_ankle_viewer import _gui_bytes
@@ -196,8 +196,8 @@ def _folders(scene) -> dict[str, bool]:
 
 @pytest.mark.parametrize("which", ["leg", "ankle"])
 def test_a_narrow_canvas_folds_the_legend_and_a_wide_one_opens_it_in_either_language(which):
-    from app.ankle_scene import AnkleScene
-    from app.viser_scene import COMPACT_MAX_PX
+    from app.viewer.ankle import AnkleScene
+    from app.viewer.base import COMPACT_MAX_PX
 
     sc = OrthosisScene(port=free_port()) if which == "leg" else AnkleScene(port=free_port())
     prefix = "scene3d" if which == "leg" else "ankle.scene"

@@ -17,7 +17,7 @@ import httpx
 import numpy as np
 import pytest
 
-from app.playback import FINISHED, IDLE, PAUSED, PLAYING, PlaybackStateError, Player
+from app.viewer.player import FINISHED, IDLE, PAUSED, PLAYING, PlaybackStateError, Player
 from robot.leg import forward_kinematics, make_leg
 from robot.mechanism import HipESCM, KneeESCM
 from robot.motion import TrajectoryMotion
@@ -192,7 +192,7 @@ def test_player_is_paced():
 
 
 def test_rig_geometry_follows_the_model_and_the_escms(leg):
-    from app.scene import LegRig
+    from app.viewer.leg import LegRig
 
     rig = LegRig(leg, leg.device, "/right")
     hip_e, knee_e = HipESCM.from_device(leg.device), KneeESCM.from_device(leg.device)
@@ -226,7 +226,7 @@ def test_rig_geometry_follows_the_model_and_the_escms(leg):
 def test_left_rig_mirrors_and_motor_device_draws_without_screws():
     import dataclasses
 
-    from app.scene import LegRig
+    from app.viewer.leg import LegRig
 
     leg = make_leg(**ORTHOSIS_LEG)
     left = LegRig(dataclasses.replace(leg, side="left"), leg.device, "/left")

@@ -60,7 +60,7 @@ async def _first_messages(url: str, headers: dict | None = None, wait_s: float =
 def test_viser_port_refuses_a_direct_websocket_and_the_proxied_view_still_streams(console, path, scene_attr):
     from websockets.exceptions import InvalidStatus
 
-    from app.viser_scene import UPSTREAM_HEADER, upstream_headers
+    from app.viewer.base import UPSTREAM_HEADER, upstream_headers
 
     app, base = console
     port = getattr(app.state, scene_attr).port
@@ -99,7 +99,7 @@ def test_the_guard_is_on_viser_only_and_a_server_built_around_it_is_refused(monk
     import websockets.asyncio.server
     from viser.infra import _infra
 
-    import app.viser_scene as vs
+    import app.viewer.base as vs
 
     vs._guard_viser()
     assert _infra.websockets.asyncio.server.serve is not websockets.asyncio.server.serve

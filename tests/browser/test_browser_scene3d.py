@@ -10,7 +10,7 @@ import re
 import pytest
 
 from app.i18n import text
-from app.viser_scene import COMPACT_MAX_PX
+from app.viewer.base import COMPACT_MAX_PX
 from tests.browser.test_browser import halt_all
 
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]

@@ -212,7 +212,7 @@ def test_the_player_thread_resolves_devices_in_the_context_that_started_it(tmp_p
     that called play() (the scene looks devices up by id)."""
     import threading
 
-    from app.playback import Player
+    from app.viewer.player import Player
     from robot.devices import get_device, reload_devices, use_devices_dir
     from tests.app.test_viewer import _line
 

@@ -18,11 +18,11 @@ from fastapi.responses import RedirectResponse, Response
 from starlette.concurrency import run_in_threadpool
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 
-from .api_errors import BadGateway, Unavailable
-from .deps import state_of
-from .i18n import LANGUAGES
-from .responses import FastJSON
-from .viser_scene import upstream_headers
+from ..api_errors import BadGateway, Unavailable
+from ..deps import state_of
+from ..i18n import LANGUAGES
+from ..responses import FastJSON
+from .base import upstream_headers
 
 __all__ = ["add_viewer_proxy", "proxy_get", "relay_socket"]
 

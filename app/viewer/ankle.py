@@ -1,7 +1,7 @@
 """The 3D view of the ankle trainer: a viser adapter that draws seed 003's 2R1T mechanism.
 
 One :class:`AnkleScene` owns one ``viser.ViserServer`` (loopback, a free port, its own
-thread), started lazily like :class:`app.scene.OrthosisScene`; a paced player animates it
+thread), started lazily like :class:`app.viewer.leg.OrthosisScene`; a paced player animates it
 through :meth:`AnkleScene.show_frame`.  The geometry is :func:`robot.ankle.trainer.mechanism_points`
 (eq. 1-7 of :mod:`robot.ankle`): the same joint centres the ankle page's 2D views
 draw (``static/ankle.js``, ``drawViews``).
@@ -47,8 +47,6 @@ import math
 
 import numpy as np
 
-from app.scene import wxyz_from_matrix
-from app.viser_scene import Rig, SceneNode, ViserScene
 from robot.ankle import (
     PSI_RANGE_RAD,
     TABLE2_LAMBDAS,
@@ -58,6 +56,9 @@ from robot.ankle import (
     mid_r,
 )
 from robot.ankle.trainer import mechanism_points
+
+from .base import Rig, SceneNode, ViserScene
+from .leg import wxyz_from_matrix
 
 __all__ = ["AnkleScene", "AnkleRig", "DEFAULT_A1_M", "FOOT_HALF_U", "FOOT_HALF_V", "FOOT_LIFT",
            "TOE_LOCAL", "camera_preset", "segment_pose"]
@@ -616,7 +617,7 @@ class AnkleScene(ViserScene):
     @property
     def legend_md(self) -> str:
         """The GUI legend (colours, limbs, and the a1 scale note)."""
-        from .i18n import text
+        from ..i18n import text
 
         params = {"a1_mm": f"{round(self.a1_m * 1000.0, 3):g}",
                   "foot_m": f"{2 * FOOT_HALF_U * self.a1_m:.2f}"}
@@ -624,7 +625,7 @@ class AnkleScene(ViserScene):
                                for k in LEGEND_KEYS)
 
     def _status_text(self) -> str:
-        from .i18n import text
+        from ..i18n import text
 
         d, r = self._rig.design, self._rig.r
         head = text(self.lang, "ankle.scene.status", lambdas=", ".join(f"{v:g}" for v in d.lambdas),
@@ -640,7 +641,7 @@ class AnkleScene(ViserScene):
             self._gui_status.content = self._status_text()
 
     def _build_gui(self) -> None:
-        from .i18n import text
+        from ..i18n import text
 
         gui, lang = self._server.gui, self.lang
         gui.set_panel_label(self.label)  # (the catalogue's ankle.scene.title)

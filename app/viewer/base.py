@@ -200,7 +200,7 @@ class ViserScene:
         subclass's ``_build_gui`` sets it again, and the one the logs name)."""
         if self._label is not None:
             return self._label
-        from .i18n import text
+        from ..i18n import text
 
         return text(getattr(self, "lang", "en"), self.title_key)
 
@@ -222,7 +222,7 @@ class ViserScene:
         on, rebuilding it if it is shown (a subclass keeps ``lang`` and ``_gui_folders``
         and draws them in ``_build_gui``).  The panel is one for every viewer (viser's GUI
         is the server's), so the last page to open the view sets it.  True if it changed."""
-        from .i18n import language
+        from ..i18n import language
 
         lang = language(lang)
         with self._lock:
@@ -285,7 +285,7 @@ class ViserScene:
                 if not guarded:  # viser changed how it serves: fail closed
                     server.stop()
                     raise RuntimeError("viser's server was not built through the upstream guard "
-                                       "(app.viser_scene._guard_viser): refusing to serve the 3D view")
+                                       "(app.viewer.base._guard_viser): refusing to serve the 3D view")
                 log.info("%s: viser listening on %s:%d (proxied by the console)", self.label,
                          self.host, server.get_port())
                 server.gui.configure_theme(show_share_button=False, show_logo=False,

@@ -51,8 +51,8 @@ from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
-from .i18n import text
-from .viser_scene import Rig, SceneNode, ViserScene
+from ..i18n import text
+from .base import Rig, SceneNode, ViserScene
 
 T = TypeVar("T")
 
@@ -648,7 +648,7 @@ class OrthosisScene(ViserScene):
             self.poses_sent += 1
 
     def show_frame(self, frame) -> None:
-        """A :class:`app.playback.Frame` -> :meth:`set_pose` (the player's callback)."""
+        """A :class:`app.viewer.player.Frame` -> :meth:`set_pose` (the player's callback)."""
         left = left_target = None
         if self._bilateral and frame.periodic:
             # the mirrored leg half a period later: only for a motion that loops (its
