@@ -57,8 +57,7 @@ from robot.ankle import (
 )
 from robot.ankle.trainer import mechanism_points
 
-from .base import Rig, SceneNode, ViserScene
-from .leg import wxyz_from_matrix
+from .base import AXIS_Y, Rig, SceneNode, ViserScene, legend_items, wxyz_from_matrix
 
 __all__ = ["AnkleScene", "AnkleRig", "DEFAULT_A1_M", "FOOT_HALF_U", "FOOT_HALF_V", "FOOT_LIFT",
            "TOE_LOCAL", "camera_preset", "segment_pose"]
@@ -115,7 +114,6 @@ LEGEND_KEYS = ("blue", "purple", "grey", "green", "axes", "scale")
 
 _SQ = math.sqrt(0.5)
 _AXIS_X = (_SQ, 0.0, _SQ, 0.0)   # cylinder z -> world x (rotation about y by +90 deg)
-_AXIS_Y = (_SQ, -_SQ, 0.0, 0.0)  # cylinder z -> world y (rotation about x by -90 deg)
 
 
 # --------------------------------------------------------------------------------------
@@ -349,14 +347,14 @@ class AnkleRig(Rig):
             position=(0.0, -0.3 * s, 0.0)))
         for k, x in ((1, d.b1), (3, -d.b1)):    # the RRR motors, axes along v
             add(f"bracket/motor{k}", "cyl", scene.add_cylinder(
-                f"{br}/motor{k}", radius=0.2 * s, height=0.4 * s, color=BRACKET, wxyz=_AXIS_Y,
+                f"{br}/motor{k}", radius=0.2 * s, height=0.4 * s, color=BRACKET, wxyz=AXIS_Y,
                 position=(x * s, -0.3 * s, 0.0)))
         sleeve = min(2.0, 0.45 * self.r)
         add("bracket/sleeve", "cyl", scene.add_cylinder(
             f"{br}/sleeve", radius=SLEEVE_R * s, height=sleeve * s, color=BRACKET,
             position=(0.0, 0.0, 0.5 * sleeve * s)))
         add("bracket/r_pin", "cyl", scene.add_cylinder(
-            f"{br}/r_pin", radius=0.07 * s, height=1.1 * d.a2 * s, color=BRACKET, wxyz=_AXIS_Y,
+            f"{br}/r_pin", radius=0.07 * s, height=1.1 * d.a2 * s, color=BRACKET, wxyz=AXIS_Y,
             position=(0.0, 0.0, self.r * s)))
         add("passive", "cyl", scene.add_cylinder(
             f"{mv}/passive", radius=PASSIVE_R * s, height=self.r * s, color=RAIL))
@@ -455,11 +453,14 @@ class AnkleScene(ViserScene):
         a1_m: metres per unit of a1 (seed 003 gives none; 0.07 m by default).
     """
 
+    prefix = "ankle.scene"    # the panel's words: ankle.scene.* of the pages' catalogue
+    camera_key = "reset"
+
     def __init__(self, *, host: str = "127.0.0.1", port: int = 0, a1_m: float = DEFAULT_A1_M):
         a1_m = float(a1_m)
         if not math.isfinite(a1_m) or a1_m <= 0:
             raise ValueError(f"a1_m must be a positive length in metres, got {a1_m!r}")
-        super().__init__(host=host, port=port, title_key="ankle.scene.title")
+        super().__init__(host=host, port=port)
         self.a1_m = a1_m
         design = make_design(TABLE2_LAMBDAS)
         self._rig = AnkleRig(design, mid_r(design), a1_m)
@@ -468,10 +469,7 @@ class AnkleScene(ViserScene):
         self._ok = True                                   # the requested pose assembles
         self._path: tuple[np.ndarray, np.ndarray] | None = None
         self._gui_status = None
-        self._gui_folders: list = []
-        self.lang = "en"
         self._drawn = False
-        self.poses_sent = 0
         self._settle()
 
     # -- lifecycle (ViserScene) ------------------------------------------------------------
@@ -484,7 +482,6 @@ class AnkleScene(ViserScene):
         self._rig.nodes.clear()
         self._rig.bad = False
         self._gui_status = None
-        self._gui_folders = []
         self._drawn = False
 
 
@@ -603,26 +600,15 @@ class AnkleScene(ViserScene):
             return None
         return self._rig.trace_segments(*self._path)
 
-    def _apply_camera_preset(self, client=None) -> None:
-        preset = self.camera()
-        cam = self._server.initial_camera if client is None else client.camera
-        cam.position = preset["position"]
-        cam.look_at = preset["look_at"]
-        if client is None:
-            cam.up = preset["up"]
-        else:
-            cam.up_direction = preset["up"]
-        cam.fov = math.radians(preset["fov_deg"])
+    def _camera_preset(self, client=None) -> dict:
+        """The oblique view of the current design, the same for every canvas."""
+        return self.camera()
 
     @property
     def legend_md(self) -> str:
         """The GUI legend (colours, limbs, and the a1 scale note)."""
-        from ..i18n import text
-
-        params = {"a1_mm": f"{round(self.a1_m * 1000.0, 3):g}",
-                  "foot_m": f"{2 * FOOT_HALF_U * self.a1_m:.2f}"}
-        return "\n" + "".join(f"- {text(self.lang, f'ankle.scene.legend.{k}', **params)}\n"
-                               for k in LEGEND_KEYS)
+        return legend_items(self.lang, self.prefix, LEGEND_KEYS, a1_mm=f"{round(self.a1_m * 1000.0, 3):g}",
+                            foot_m=f"{2 * FOOT_HALF_U * self.a1_m:.2f}")
 
     def _status_text(self) -> str:
         from ..i18n import text
@@ -640,25 +626,9 @@ class AnkleScene(ViserScene):
         if self._gui_status is not None:
             self._gui_status.content = self._status_text()
 
-    def _build_gui(self) -> None:
-        from ..i18n import text
-
-        gui, lang = self._server.gui, self.lang
-        gui.set_panel_label(self.label)  # (the catalogue's ankle.scene.title)
-        with gui.add_folder(text(lang, "ankle.scene.view")) as view:
-            reset = gui.add_button(text(lang, "ankle.scene.reset"), hint=text(lang, "ankle.scene.reset.hint"))
-            self._gui_status = gui.add_markdown(self._status_text())
-        # a phone's canvas (self.compact): the legend folded, the machine in view
-        with gui.add_folder(text(lang, "ankle.scene.legend"), expand_by_default=not self.compact) as legend:
-            gui.add_markdown(self.legend_md)
-        self._gui_folders = [view, legend]
-
-        @reset.on_click
-        def _(event) -> None:
-            if event.client is not None:
-                with self._lock:
-                    if self._server is not None:
-                        self._apply_camera_preset(event.client)
+    def _build_view_controls(self, gui) -> None:
+        """After the camera reset: what is shown (design, lift, whether the pose assembles)."""
+        self._gui_status = gui.add_markdown(self._status_text())
 
     def _rebuild(self) -> None:
         """Redraw everything from the stored state (lock held, server running)."""

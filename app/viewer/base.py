@@ -3,8 +3,14 @@ lazily (the first page, websocket or playback that needs it), stopped with the a
 
 Subclasses draw: :meth:`ViserScene._on_start` runs with the lock held right after the
 server exists (camera, GUI, the scene), :meth:`ViserScene._on_stop` when it goes (forget
-the handles).  The app proxies the server (``app/routes/viewer.py``), so it never binds
+the handles).  The app proxies the server (:mod:`app.viewer.proxy`), so it never binds
 anything but loopback.
+
+The GUI panel is the same for every view (:meth:`ViserScene._build_gui`): its title, a
+"view" folder with the camera button (a subclass adds its own controls after it), and the
+legend in words, folded on a phone's canvas; all its words come from the pages'
+catalogue (``static/i18n/<lang>.json``) under the view's :attr:`ViserScene.prefix`.  The
+camera is placed from the subclass's :meth:`ViserScene._camera_preset`.
 
 viser's own port is no side door: every HTTP request and websocket handshake it gets must
 carry :data:`UPSTREAM_HEADER` with this process's secret (:func:`upstream_headers`,
@@ -27,6 +33,7 @@ import hmac
 import inspect
 import io
 import logging
+import math
 import re
 import secrets
 import threading
@@ -36,8 +43,10 @@ from http import HTTPStatus
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 __all__ = ["Rig", "SceneNode", "ViserScene", "UPSTREAM_HEADER", "upstream_headers", "client_script_hashes",
-           "COMPACT_MAX_PX"]
+           "COMPACT_MAX_PX", "AXIS_Y", "wxyz_from_matrix", "legend_items"]
 
 log = logging.getLogger("rehab_console.scene")
 
@@ -51,6 +60,44 @@ _guarded_servers = 0  # how many viser servers were built through the guard
 #: A viewer whose 3D canvas is narrower than this (CSS pixels, as its browser reports it in
 #: its first camera message) is a phone: the GUI panel's legend starts folded there.
 COMPACT_MAX_PX = 640
+
+
+#: A viser cylinder (its axis is its z) turned to lie along world y: a rotation about x by
+#: -90 deg (wxyz).
+AXIS_Y = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)
+
+
+def wxyz_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    m = np.asarray(r, dtype=float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        w, x = 0.25 * s, (m[2, 1] - m[1, 2]) / s
+        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        w, x = (m[2, 1] - m[1, 2]) / s, 0.25 * s
+        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
+        y, z = 0.25 * s, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
+        y, z = (m[1, 2] + m[2, 1]) / s, 0.25 * s
+    if w < 0:
+        w, x, y, z = -w, -x, -y, -z
+    return (float(w), float(x), float(y), float(z))
+
+
+def legend_items(lang: str, prefix: str, keys, **params: Any) -> str:
+    """A GUI legend in markdown: one item a line, ``{prefix}.legend.<key>`` of the pages'
+    catalogue in ``lang`` (``params`` filled in)."""
+    from ..i18n import text
+
+    return "\n" + "".join(f"- {text(lang, f'{prefix}.legend.{k}', **params)}\n" for k in keys)
 
 
 def upstream_headers() -> dict[str, str]:
@@ -177,22 +224,32 @@ class ViserScene:
         host: bind address of viser's own server (keep loopback: the app proxies it).
         port: 0 picks a free port.
         label: the title viser shows in its panel, fixed; by default (None) the catalogue's
-            ``title_key`` (static/i18n/<lang>.json) in the panel's language.
-        title_key: the catalogue key of the panel's title.
+            ``{prefix}.title`` (static/i18n/<lang>.json) in the panel's language.
     """
 
-    def __init__(self, *, host: str = "127.0.0.1", port: int = 0, label: str | None = None,
-                 title_key: str = "scene3d.title"):
+    #: the catalogue's keys of the panel's words: ``{prefix}.title``, ``.view``, ``.legend``
+    #: and the camera button ``{prefix}.{camera_key}`` (its hint ``{...}.hint``)
+    prefix = "scene3d"
+    camera_key = "side"
+
+    def __init__(self, *, host: str = "127.0.0.1", port: int = 0, label: str | None = None):
         self.host = host
         self._requested_port = int(port)
         self._label = label
-        self.title_key = title_key
+        self.title_key = f"{self.prefix}.title"
         self._lock = threading.RLock()
         self._server = None
         self._context: contextvars.Context | None = None
+        #: the panel's language ("en" or "zh", :meth:`set_language`)
+        self.lang = "en"
         #: the panel is drawn for a narrow canvas (its legend folded): the last viewer to
         #: connect decides (see :meth:`_fit_panel_to`)
         self.compact = False
+        #: pose updates sent to the browsers (one per ``set_pose`` while drawn)
+        self.poses_sent = 0
+        self._gui_folders: list = []   # the panel's folders: view, legend
+        self._gui_camera = None        # the camera button
+        self._gui_legend = None        # the legend's markdown
 
     @property
     def label(self) -> str:
@@ -202,7 +259,7 @@ class ViserScene:
             return self._label
         from ..i18n import text
 
-        return text(getattr(self, "lang", "en"), self.title_key)
+        return text(self.lang, self.title_key)
 
     @property
     def started(self) -> bool:
@@ -219,8 +276,7 @@ class ViserScene:
 
     def set_language(self, lang: str) -> bool:
         """Draw the GUI panel in ``lang`` ("en" or "zh"; anything else: English) from now
-        on, rebuilding it if it is shown (a subclass keeps ``lang`` and ``_gui_folders``
-        and draws them in ``_build_gui``).  The panel is one for every viewer (viser's GUI
+        on, rebuilding it if it is shown.  The panel is one for every viewer (viser's GUI
         is the server's), so the last page to open the view sets it.  True if it changed."""
         from ..i18n import language
 
@@ -268,6 +324,58 @@ class ViserScene:
     def _fit_camera_to(self, client) -> None:
         """A connected viewer's camera for its canvas (the subclass's framing; none here)."""
 
+    # -- the panel and the camera ------------------------------------------------------------
+    @property
+    def legend_md(self) -> str:  # pragma: no cover - subclasses say their legend
+        """The GUI legend (markdown, :func:`legend_items`), in the panel's language."""
+        return ""
+
+    def _build_view_controls(self, gui) -> None:  # pragma: no cover - subclasses add theirs
+        """Add the subclass's controls to the view folder, after the camera button."""
+
+    def _build_gui(self) -> None:
+        """Draw the panel (lock held, server running): its title, the view folder (the
+        camera button, then :meth:`_build_view_controls`) and the legend folder, folded on
+        a phone's canvas (:attr:`compact`)."""
+        from ..i18n import text
+
+        gui, lang, p = self._server.gui, self.lang, self.prefix
+        gui.set_panel_label(self.label)  # (the catalogue's {prefix}.title)
+        with gui.add_folder(text(lang, f"{p}.view")) as view:
+            camera = gui.add_button(text(lang, f"{p}.{self.camera_key}"),
+                                    hint=text(lang, f"{p}.{self.camera_key}.hint"))
+            self._build_view_controls(gui)
+        # a phone's canvas (self.compact): the legend folded, the machine in view
+        with gui.add_folder(text(lang, f"{p}.legend"), expand_by_default=not self.compact) as legend:
+            self._gui_legend = gui.add_markdown(self.legend_md)
+        self._gui_folders = [view, legend]
+        self._gui_camera = camera
+
+        @camera.on_click
+        def _(event) -> None:
+            if event.client is not None:
+                with self._lock:
+                    if self._server is not None:
+                        self._apply_camera_preset(event.client)
+
+    def _camera_preset(self, client=None) -> dict:  # pragma: no cover - subclasses frame
+        """``{position, look_at, up, fov_deg}`` (metres, degrees) of the camera: the
+        initial one (``client`` None) or ``client``'s for its canvas."""
+        raise NotImplementedError
+
+    def _apply_camera_preset(self, client=None) -> None:
+        """Place the initial camera (``client`` None: every viewer that connects later) or
+        a connected viewer's at :meth:`_camera_preset` (lock held, server running)."""
+        preset = self._camera_preset(client)
+        cam = self._server.initial_camera if client is None else client.camera
+        cam.position = preset["position"]
+        cam.look_at = preset["look_at"]
+        if client is None:
+            cam.up = preset["up"]
+        else:
+            cam.up_direction = preset["up"]
+        cam.fov = math.radians(preset["fov_deg"])
+
     def start(self) -> int:
         """Start viser (idempotent) and draw the current state; returns its port."""
         with self._lock:
@@ -303,6 +411,7 @@ class ViserScene:
         """Stop viser; the state stays and is drawn again by the next :meth:`start`."""
         with self._lock:
             server, self._server = self._server, None
+            self._gui_folders, self._gui_camera, self._gui_legend = [], None, None
             self._on_stop()
         if server is not None:
             try:

@@ -52,12 +52,11 @@ from robot.model import build_model
 from robot.workspace import Workspace
 
 from ..i18n import text
-from .base import Rig, SceneNode, ViserScene
+from .base import AXIS_Y, Rig, SceneNode, ViserScene, legend_items, wxyz_from_matrix
 
 T = TypeVar("T")
 
-__all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "wxyz_from_matrix",
-           "legend_md"]
+__all__ = ["OrthosisScene", "LegRig", "SIDE_VIEW", "DEMO_LEG", "sagittal_to_world", "legend_md"]
 
 log = logging.getLogger("rehab_console.scene")
 
@@ -121,11 +120,7 @@ LEGEND_MOTORS_KEYS = ("motors", "patient", "lines", "ghost")          # motors a
 def legend_md(device: Device | None, lang: str = "en") -> str:
     """The legend for ``device`` in ``lang``: lead screws only where it has them."""
     keys = LEGEND_KEYS if device is None or device.actuator_kind == "escm" else LEGEND_MOTORS_KEYS
-    return "\n" + "".join(f"- {text(lang, f'scene3d.legend.{k}')}\n" for k in keys)
-
-
-_SQ = math.sqrt(0.5)
-_AXIS_Y = (_SQ, -_SQ, 0.0, 0.0)   # cylinder z -> world y (rotation about x by -90 deg)
+    return legend_items(lang, "scene3d", keys)
 
 
 def sagittal_to_world(points_m, y_m: float) -> np.ndarray:
@@ -319,17 +314,7 @@ class LegRig(Rig):
             self._motor(scene, "hip_motor", (0.0, 0.0), y_mech)
 
         # thigh (a frame placed from pinocchio each tick) and what rides on it
-        th = f"{r}/thigh"
-        add("thigh", "frame", scene.add_frame(th, show_axes=False))
-        add("thigh_leg", "cyl", scene.add_cylinder(
-            f"{th}/leg", radius=0.058, height=l1, color=SKIN, opacity=LEG_OPACITY,
-            wxyz=_quat_y(math.pi / 2.0), position=(0.5 * l1, 0.0, 0.0), cast_shadow=False))
-        self._box(scene, "thigh/link1", (0.0, 0.0), (0.6 * l1, 0.0), self.dy(LINK_OFFSET_M),
-                  0.012, 0.032, ALU)
-        self._box(scene, "thigh/link2", (0.4 * l1, 0.0), (l1, 0.0), self.dy(LINK_OFFSET_M + 0.012),
-                  0.012, 0.026, ALU)
-        self._axis(scene, "thigh/hand_wheel1", (0.5 * l1, 0.0), self.dy(LINK_OFFSET_M + 0.018),
-                   self.dy(LINK_OFFSET_M + 0.034), 0.022, NUT)
+        th = self._segment(scene, "thigh", l1, 0.058, (0.032, 0.026), "hand_wheel1", 0.022)
         self._axis(scene, "thigh/knee_axis", (l1, 0.0), 0.0, self.dy(MECH_OFFSET_M), 0.016, ALU_DARK)
         if self.hip_escm is not None:
             # crank triangle B1-C1-D1 (rigid with thigh link 1): constant in the thigh frame
@@ -346,26 +331,12 @@ class LegRig(Rig):
             self._box(scene, "thigh/knee_bracket", kp["B2"], kp["D2"], ym, 0.012, 0.022, ALU_DARK)
             self._box(scene, "thigh/bracket_foot", kp["B2"], (kp["B2"][0], 0.0),
                       self.dy(LINK_OFFSET_M + 0.012), 0.012, 0.02, ALU_DARK)
-            add("nut2", "box", scene.add_box(f"{th}/nut2", color=NUT, dimensions=(0.05, 0.026, 0.03)))
-            add("screw2", "cyl", scene.add_cylinder(f"{th}/screw2", radius=0.0075, height=0.1,
-                                                    color=SCREW))
-            add("screw2_tail", "cyl", scene.add_cylinder(f"{th}/screw2_tail", radius=0.005,
-                                                         height=0.1, color=SCREW_TAIL))
+            self._screw(scene, th, 2, (0.05, 0.026, 0.03), 0.0075, 0.005)
         else:
             self._motor(scene, "thigh/knee_motor", (l1, 0.0), self.dy(MECH_OFFSET_M))
 
         # shank (crus) frame
-        sh = f"{r}/shank"
-        add("shank", "frame", scene.add_frame(sh, show_axes=False))
-        add("shank_leg", "cyl", scene.add_cylinder(
-            f"{sh}/leg", radius=0.043, height=l2, color=SKIN, opacity=LEG_OPACITY,
-            wxyz=_quat_y(math.pi / 2.0), position=(0.5 * l2, 0.0, 0.0), cast_shadow=False))
-        self._box(scene, "shank/link1", (0.0, 0.0), (0.6 * l2, 0.0), self.dy(LINK_OFFSET_M),
-                  0.012, 0.03, ALU)
-        self._box(scene, "shank/link2", (0.4 * l2, 0.0), (l2, 0.0), self.dy(LINK_OFFSET_M + 0.012),
-                  0.012, 0.024, ALU)
-        self._axis(scene, "shank/hand_wheel2", (0.5 * l2, 0.0), self.dy(LINK_OFFSET_M + 0.018),
-                   self.dy(LINK_OFFSET_M + 0.034), 0.02, NUT)
+        self._segment(scene, "shank", l2, 0.043, (0.03, 0.024), "hand_wheel2", 0.02)
         self._axis(scene, "shank/ankle_axis", (l2, 0.0), self.dy(0.03), self.dy(LINK_OFFSET_M + 0.012),
                    0.012, ALU_DARK)
         if self.knee_escm is not None:
@@ -393,11 +364,7 @@ class LegRig(Rig):
 
         # hip ESCM moving parts (world)
         if self.hip_escm is not None:
-            add("nut1", "box", scene.add_box(f"{r}/nut1", color=NUT, dimensions=(0.06, 0.03, 0.034)))
-            add("screw1", "cyl", scene.add_cylinder(f"{r}/screw1", radius=0.008, height=0.1,
-                                                    color=SCREW))
-            add("screw1_tail", "cyl", scene.add_cylinder(f"{r}/screw1_tail", radius=0.0055,
-                                                         height=0.1, color=SCREW_TAIL))
+            self._screw(scene, r, 1, (0.06, 0.03, 0.034), 0.008, 0.0055)
 
         # workspace outline, trajectory, target (the leg's sagittal plane)
         try:
@@ -448,6 +415,33 @@ class LegRig(Rig):
     def _name(self, key: str) -> str:
         return f"{self.root}/{key}"
 
+    def _segment(self, scene, name, length, leg_radius, link_thick, wheel, wheel_radius) -> str:
+        """A leg segment's frame ``{root}/{name}`` (placed from pinocchio each tick) with the
+        patient's segment (translucent) and telescoping links 1 and 2 (thicknesses
+        ``link_thick``) joined by the hand wheel ``wheel``; returns the frame's path."""
+        frame = self._name(name)
+        self._add(name, "frame", scene.add_frame(frame, show_axes=False))
+        self._add(f"{name}_leg", "cyl", scene.add_cylinder(
+            f"{frame}/leg", radius=leg_radius, height=length, color=SKIN, opacity=LEG_OPACITY,
+            wxyz=_quat_y(math.pi / 2.0), position=(0.5 * length, 0.0, 0.0), cast_shadow=False))
+        self._box(scene, f"{name}/link1", (0.0, 0.0), (0.6 * length, 0.0), self.dy(LINK_OFFSET_M),
+                  0.012, link_thick[0], ALU)
+        self._box(scene, f"{name}/link2", (0.4 * length, 0.0), (length, 0.0),
+                  self.dy(LINK_OFFSET_M + 0.012), 0.012, link_thick[1], ALU)
+        self._axis(scene, f"{name}/{wheel}", (0.5 * length, 0.0), self.dy(LINK_OFFSET_M + 0.018),
+                   self.dy(LINK_OFFSET_M + 0.034), wheel_radius, NUT)
+        return frame
+
+    def _screw(self, scene, parent: str, n: int, nut_dims, radius: float, tail_radius: float) -> None:
+        """ESCM ``n``'s moving parts under ``parent``: ``nut{n}``, the lead screw ``screw{n}``
+        and its tail ``screw{n}_tail`` (placed, and the screws' lengths set, by
+        :meth:`compute_pose`)."""
+        self._add(f"nut{n}", "box", scene.add_box(f"{parent}/nut{n}", color=NUT, dimensions=nut_dims))
+        self._add(f"screw{n}", "cyl", scene.add_cylinder(f"{parent}/screw{n}", radius=radius, height=0.1,
+                                                         color=SCREW))
+        self._add(f"screw{n}_tail", "cyl", scene.add_cylinder(f"{parent}/screw{n}_tail", radius=tail_radius,
+                                                              height=0.1, color=SCREW_TAIL))
+
     def _box(self, scene, key, p, q, y, width_y, thick, color, opacity=None):
         pos, wxyz, length = box_pose(p, q, y)
         self._add(key, "box", scene.add_box(self._name(key), color=color,
@@ -458,37 +452,12 @@ class LegRig(Rig):
         """A pin/axle along y at sagittal point p, from y_from to y_to."""
         self._add(key, "cyl", scene.add_cylinder(
             self._name(key), radius=radius, height=max(abs(y_to - y_from), 1e-3), color=color,
-            wxyz=_AXIS_Y, position=(float(p[0]), 0.5 * (y_from + y_to), float(p[1]))))
+            wxyz=AXIS_Y, position=(float(p[0]), 0.5 * (y_from + y_to), float(p[1]))))
 
     def _motor(self, scene, key, p, y):
         self._add(key, "cyl", scene.add_cylinder(
-            self._name(key), radius=0.045, height=0.06, color=NUT, wxyz=_AXIS_Y,
+            self._name(key), radius=0.045, height=0.06, color=NUT, wxyz=AXIS_Y,
             position=(float(p[0]), y, float(p[1]))))
-
-
-def wxyz_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(r, dtype=float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        w, x = 0.25 * s, (m[2, 1] - m[1, 2]) / s
-        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x = (m[2, 1] - m[1, 2]) / s, 0.25 * s
-        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
-        y, z = 0.25 * s, (m[1, 2] + m[2, 1]) / s
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
-        y, z = (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    if w < 0:
-        w, x, y, z = -w, -x, -y, -z
-    return (float(w), float(x), float(y), float(z))
 
 
 def _open_segments(points_m, y: float) -> np.ndarray:
@@ -516,8 +485,11 @@ class OrthosisScene(ViserScene):
         lateral_m: hip to each leg's sagittal plane (the right leg at -y).
     """
 
+    prefix = "scene3d"    # the panel's words: scene3d.* of the pages' catalogue
+    camera_key = "side"
+
     def __init__(self, *, host: str = "127.0.0.1", port: int = 0, lateral_m: float = LATERAL_M):
-        super().__init__(host=host, port=port, title_key="scene3d.title")
+        super().__init__(host=host, port=port)
         self.lateral_m = float(lateral_m)
         self._leg: Leg | None = None
         self._device: Device | None = None
@@ -531,11 +503,6 @@ class OrthosisScene(ViserScene):
         self._rigs: dict[str, LegRig] = {}
         self._static: list = []
         self._gui_both = None
-        self._gui_side = None
-        self._gui_legend = None
-        self._gui_folders: list = []
-        self.lang = "en"
-        self.poses_sent = 0
 
     # -- lifecycle (ViserScene) ------------------------------------------------------------
     def _on_start(self) -> None:
@@ -549,9 +516,6 @@ class OrthosisScene(ViserScene):
         self._rigs.clear()
         self._static.clear()
         self._gui_both = None
-        self._gui_side = None
-        self._gui_legend = None
-        self._gui_folders = []
 
     @property
     def legend_md(self) -> str:
@@ -695,36 +659,19 @@ class OrthosisScene(ViserScene):
         if position != SIDE_VIEW["position"]:
             self._apply_camera_preset(client)
 
-    def _apply_camera_preset(self, client=None) -> None:
-        cam = self._server.initial_camera if client is None else client.camera
-        position, look_at = SIDE_VIEW["position"], SIDE_VIEW["look_at"]
-        if client is not None:
-            position, look_at = side_view_for(int(client.camera.image_width), int(client.camera.image_height))
-        cam.position = position
-        cam.look_at = look_at
+    def _camera_preset(self, client=None) -> dict:
+        """The side view: the preset, or for a viewer the one that frames its canvas."""
         if client is None:
-            cam.up = SIDE_VIEW["up"]
-        else:
-            cam.up_direction = SIDE_VIEW["up"]
-        cam.fov = math.radians(SIDE_VIEW["fov_deg"])
+            return SIDE_VIEW
+        position, look_at = side_view_for(int(client.camera.image_width), int(client.camera.image_height))
+        return {**SIDE_VIEW, "position": position, "look_at": look_at}
 
-    def _build_gui(self) -> None:
-        gui, lang = self._server.gui, self.lang
-        gui.set_panel_label(self.label)  # (the catalogue's scene3d.title)
-        with gui.add_folder(text(lang, "scene3d.view")) as view:
-            side = gui.add_button(text(lang, "scene3d.side"), hint=text(lang, "scene3d.side.hint"))
-            both = gui.add_checkbox(text(lang, "scene3d.both"), initial_value=self._bilateral,
-                                    hint=text(lang, "scene3d.both.hint"))
-        # a phone's canvas (self.compact): the legend folded, the machine in view
-        with gui.add_folder(text(lang, "scene3d.legend"), expand_by_default=not self.compact) as legend:
-            self._gui_legend = gui.add_markdown(self.legend_md)
-        self._gui_folders = [view, legend]
-        self._gui_side, self._gui_both = side, both
-
-        @side.on_click
-        def _(event) -> None:
-            if event.client is not None:
-                self._apply_camera_preset(event.client)
+    def _build_view_controls(self, gui) -> None:
+        """After the side-view button: the "both legs" checkbox."""
+        lang = self.lang
+        both = gui.add_checkbox(text(lang, "scene3d.both"), initial_value=self._bilateral,
+                                hint=text(lang, "scene3d.both.hint"))
+        self._gui_both = both
 
         @both.on_update
         def _(event) -> None:

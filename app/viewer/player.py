@@ -678,39 +678,36 @@ class Player:
                         or (self._state == PLAYING and at_rest_now)):
             if math.isfinite(self._end) and d > 0:
                 self._cycles = max(1, int(round(self._end / d)))
-            self._law = TimeLaw.steady(now, min(tau, self._end), 0.0)
-            self._transition = None
-            if self._state == STOPPING:
-                owed.append(("finish", list(self._finish_listeners), self._cycles, True))
-                self._to_idle_locked()
-                owed.append(("state", "stopped"))
-            else:
-                owed.append(("finish", list(self._finish_listeners), self._cycles, False))
-                self._state = FINISHED
-                self._seek_target = None
-                owed.append(("state", "finished"))
-            self._pending_frame = True  # the pose at rest, whoever noticed the end
-            self._cond.notify_all()
+            self._at_rest_locked(now, min(tau, self._end), FINISHED, owed)
             return owed
         if at_rest_now and self._state in (PAUSING, STOPPING, SEEKING):
             if self._seek_target is not None and self._state != STOPPING:
                 tau = self._seek_tau  # the target exactly (no round-off drift)
-            self._law = TimeLaw.steady(now, tau, 0.0)
-            self._transition = None
-            if self._state == STOPPING:
-                owed.append(("finish", list(self._finish_listeners), self._cycles, True))
-                self._to_idle_locked()
-                owed.append(("state", "stopped"))
-            else:
-                self._state = PAUSED
-                self._seek_target = None
-                owed.append(("state", "paused"))
-            self._pending_frame = True
-            self._cond.notify_all()
+            self._at_rest_locked(now, tau, PAUSED, owed)
         elif self._transition is not None and math.isfinite(self._transition[1]) \
                 and now >= self._transition[1] and self._state == PLAYING:
             self._transition = None
         return owed
+
+    def _at_rest_locked(self, now: float, tau: float, then: str, owed: list[tuple]) -> None:
+        """The run has come to rest at ``tau`` by ``now``: a stopping run ends (stopped,
+        idle); any other is ``then`` (FINISHED at its end, which also ends the run, or
+        PAUSED).  The events go to ``owed``; the pose at rest is owed a frame, whoever
+        noticed it."""
+        self._law = TimeLaw.steady(now, tau, 0.0)
+        self._transition = None
+        if self._state == STOPPING:
+            owed.append(("finish", list(self._finish_listeners), self._cycles, True))
+            self._to_idle_locked()
+            owed.append(("state", "stopped"))
+        else:
+            if then == FINISHED:
+                owed.append(("finish", list(self._finish_listeners), self._cycles, False))
+            self._state = then
+            self._seek_target = None
+            owed.append(("state", then))
+        self._pending_frame = True
+        self._cond.notify_all()
 
     def _to_idle_locked(self) -> None:
         self._state = IDLE

@@ -85,7 +85,8 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
             want = [cat[k] for k in PANEL_KEYS] + [sc.legend_md]
             assert sorted(got) == sorted(want), (lang, got)
             assert [f.label for f in sc._gui_folders] == [cat["scene3d.view"], cat["scene3d.legend"]]
-            assert (sc._gui_side.label, sc._gui_side.hint) == (cat["scene3d.side"], cat["scene3d.side.hint"])
+            side = sc._gui_camera  # the side-view button
+            assert (side.label, side.hint) == (cat["scene3d.side"], cat["scene3d.side.hint"])
             assert (sc._gui_both.label, sc._gui_both.hint) == (cat["scene3d.both"], cat["scene3d.both.hint"])
             assert legend_lines(sc._gui_legend.content) == [
                 cat[f"scene3d.legend.{k}"] for k in ESCM_ITEMS]
@@ -108,7 +109,7 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
     assert sc.lang == "zh"
     try:
         sc.start()
-        assert sc._gui_side.label == "侧视图" and "**灰色支架**" in sc._gui_legend.content
+        assert sc._gui_camera.label == "侧视图" and "**灰色支架**" in sc._gui_legend.content
     finally:
         sc.stop()
 
