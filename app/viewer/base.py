@@ -8,9 +8,12 @@ anything but loopback.
 
 The GUI panel is the same for every view (:meth:`ViserScene._build_gui`): its title, a
 "view" folder with the camera button (a subclass adds its own controls after it), and the
-legend in words, folded on a phone's canvas; all its words come from the pages'
-catalogue (``static/i18n/<lang>.json``) under the view's :attr:`ViserScene.prefix`.  The
-camera is placed from the subclass's :meth:`ViserScene._camera_preset`.
+legend in words; all its words come from the pages' catalogue (``static/i18n/<lang>.json``)
+under the view's :attr:`ViserScene.prefix`.  The title and the view folder are the
+server's (one for every viewer); the legend folder is each viewer's own (viser's
+client-scoped GUI, :meth:`ViserScene._fit_panel_to`): folded on a phone's canvas, open on a
+wider one, whoever connects later.  The camera is placed from the subclass's
+:meth:`ViserScene._camera_preset`.
 
 viser's own port is no side door: every HTTP request and websocket handshake it gets must
 carry :data:`UPSTREAM_HEADER` with this process's secret (:func:`upstream_headers`,
@@ -60,6 +63,16 @@ _guarded_servers = 0  # how many viser servers were built through the guard
 #: A viewer whose 3D canvas is narrower than this (CSS pixels, as its browser reports it in
 #: its first camera message) is a phone: the GUI panel's legend starts folded there.
 COMPACT_MAX_PX = 640
+
+
+@dataclass
+class _Legend:
+    """One viewer's legend folder: client-scoped, so viser shows it to that viewer only."""
+
+    client: Any           # viser's ClientHandle
+    compact: bool         # a phone's canvas: the folder starts folded
+    folder: Any = None
+    markdown: Any = None
 
 
 #: A viser cylinder (its axis is its z) turned to lie along world y: a rotation about x by
@@ -242,14 +255,12 @@ class ViserScene:
         self._context: contextvars.Context | None = None
         #: the panel's language ("en" or "zh", :meth:`set_language`)
         self.lang = "en"
-        #: the panel is drawn for a narrow canvas (its legend folded): the last viewer to
-        #: connect decides (see :meth:`_fit_panel_to`)
-        self.compact = False
         #: pose updates sent to the browsers (one per ``set_pose`` while drawn)
         self.poses_sent = 0
-        self._gui_folders: list = []   # the panel's folders: view, legend
+        self._gui_folders: list = []   # the server's folders of the panel: view
         self._gui_camera = None        # the camera button
-        self._gui_legend = None        # the legend's markdown
+        #: each connected viewer's legend, by viser's client id (:meth:`_fit_panel_to`)
+        self._legends: dict[int, _Legend] = {}
 
     @property
     def label(self) -> str:
@@ -288,17 +299,10 @@ class ViserScene:
             self._rebuild_gui()
         return True
 
-    def set_compact(self, compact: bool) -> bool:
-        """Draw the GUI panel for a narrow canvas (``compact``: its legend folded, so the
-        panel leaves the machine in view) or a wide one (the legend open), rebuilding it if
-        it is shown.  One panel for every viewer, as the language.  True if it changed."""
-        compact = bool(compact)
+    def legend_folded(self) -> dict[int, bool]:
+        """Whether each connected viewer's legend starts folded, by viser's client id."""
         with self._lock:
-            if compact == self.compact:
-                return False
-            self.compact = compact
-            self._rebuild_gui()
-        return True
+            return {cid: e.compact for cid, e in self._legends.items()}
 
     def _rebuild_gui(self) -> None:
         """Draw the GUI panel again from the state (lock held)."""
@@ -310,16 +314,53 @@ class ViserScene:
 
     def _fit_panel_to(self, client) -> None:
         """A viewer has connected (viser calls this once its first camera message, which
-        carries the canvas size, has arrived): fold the panel's legend for a canvas
-        narrower than :data:`COMPACT_MAX_PX`, open it for a wider one.  viser's narrow
-        layout ignores the panel placement commands (``main_panel.minimize()`` changes
-        nothing below ~600 px), so folding the panel's folders is what shrinks it there;
-        and since a folder's state is the server's, the last viewer to connect sets it for
-        all, as the last page to open the view sets the language."""
+        carries the canvas size, has arrived): give it its own legend folder, folded for a
+        canvas narrower than :data:`COMPACT_MAX_PX`, open for a wider one (or an unknown
+        size).  viser's narrow layout ignores the panel placement commands
+        (``main_panel.minimize()`` changes nothing below ~600 px), so folding the legend is
+        what shrinks the panel there; the folder is client-scoped, so a phone's fold does
+        not fold a desktop's legend, nor the other way round."""
         width = int(client.camera.image_width)
+        with self._lock:
+            if self._server is None:
+                return
+            old = self._legends.pop(client.client_id, None)
+            if old is not None:
+                self._remove_legend(old)
+            entry = self._legends[client.client_id] = _Legend(client, 0 < width < COMPACT_MAX_PX)
+            self._draw_legend(entry)
         if width > 0:
-            self.set_compact(width < COMPACT_MAX_PX)
             self._fit_camera_to(client)
+
+    def _forget_client(self, client) -> None:
+        """A viewer has gone: viser drops its client-scoped GUI; forget the handles."""
+        with self._lock:
+            self._legends.pop(client.client_id, None)
+
+    def _draw_legend(self, entry: _Legend) -> None:
+        """(Re)draw one viewer's legend folder in the panel's language (lock held)."""
+        from ..i18n import text
+
+        self._remove_legend(entry)
+        gui = entry.client.gui
+        with gui.add_folder(text(self.lang, f"{self.prefix}.legend"),
+                            expand_by_default=not entry.compact) as folder:
+            entry.markdown = gui.add_markdown(self.legend_md)
+        entry.folder = folder
+
+    @staticmethod
+    def _remove_legend(entry: _Legend) -> None:
+        folder, entry.folder, entry.markdown = entry.folder, None, None
+        if folder is not None:
+            with contextlib.suppress(Exception):  # the viewer may be gone meanwhile
+                folder.remove()
+
+    def _update_legends(self) -> None:
+        """Every viewer's legend says :attr:`legend_md` (after a change of device; lock held)."""
+        md = self.legend_md
+        for entry in self._legends.values():
+            if entry.markdown is not None:
+                entry.markdown.content = md
 
     def _fit_camera_to(self, client) -> None:
         """A connected viewer's camera for its canvas (the subclass's framing; none here)."""
@@ -334,9 +375,9 @@ class ViserScene:
         """Add the subclass's controls to the view folder, after the camera button."""
 
     def _build_gui(self) -> None:
-        """Draw the panel (lock held, server running): its title, the view folder (the
-        camera button, then :meth:`_build_view_controls`) and the legend folder, folded on
-        a phone's canvas (:attr:`compact`)."""
+        """Draw the panel (lock held, server running): its title and the view folder (the
+        camera button, then :meth:`_build_view_controls`), the server's; then each
+        connected viewer's legend folder again, after them."""
         from ..i18n import text
 
         gui, lang, p = self._server.gui, self.lang, self.prefix
@@ -345,11 +386,10 @@ class ViserScene:
             camera = gui.add_button(text(lang, f"{p}.{self.camera_key}"),
                                     hint=text(lang, f"{p}.{self.camera_key}.hint"))
             self._build_view_controls(gui)
-        # a phone's canvas (self.compact): the legend folded, the machine in view
-        with gui.add_folder(text(lang, f"{p}.legend"), expand_by_default=not self.compact) as legend:
-            self._gui_legend = gui.add_markdown(self.legend_md)
-        self._gui_folders = [view, legend]
+        self._gui_folders = [view]
         self._gui_camera = camera
+        for entry in self._legends.values():
+            self._draw_legend(entry)
 
         @camera.on_click
         def _(event) -> None:
@@ -401,6 +441,7 @@ class ViserScene:
                 server.scene.set_up_direction("+z")
                 self._server = server
                 server.on_client_connect(self._fit_panel_to)
+                server.on_client_disconnect(self._forget_client)
                 # the request that starts the view (its app's device folder, ...): GUI
                 # callbacks run in viser's threads and need it to resolve device ids
                 self._context = contextvars.copy_context()
@@ -411,7 +452,8 @@ class ViserScene:
         """Stop viser; the state stays and is drawn again by the next :meth:`start`."""
         with self._lock:
             server, self._server = self._server, None
-            self._gui_folders, self._gui_camera, self._gui_legend = [], None, None
+            self._gui_folders, self._gui_camera = [], None
+            self._legends.clear()  # the viewers go with the server
             self._on_stop()
         if server is not None:
             try:

@@ -684,8 +684,7 @@ class OrthosisScene(ViserScene):
         leg = self._leg or make_leg(**DEMO_LEG)
         device = self._device or _as_device(None, leg)
         scene = server.scene
-        if self._gui_legend is not None:
-            self._gui_legend.content = self.legend_md
+        self._update_legends()
         with server.atomic():
             for rig in self._rigs.values():
                 rig.remove()

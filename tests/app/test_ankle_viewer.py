@@ -311,13 +311,19 @@ def test_the_ankle_speed_factor_is_validated_as_played(aclient):
 
 async def _gui_bytes(url: str, seconds: float) -> bytes:
     """Every message viser sends a new client over ``seconds`` (the GUI panel among them),
-    decoded, as UTF-8 JSON bytes."""
+    decoded, as UTF-8 JSON bytes.  The client says its camera first, as a browser does (a
+    desktop's canvas): viser counts it connected then, and sends it its legend."""
+    import msgspec
     import viser
     from websockets.asyncio.client import connect
 
+    camera = {"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.2, -2.3, 0.0],
+              "fov": 0.66, "near": 0.01, "far": 100.0, "image_height": 640, "image_width": 1200,
+              "look_at": [0.2, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]}
     got = b""
     async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
                        max_size=None, proxy=None, ping_interval=None) as ws:
+        await ws.send(msgspec.msgpack.encode(camera))
         t_end = time.monotonic() + seconds
         while (now := time.monotonic()) < t_end:
             try:
@@ -325,8 +331,6 @@ async def _gui_bytes(url: str, seconds: float) -> bytes:
             except TimeoutError:
                 break
             if isinstance(data, bytes | bytearray) and len(data) >= 16:  # zstd msgpack frames
-                import msgspec
-
                 got += msgspec.json.encode(decode_frame(data))
     return got
 

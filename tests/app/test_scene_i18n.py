@@ -50,6 +50,17 @@ def panel_texts(scene: OrthosisScene) -> list[str]:
     return out
 
 
+class Viewer:
+    """What viser hands the connect callback (:meth:`app.viewer.base.ViserScene._fit_panel_to`):
+    the client's id, the canvas size it was told, and its client-scoped GUI, here the
+    server's own (so that :func:`panel_texts` sees the legend folder drawn for it)."""
+
+    def __init__(self, scene, client_id: int, width: int):
+        self.client_id = client_id
+        self.camera = type("Cam", (), {"image_width": width, "image_height": 480})()
+        self.gui = scene.server.gui
+
+
 def legend_lines(md: str) -> list[str]:
     """The items of a markdown legend ("- ..." lines)."""
     lines = [ln for ln in md.strip().splitlines() if ln.strip()]
@@ -77,6 +88,7 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
     assert sc.lang == "en" and not sc.set_language("en")
     try:
         sc.start()
+        sc._fit_panel_to(Viewer(sc, 1, 1200))  # a viewer connects: its legend folder
         for lang in ("en", "zh", "en"):
             sc.set_language(lang)
             cat, other = catalogue(lang), catalogue("zh" if lang == "en" else "en")
@@ -84,11 +96,12 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
             # exactly the panel's texts, each the catalogue's in this language
             want = [cat[k] for k in PANEL_KEYS] + [sc.legend_md]
             assert sorted(got) == sorted(want), (lang, got)
-            assert [f.label for f in sc._gui_folders] == [cat["scene3d.view"], cat["scene3d.legend"]]
+            assert [f.label for f in sc._gui_folders] == [cat["scene3d.view"]]  # the server's
+            assert sc._legends[1].folder.label == cat["scene3d.legend"]        # the viewer's
             side = sc._gui_camera  # the side-view button
             assert (side.label, side.hint) == (cat["scene3d.side"], cat["scene3d.side.hint"])
             assert (sc._gui_both.label, sc._gui_both.hint) == (cat["scene3d.both"], cat["scene3d.both.hint"])
-            assert legend_lines(sc._gui_legend.content) == [
+            assert legend_lines(sc._legends[1].markdown.content) == [
                 cat[f"scene3d.legend.{k}"] for k in ESCM_ITEMS]
             # nothing of the other language is left over from before the switch
             assert not set(got) & {other[k] for k in PANEL_KEYS}
@@ -100,7 +113,7 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
         # the device's legend, in the panel's language
         sc.set_leg(make_leg(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70, knee_min_deg=-110,
                             knee_max_deg=-10, device="llr-ro-2018"))
-        assert legend_lines(sc._gui_legend.content) == [
+        assert legend_lines(sc._legends[1].markdown.content) == [
             text("zh", f"scene3d.legend.{k}") for k in MOTOR_ITEMS]
         assert sorted(panel_texts(sc)) == sorted([text("zh", k) for k in PANEL_KEYS] + [sc.legend_md])
     finally:
@@ -109,7 +122,9 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
     assert sc.lang == "zh"
     try:
         sc.start()
-        assert sc._gui_camera.label == "侧视图" and "**灰色支架**" in sc._gui_legend.content
+        assert sc._legends == {}  # the viewers went with the server
+        sc._fit_panel_to(Viewer(sc, 2, 1200))
+        assert sc._gui_camera.label == "侧视图" and "**灰色支架**" in sc._legends[2].markdown.content
     finally:
         sc.stop()
 
@@ -191,12 +206,17 @@ def test_the_console_asks_for_the_panel_in_its_language_and_a_connected_viewer_g
 
 
 def _folders(scene) -> dict[str, bool]:
-    """label -> expand_by_default of the panel's folders, as the server holds them."""
+    """label -> expand_by_default of the server's folders of the panel."""
     return {f.label: bool(f.expand_by_default) for f in scene._gui_folders}
 
 
+def _legends(scene) -> dict[int, tuple[str, bool]]:
+    """client id -> (label, expand_by_default) of each viewer's legend folder."""
+    return {cid: (e.folder.label, bool(e.folder.expand_by_default)) for cid, e in scene._legends.items()}
+
+
 @pytest.mark.parametrize("which", ["leg", "ankle"])
-def test_a_narrow_canvas_folds_the_legend_and_a_wide_one_opens_it_in_either_language(which):
+def test_each_viewer_has_its_own_legend_folded_on_a_phone_open_on_a_wider_canvas_in_either_language(which):
     from app.viewer.ankle import AnkleScene
     from app.viewer.base import COMPACT_MAX_PX
 
@@ -205,34 +225,45 @@ def test_a_narrow_canvas_folds_the_legend_and_a_wide_one_opens_it_in_either_lang
     try:
         sc.start()
         en = lambda k: text("en", f"{prefix}.{k}")  # noqa: E731
-        assert _folders(sc) == {en("view"): True, en("legend"): True}  # desktop: as before
-        assert sc.set_compact(True) and not sc.set_compact(True)
-        assert _folders(sc) == {en("view"): True, en("legend"): False}
-        before = sorted(panel_texts(sc)) if which == "leg" else None
-        sc.set_language("zh")  # a language switch keeps the fold
-        assert _folders(sc) == {text("zh", f"{prefix}.view"): True, text("zh", f"{prefix}.legend"): False}
+        zh = lambda k: text("zh", f"{prefix}.{k}")  # noqa: E731
+        assert _folders(sc) == {en("view"): True} and _legends(sc) == {}  # no viewer yet
+        phone = Viewer(sc, 1, COMPACT_MAX_PX - 1)
+        sc._fit_panel_to(phone)
+        assert _legends(sc) == {1: (en("legend"), False)}
+        # a tablet, then a viewer whose size is not known yet, connect while the phone
+        # watches: each gets its own legend open, and the phone's stays folded
+        sc._fit_panel_to(Viewer(sc, 2, COMPACT_MAX_PX))
+        sc._fit_panel_to(Viewer(sc, 3, 0))
+        assert _legends(sc) == {1: (en("legend"), False), 2: (en("legend"), True), 3: (en("legend"), True)}
+        assert sc.legend_folded() == {1: True, 2: False, 3: False}
+        sc.set_language("zh")  # a language switch keeps every viewer's fold
+        assert _folders(sc) == {zh("view"): True}
+        assert _legends(sc) == {1: (zh("legend"), False), 2: (zh("legend"), True), 3: (zh("legend"), True)}
         sc.set_language("en")
-        if before is not None:  # the same texts, only folded
-            assert sorted(panel_texts(sc)) == before
-
-        class Client:  # what viser hands the connect callback: the canvas size it was told
-            def __init__(self, w):
-                self.client_id, self.camera = 1, type("Cam", (), {"image_width": w, "image_height": 480})()
-
-        sc._fit_panel_to(Client(COMPACT_MAX_PX))        # a tablet's canvas: open
-        assert _folders(sc)[en("legend")] is True and sc.compact is False
-        sc._fit_panel_to(Client(COMPACT_MAX_PX - 1))    # a phone's: folded
-        assert _folders(sc)[en("legend")] is False and sc.compact is True
-        sc._fit_panel_to(Client(0))                     # no size told yet: unchanged
-        assert sc.compact is True
+        sc._forget_client(phone)  # the phone has gone
+        assert _legends(sc) == {2: (en("legend"), True), 3: (en("legend"), True)}
+        before = sc._legends[3].folder
+        sc._fit_panel_to(Viewer(sc, 3, COMPACT_MAX_PX - 100))  # a client id again: redrawn, once
+        assert _legends(sc) == {2: (en("legend"), True), 3: (en("legend"), False)}
+        assert before not in _all_folders(sc) and sc._legends[3].folder in _all_folders(sc)
     finally:
         sc.stop()
-    assert sc.compact is True
-    try:
-        sc.start()  # a restart draws the panel folded still
-        assert _folders(sc)[text("en", f"{prefix}.legend")] is False
-    finally:
-        sc.stop()
+    assert sc.legend_folded() == {}  # the viewers go with the server
+
+
+def _all_folders(scene) -> list:
+    """Every folder of the GUI tree the fake viewers share with the server."""
+    out = []
+
+    def walk(container) -> None:
+        for child in container._children.values():
+            if hasattr(child, "_children"):
+                if hasattr(child, "expand_by_default"):
+                    out.append(child)
+                walk(child)
+
+    walk(scene.server.gui._container_handle_from_uuid["root"])
+    return out
 
 
 async def _gui_after_camera(url: str, width: int, height: int, seconds: float) -> list[dict]:
@@ -269,22 +300,23 @@ def _legend_folder_states(messages: list[dict], label: str) -> list[bool]:
 
 
 @pytest.mark.http
-def test_a_phone_that_connects_is_sent_the_legend_folded_and_a_desktop_the_legend_open(viewer_server):  # noqa: F811
+def test_a_phone_and_a_desktop_watching_at_once_each_keep_their_own_legend(viewer_server):  # noqa: F811
     # through the console's proxy, a viewer whose canvas is a phone's (355 px: the console's
-    # frame at 390x844) gets the panel with its legend folded; a desktop's (1200 px) open
+    # frame at 390x844) gets its legend folded, a desktop's (1200 px) open; viser's GUI is the
+    # server's, but each viewer's legend folder is its own (client-scoped): a desktop that
+    # connects while the phone watches leaves the phone's folded (before, the last viewer to
+    # connect folded or opened it for all of them)
     app, base = viewer_server
-    scene = app.state.scene
     ws = base.replace("http://", "ws://") + "/viewer"
     legend = text("en", "scene3d.legend")
-    try:
-        assert httpx.get(base + "/viewer/?lang=en", timeout=30).status_code == 200
-        phone = asyncio.run(_gui_after_camera(ws, 355, 520, 4.0))
-        assert scene.compact is True
-        states = _legend_folder_states(phone, legend)
-        assert states and states[-1] is False, states
-        desk = asyncio.run(_gui_after_camera(ws, 1200, 640, 4.0))
-        assert scene.compact is False
-        states = _legend_folder_states(desk, legend)
-        assert states and states[-1] is True, states
-    finally:
-        scene.set_compact(False)
+    assert httpx.get(base + "/viewer/?lang=en", timeout=30).status_code == 200
+
+    async def both() -> tuple[list[dict], list[dict]]:
+        phone = asyncio.create_task(_gui_after_camera(ws, 355, 520, 7.0))
+        await asyncio.sleep(3.0)
+        desk = await _gui_after_camera(ws, 1200, 640, 3.0)
+        return await phone, desk
+
+    phone, desk = asyncio.run(both())
+    assert _legend_folder_states(phone, legend) == [False]  # its own, once: nothing re-sent
+    assert _legend_folder_states(desk, legend) == [True]

@@ -476,8 +476,8 @@ def test_the_view_shows_the_forms_leg_while_nothing_plays(viewer_server, leg):
     assert r == {"shown": True, "reason": "shown"}
     assert scene.rig().leg.thigh_m == pytest.approx(other.thigh_m) and scene.rig().device.id == "llr-ro-2018"
     assert scene.current_pose() is None and scene._trajectory is None
-    if scene._gui_legend is not None:
-        assert "gold rod" not in scene._gui_legend.content and "motors" in scene._gui_legend.content
+    for legend in [e.markdown for e in scene._legends.values() if e.markdown is not None]:
+        assert "gold rod" not in legend.content and "motors" in legend.content
     again = httpx.post(base + "/api/viewer/preview", json=body, timeout=30).json()
     assert again == {"shown": True, "reason": "already shown"}
     bad = httpx.post(base + "/api/viewer/preview", json={**body, "device": "no-such"}, timeout=30)
