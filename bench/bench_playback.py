@@ -23,7 +23,7 @@ class _Clock:
 
 
 def main() -> None:
-    from app.routes.viewer import leg_accel_limits, leg_check
+    from app.services.playback import leg_accel_limits, leg_check
     from app.viewer.player import PAUSED, Player
     from robot.leg import make_leg
     from robot.motion import TrajectoryMotion

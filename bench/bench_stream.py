@@ -85,7 +85,8 @@ def serve(port: int, rate_hz: float, deflate: bool) -> None:
     import uvicorn
 
     from app.main import create_app
-    from app.routes.viewer import install_viewer, start_playback
+    from app.routes.viewer import install_viewer
+    from app.services.playback import start_playback
     from app.settings import Settings
 
     settings = Settings()

@@ -31,37 +31,15 @@ from fastapi import APIRouter, FastAPI, Request
 from pydantic import Field
 
 from ..deps import leg_view, state_of, to_leg
-from ..playback_controls import (  # noqa: F401  (re-exported: the names' old home)
-    SPEED_REFUSED,
-    LoopIn,
-    PlaybackControls,
-    PlaybackStateOut,
-    SeekIn,
-    SpeedIn,
-    add_playback_controls,
-)
+from ..playback_controls import add_playback_controls
 from ..responses import FastJSON
 from ..schemas import DEVICE_FIELD, In, LegIn, Out
-from ..services.playback import (
-    authorized,
-    format_state,
-    install_lifecycle,
-    install_scene_player,
-    leg_accel_limits,
-    leg_check,
-    redact,
-    refusal_409,
-    run_gate,
-    start_playback,
-)
+from ..services.playback import install_scene_player
 from ..state import app_state
 from ..viewer.leg import OrthosisScene
-from ..viewer.proxy import add_viewer_proxy, proxy_get, relay_socket
+from ..viewer.proxy import add_viewer_proxy
 
-__all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
-           "add_viewer_proxy", "add_playback_controls", "install_scene_player", "PlaybackStateOut",
-           "SeekIn", "SpeedIn", "LoopIn", "format_state", "leg_check", "leg_accel_limits",
-           "refusal_409", "redact", "authorized", "run_gate", "install_lifecycle"]
+__all__ = ["router", "install_viewer", "PreviewIn", "PreviewOut"]
 
 router = APIRouter(tags=["viewer"])
 

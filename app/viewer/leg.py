@@ -2,7 +2,7 @@
 
 One :class:`OrthosisScene` owns one ``viser.ViserServer`` bound to 127.0.0.1 on a free
 port, in its own thread inside the console process (the app proxies its page and
-websocket, :mod:`app.routes.viewer`).  It is started lazily (:meth:`OrthosisScene.start`)
+websocket, :mod:`app.viewer.proxy`).  It is started lazily (:meth:`OrthosisScene.start`)
 so an app that never shows the viewer never opens a port.
 
 Frames (DESIGN.md, :mod:`robot.model`): metres, x forward, y lateral, z up; the

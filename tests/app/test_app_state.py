@@ -38,7 +38,7 @@ def test_the_state_refuses_a_key_it_does_not_declare(app):
 
 
 def test_a_playback_s_speed_check_lives_on_its_view_and_is_asked_before_a_speed_change(app):
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
     from robot.leg import make_leg
     from robot.motion import TrajectoryMotion
     from robot.plans.trajectory import CircleTrajectory

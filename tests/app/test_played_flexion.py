@@ -126,7 +126,7 @@ def test_the_players_pause_keeps_a_flexing_ankle_within_its_limits_wherever_it_c
     stretch): pauses at eight phases of the ankle's swing, frames every millisecond from
     the pause on (60 Hz before it); the
     emitted ankle angles' finite differences stay within the ankle's limits."""
-    from app.routes.viewer import leg_accel_limits, leg_check
+    from app.services.playback import leg_accel_limits, leg_check
     from app.viewer.player import PAUSED, Player
 
     leg, lim, motion, w = setup

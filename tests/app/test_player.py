@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from app.routes.viewer import leg_accel_limits, leg_check
+from app.services.playback import leg_accel_limits, leg_check
 from app.viewer.player import (
     FINISHED,
     IDLE,

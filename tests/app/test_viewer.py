@@ -299,7 +299,7 @@ async def _count_pose_frames(url: str, seconds: float, warmup: float = 0.5) -> t
 
 @pytestmark_http
 def test_websocket_streams_pose_updates_and_controls_work(viewer_server, leg):
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
 
     app, base = viewer_server
     ws_url = base.replace("http://", "ws://") + "/viewer"
@@ -410,7 +410,7 @@ def test_viewer_can_be_disabled():
 @pytest.mark.xdist_group("browser")
 @pytestmark_http
 def test_browser_renders_the_orthosis(viewer_server, leg, artifacts, browser):
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
 
     app, base = viewer_server
     start_playback(app.state, circle_motion(leg, period_s=4.0), loop=True, leg=leg)
@@ -456,7 +456,7 @@ MIDDLE = (300, 150, 950, 650)  # the middle of a 1280 x 800 view
 def test_the_view_shows_the_forms_leg_while_nothing_plays(viewer_server, leg):
     """POST /api/viewer/preview: the leg at rest, no trajectory, the legend of its device;
     a playing exercise keeps the view."""
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
 
     app, base = viewer_server
     scene = app.state.scene
