@@ -14,7 +14,7 @@ import httpx
 import numpy as np
 import pytest
 
-from tests.app.test_viewer import decode_frame
+from tests.app.test_viewer import decode_frame, viser_frames
 from tests.conftest import serve_in_thread
 
 ELLIPSE = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [30, 12], "period_s": 4}
@@ -212,28 +212,15 @@ def test_the_ankle_scene_is_proxied_on_its_own_viser_server(ankle_server):
 
 async def _ankle_frames(url: str, seconds: float) -> tuple[int, set[str]]:
     """Messages that move a node of the ankle scene, over ``seconds`` after a warm-up."""
-    import viser
-    from websockets.asyncio.client import connect
-
     moved: set[str] = set()
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        t0 = time.monotonic()
-        t_count, t_end = t0 + 1.0, t0 + 1.0 + seconds
-        n = 0
-        while (now := time.monotonic()) < t_end:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
-            except TimeoutError:
-                break
-            if time.monotonic() < t_count or not isinstance(data, bytes | bytearray) or len(data) < 16:
-                continue
-            names = {str(m.get("name")) for m in decode_frame(data)
-                     if m.get("type") in ("SetPositionMessage", "SetOrientationMessage")}
-            if names:
-                n += 1
-                moved |= names
-        return n, moved
+    n = 0
+    async for data in viser_frames(url, seconds, warmup=1.0):
+        names = {str(m.get("name")) for m in decode_frame(data)
+                 if m.get("type") in ("SetPositionMessage", "SetOrientationMessage")}
+        if names:
+            n += 1
+            moved |= names
+    return n, moved
 
 
 @pytestmark_http
@@ -314,24 +301,10 @@ async def _gui_bytes(url: str, seconds: float) -> bytes:
     decoded, as UTF-8 JSON bytes.  The client says its camera first, as a browser does (a
     desktop's canvas): viser counts it connected then, and sends it its legend."""
     import msgspec
-    import viser
-    from websockets.asyncio.client import connect
 
-    camera = {"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.2, -2.3, 0.0],
-              "fov": 0.66, "near": 0.01, "far": 100.0, "image_height": 640, "image_width": 1200,
-              "look_at": [0.2, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]}
     got = b""
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        await ws.send(msgspec.msgpack.encode(camera))
-        t_end = time.monotonic() + seconds
-        while (now := time.monotonic()) < t_end:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
-            except TimeoutError:
-                break
-            if isinstance(data, bytes | bytearray) and len(data) >= 16:  # zstd msgpack frames
-                got += msgspec.json.encode(decode_frame(data))
+    async for data in viser_frames(url, seconds, canvas=(1200, 640)):
+        got += msgspec.json.encode(decode_frame(data))
     return got
 
 

@@ -269,27 +269,11 @@ def _all_folders(scene) -> list:
 async def _gui_after_camera(url: str, width: int, height: int, seconds: float) -> list[dict]:
     """Connect to viser as a browser whose canvas is ``width`` x ``height`` px would (its first
     message is its camera, with the canvas size), and collect what viser sends."""
-    import msgspec
-    import viser
-    from websockets.asyncio.client import connect
+    from tests.app.test_viewer import decode_frame, viser_frames
 
-    from tests.app.test_viewer import decode_frame
-
-    camera = {"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.2, -2.3, 0.0],
-              "fov": 0.66, "near": 0.01, "far": 100.0, "image_height": height, "image_width": width,
-              "look_at": [0.2, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]}
     got: list[dict] = []
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        await ws.send(msgspec.msgpack.encode(camera))
-        t_end = asyncio.get_running_loop().time() + seconds
-        while (left := t_end - asyncio.get_running_loop().time()) > 0:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=left)
-            except TimeoutError:
-                break
-            if isinstance(data, bytes | bytearray) and len(data) >= 16:
-                got += decode_frame(data)
+    async for data in viser_frames(url, seconds, canvas=(width, height)):
+        got += decode_frame(data)
     return got
 
 

@@ -48,6 +48,41 @@ def decode_frame(data: bytes) -> list[dict]:
     return list(msgspec.msgpack.decode(inner).get("messages", ()))
 
 
+def camera_message(width: int, height: int) -> bytes:
+    """A browser's first message to viser: its camera, with its canvas size (viser counts the
+    client connected then and runs the scene's connect callback: its legend, its framing)."""
+    import msgspec
+
+    return msgspec.msgpack.encode({
+        "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.2, -2.3, 0.0],
+        "fov": 0.66, "near": 0.01, "far": 100.0, "image_height": height, "image_width": width,
+        "look_at": [0.2, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]})
+
+
+async def viser_frames(url: str, seconds: float, *, warmup: float = 0.0,
+                       canvas: tuple[int, int] | None = None):
+    """The binary frames (:func:`decode_frame`) viser sends a client of ``url`` over ``seconds``
+    after ``warmup``, as they come; with ``canvas`` (width, height) the client says its
+    camera first, as a browser does."""
+    import viser
+    from websockets.asyncio.client import connect
+
+    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
+                       max_size=None, proxy=None, ping_interval=None) as ws:
+        assert ws.subprotocol == f"viser-v{viser.__version__}"
+        if canvas is not None:
+            await ws.send(camera_message(*canvas))
+        t0 = time.monotonic()
+        t_count, t_end = t0 + warmup, t0 + warmup + seconds
+        while (now := time.monotonic()) < t_end:
+            try:
+                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
+            except TimeoutError:
+                break
+            if time.monotonic() >= t_count and isinstance(data, bytes | bytearray) and len(data) >= 16:
+                yield bytes(data)
+
+
 def is_pose_frame(data) -> bool:
     if not isinstance(data, bytes | bytearray) or len(data) < 16:
         return False
@@ -278,23 +313,10 @@ def test_viewer_page_is_proxied(viewer_server):
 
 
 async def _count_pose_frames(url: str, seconds: float, warmup: float = 0.5) -> tuple[int, float]:
-    import viser
-    from websockets.asyncio.client import connect
-
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        assert ws.subprotocol == f"viser-v{viser.__version__}"
-        t0 = time.monotonic()
-        t_count, t_end = t0 + warmup, t0 + warmup + seconds
-        n = 0
-        while (now := time.monotonic()) < t_end:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
-            except TimeoutError:
-                break
-            if time.monotonic() >= t_count and is_pose_frame(data):
-                n += 1
-        return n, seconds
+    n = 0
+    async for data in viser_frames(url, seconds, warmup=warmup):
+        n += is_pose_frame(data)
+    return n, seconds
 
 
 @pytestmark_http
