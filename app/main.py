@@ -41,7 +41,7 @@ from .services.sessions import install_session_recording
 from .services.storage import install_store
 from .settings import Settings, is_loopback
 from .state import AppState
-from .viser_scene import client_script_hashes
+from .viewer.base import client_script_hashes
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 

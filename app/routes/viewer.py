@@ -4,10 +4,10 @@
   (loopback, free port); ``GET /viewer`` redirects to ``/viewer/``.
 * websocket ``/viewer``: viser's client opens its websocket at the page URL with the
   trailing slash stripped, so the page at ``/viewer/`` connects to ``ws://host/viewer``;
-  the route relays it both ways to viser's websocket (:mod:`app.viewer_proxy`).
+  the route relays it both ways to viser's websocket (:mod:`app.viewer.proxy`).
 * ``GET /api/playback`` (state), ``POST /api/playback/pause``, ``/resume``,
   ``/seek`` ``{t_s}`` (422 outside 0..duration_s), ``/speed`` ``{speed}``, ``/loop``
-  ``{loop}``, ``/stop``.  These only drive the player (:mod:`app.playback`: every change
+  ``{loop}``, ``/stop``.  These only drive the player (:mod:`app.viewer.player`: every change
   of rate is a ramp checked as played; pause and stop decelerate; a seek moves along the
   path, only from rest).  ``POST /api/playback``, which validates a trajectory and starts
   it, belongs to :mod:`app.routes.playback` (:mod:`app.services.playback` does the work).
@@ -16,8 +16,8 @@
   the live channel (``/api/live``) tells every page.
 
 :func:`install_viewer` puts the leg's :class:`app.state.View` on the app's state
-(``leg_view``: its scene an :class:`app.scene.OrthosisScene`, or ``None`` with
-``settings.enable_viewer`` false; its :class:`app.playback.Player`, always: playback
+(``leg_view``: its scene an :class:`app.viewer.leg.OrthosisScene`, or ``None`` with
+``settings.enable_viewer`` false; its :class:`app.viewer.player.Player`, always: playback
 state works without a 3D view; read as ``state.scene`` / ``state.player``) and includes
 this router.  viser starts on first use (the viewer page, its
 websocket, or a playback), so apps and tests that never show it open no port.
@@ -31,37 +31,15 @@ from fastapi import APIRouter, FastAPI, Request
 from pydantic import Field
 
 from ..deps import leg_view, state_of, to_leg
-from ..playback_controls import (  # noqa: F401  (re-exported: the names' old home)
-    SPEED_REFUSED,
-    LoopIn,
-    PlaybackControls,
-    PlaybackStateOut,
-    SeekIn,
-    SpeedIn,
-    add_playback_controls,
-)
+from ..playback_controls import add_playback_controls
 from ..responses import FastJSON
-from ..scene import OrthosisScene
 from ..schemas import DEVICE_FIELD, In, LegIn, Out
-from ..services.playback import (
-    authorized,
-    format_state,
-    install_lifecycle,
-    install_scene_player,
-    leg_accel_limits,
-    leg_check,
-    redact,
-    refusal_409,
-    run_gate,
-    start_playback,
-)
+from ..services.playback import install_scene_player
 from ..state import app_state
-from ..viewer_proxy import add_viewer_proxy, proxy_get, relay_socket
+from ..viewer.leg import OrthosisScene
+from ..viewer.proxy import add_viewer_proxy
 
-__all__ = ["router", "install_viewer", "start_playback", "proxy_get", "relay_socket",
-           "add_viewer_proxy", "add_playback_controls", "install_scene_player", "PlaybackStateOut",
-           "SeekIn", "SpeedIn", "LoopIn", "format_state", "leg_check", "leg_accel_limits",
-           "refusal_409", "redact", "authorized", "run_gate", "install_lifecycle"]
+__all__ = ["router", "install_viewer", "PreviewIn", "PreviewOut"]
 
 router = APIRouter(tags=["viewer"])
 

@@ -14,7 +14,7 @@ import httpx
 import numpy as np
 import pytest
 
-from tests.app.test_viewer import decode_frame
+from tests.app.test_viewer import decode_frame, viser_frames
 from tests.conftest import serve_in_thread
 
 ELLIPSE = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [30, 12], "period_s": 4}
@@ -212,28 +212,15 @@ def test_the_ankle_scene_is_proxied_on_its_own_viser_server(ankle_server):
 
 async def _ankle_frames(url: str, seconds: float) -> tuple[int, set[str]]:
     """Messages that move a node of the ankle scene, over ``seconds`` after a warm-up."""
-    import viser
-    from websockets.asyncio.client import connect
-
     moved: set[str] = set()
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        t0 = time.monotonic()
-        t_count, t_end = t0 + 1.0, t0 + 1.0 + seconds
-        n = 0
-        while (now := time.monotonic()) < t_end:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
-            except TimeoutError:
-                break
-            if time.monotonic() < t_count or not isinstance(data, bytes | bytearray) or len(data) < 16:
-                continue
-            names = {str(m.get("name")) for m in decode_frame(data)
-                     if m.get("type") in ("SetPositionMessage", "SetOrientationMessage")}
-            if names:
-                n += 1
-                moved |= names
-        return n, moved
+    n = 0
+    async for data in viser_frames(url, seconds, warmup=1.0):
+        names = {str(m.get("name")) for m in decode_frame(data)
+                 if m.get("type") in ("SetPositionMessage", "SetOrientationMessage")}
+        if names:
+            n += 1
+            moved |= names
+    return n, moved
 
 
 @pytestmark_http
@@ -311,23 +298,13 @@ def test_the_ankle_speed_factor_is_validated_as_played(aclient):
 
 async def _gui_bytes(url: str, seconds: float) -> bytes:
     """Every message viser sends a new client over ``seconds`` (the GUI panel among them),
-    decoded, as UTF-8 JSON bytes."""
-    import viser
-    from websockets.asyncio.client import connect
+    decoded, as UTF-8 JSON bytes.  The client says its camera first, as a browser does (a
+    desktop's canvas): viser counts it connected then, and sends it its legend."""
+    import msgspec
 
     got = b""
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        t_end = time.monotonic() + seconds
-        while (now := time.monotonic()) < t_end:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
-            except TimeoutError:
-                break
-            if isinstance(data, bytes | bytearray) and len(data) >= 16:  # zstd msgpack frames
-                import msgspec
-
-                got += msgspec.json.encode(decode_frame(data))
+    async for data in viser_frames(url, seconds, canvas=(1200, 640)):
+        got += msgspec.json.encode(decode_frame(data))
     return got
 
 
@@ -359,8 +336,8 @@ def test_the_3d_panel_speaks_the_language_of_the_page_that_opens_it(ankle_server
 
 
 def test_the_scene_panel_texts_come_from_the_catalogue_in_each_language():
-    from app.ankle_scene import AnkleScene
     from app.i18n import catalogue, text
+    from app.viewer.ankle import AnkleScene
 
     sc = AnkleScene(a1_m=0.05)
     assert sc.lang == "en" and "a1 = 50 mm" in sc.legend_md and "0.18 m" in sc.legend_md
@@ -382,9 +359,9 @@ def test_the_title_viser_is_built_with_is_the_catalogues_in_the_panels_language(
     view and the leg's; no English title is written into app/."""
     import viser
 
-    from app.ankle_scene import AnkleScene
     from app.i18n import text
-    from app.scene import OrthosisScene
+    from app.viewer.ankle import AnkleScene
+    from app.viewer.leg import OrthosisScene
     from tests.conftest import ROOT, free_port
 
     built: list[str] = []

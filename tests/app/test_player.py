@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 
 from app.convert import limits_from_request
-from app.playback import (
+from app.services.playback import leg_accel_limits, leg_check
+from app.viewer.player import (
     FINISHED,
     IDLE,
     PAUSED,
@@ -33,7 +34,6 @@ from app.playback import (
     PlaybackStateError,
     Player,
 )
-from app.routes.viewer import leg_accel_limits, leg_check
 from robot.leg import make_leg
 from robot.motion import JointState, TrajectoryMotion
 from robot.plans.trajectory import CircleTrajectory, FreeformTrajectory, LineTrajectory

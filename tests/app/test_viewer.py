@@ -17,7 +17,7 @@ import httpx
 import numpy as np
 import pytest
 
-from app.playback import FINISHED, IDLE, PAUSED, PLAYING, PlaybackStateError, Player
+from app.viewer.player import FINISHED, IDLE, PAUSED, PLAYING, PlaybackStateError, Player
 from robot.leg import forward_kinematics, make_leg
 from robot.mechanism import HipESCM, KneeESCM
 from robot.motion import TrajectoryMotion
@@ -46,6 +46,41 @@ def decode_frame(data: bytes) -> list[dict]:
     comp_len = int.from_bytes(data[8:16], "little")
     inner = zstandard.ZstdDecompressor().decompress(data[16:16 + comp_len], max_output_size=raw_len)
     return list(msgspec.msgpack.decode(inner).get("messages", ()))
+
+
+def camera_message(width: int, height: int) -> bytes:
+    """A browser's first message to viser: its camera, with its canvas size (viser counts the
+    client connected then and runs the scene's connect callback: its legend, its framing)."""
+    import msgspec
+
+    return msgspec.msgpack.encode({
+        "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.2, -2.3, 0.0],
+        "fov": 0.66, "near": 0.01, "far": 100.0, "image_height": height, "image_width": width,
+        "look_at": [0.2, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]})
+
+
+async def viser_frames(url: str, seconds: float, *, warmup: float = 0.0,
+                       canvas: tuple[int, int] | None = None):
+    """The binary frames (:func:`decode_frame`) viser sends a client of ``url`` over ``seconds``
+    after ``warmup``, as they come; with ``canvas`` (width, height) the client says its
+    camera first, as a browser does."""
+    import viser
+    from websockets.asyncio.client import connect
+
+    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
+                       max_size=None, proxy=None, ping_interval=None) as ws:
+        assert ws.subprotocol == f"viser-v{viser.__version__}"
+        if canvas is not None:
+            await ws.send(camera_message(*canvas))
+        t0 = time.monotonic()
+        t_count, t_end = t0 + warmup, t0 + warmup + seconds
+        while (now := time.monotonic()) < t_end:
+            try:
+                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
+            except TimeoutError:
+                break
+            if time.monotonic() >= t_count and isinstance(data, bytes | bytearray) and len(data) >= 16:
+                yield bytes(data)
 
 
 def is_pose_frame(data) -> bool:
@@ -192,7 +227,7 @@ def test_player_is_paced():
 
 
 def test_rig_geometry_follows_the_model_and_the_escms(leg):
-    from app.scene import LegRig
+    from app.viewer.leg import LegRig
 
     rig = LegRig(leg, leg.device, "/right")
     hip_e, knee_e = HipESCM.from_device(leg.device), KneeESCM.from_device(leg.device)
@@ -226,7 +261,7 @@ def test_rig_geometry_follows_the_model_and_the_escms(leg):
 def test_left_rig_mirrors_and_motor_device_draws_without_screws():
     import dataclasses
 
-    from app.scene import LegRig
+    from app.viewer.leg import LegRig
 
     leg = make_leg(**ORTHOSIS_LEG)
     left = LegRig(dataclasses.replace(leg, side="left"), leg.device, "/left")
@@ -278,28 +313,15 @@ def test_viewer_page_is_proxied(viewer_server):
 
 
 async def _count_pose_frames(url: str, seconds: float, warmup: float = 0.5) -> tuple[int, float]:
-    import viser
-    from websockets.asyncio.client import connect
-
-    async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], compression=None,
-                       max_size=None, proxy=None, ping_interval=None) as ws:
-        assert ws.subprotocol == f"viser-v{viser.__version__}"
-        t0 = time.monotonic()
-        t_count, t_end = t0 + warmup, t0 + warmup + seconds
-        n = 0
-        while (now := time.monotonic()) < t_end:
-            try:
-                data = await asyncio.wait_for(ws.recv(), timeout=t_end - now)
-            except TimeoutError:
-                break
-            if time.monotonic() >= t_count and is_pose_frame(data):
-                n += 1
-        return n, seconds
+    n = 0
+    async for data in viser_frames(url, seconds, warmup=warmup):
+        n += is_pose_frame(data)
+    return n, seconds
 
 
 @pytestmark_http
 def test_websocket_streams_pose_updates_and_controls_work(viewer_server, leg):
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
 
     app, base = viewer_server
     ws_url = base.replace("http://", "ws://") + "/viewer"
@@ -410,7 +432,7 @@ def test_viewer_can_be_disabled():
 @pytest.mark.xdist_group("browser")
 @pytestmark_http
 def test_browser_renders_the_orthosis(viewer_server, leg, artifacts, browser):
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
 
     app, base = viewer_server
     start_playback(app.state, circle_motion(leg, period_s=4.0), loop=True, leg=leg)
@@ -456,7 +478,7 @@ MIDDLE = (300, 150, 950, 650)  # the middle of a 1280 x 800 view
 def test_the_view_shows_the_forms_leg_while_nothing_plays(viewer_server, leg):
     """POST /api/viewer/preview: the leg at rest, no trajectory, the legend of its device;
     a playing exercise keeps the view."""
-    from app.routes.viewer import start_playback
+    from app.services.playback import start_playback
 
     app, base = viewer_server
     scene = app.state.scene
@@ -476,8 +498,8 @@ def test_the_view_shows_the_forms_leg_while_nothing_plays(viewer_server, leg):
     assert r == {"shown": True, "reason": "shown"}
     assert scene.rig().leg.thigh_m == pytest.approx(other.thigh_m) and scene.rig().device.id == "llr-ro-2018"
     assert scene.current_pose() is None and scene._trajectory is None
-    if scene._gui_legend is not None:
-        assert "gold rod" not in scene._gui_legend.content and "motors" in scene._gui_legend.content
+    for legend in [e.markdown for e in scene._legends.values() if e.markdown is not None]:
+        assert "gold rod" not in legend.content and "motors" in legend.content
     again = httpx.post(base + "/api/viewer/preview", json=body, timeout=30).json()
     assert again == {"shown": True, "reason": "already shown"}
     bad = httpx.post(base + "/api/viewer/preview", json={**body, "device": "no-such"}, timeout=30)
