@@ -2,7 +2,7 @@
 
 One :class:`AnkleScene` owns one ``viser.ViserServer`` (loopback, a free port, its own
 thread), started lazily like :class:`app.scene.OrthosisScene`; a paced player animates it
-through :meth:`AnkleScene.show_frame`.  The geometry is :func:`robot.ankle.trainer.mechanism_points`
+through :meth:`AnkleScene.show_frame`.  The geometry is :func:`robot.ankle.kinematics.mechanism_points`
 (eq. 1-7 of :mod:`robot.ankle`): the same joint centres the ankle page's 2D views
 draw (``static/ankle.js``, ``drawViews``).
 
@@ -57,7 +57,7 @@ from robot.ankle import (
     make_design,
     mid_r,
 )
-from robot.ankle.trainer import mechanism_points
+from robot.ankle.kinematics import mechanism_points
 
 __all__ = ["AnkleScene", "AnkleRig", "DEFAULT_A1_M", "FOOT_HALF_U", "FOOT_HALF_V", "FOOT_LIFT",
            "TOE_LOCAL", "camera_preset", "segment_pose"]

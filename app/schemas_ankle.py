@@ -8,8 +8,9 @@ from typing import Annotated, Any, Literal
 from pydantic import Discriminator, Field, Tag
 
 from robot import ankle
+from robot.ankle import exercises as ax
 from robot.ankle import lift as al
-from robot.ankle import trainer as at
+from robot.ankle import validation as av
 from robot.bounds import MAX_SPEED, MIN_SPEED
 
 from .schemas import In, Out
@@ -63,10 +64,10 @@ class AnkleFreeformIn(In):
 
 class AnkleSamplesIn(In):
     kind: Literal["samples"] = "samples"
-    theta_deg: list[Deg] = Field(min_length=2, max_length=at.MAX_SAMPLES)
-    psi_deg: list[Deg] = Field(min_length=2, max_length=at.MAX_SAMPLES)
+    theta_deg: list[Deg] = Field(min_length=2, max_length=ax.MAX_SAMPLES)
+    psi_deg: list[Deg] = Field(min_length=2, max_length=ax.MAX_SAMPLES)
     t_s: list[Annotated[float, Field(ge=-1e6, le=1e6)]] | None = Field(
-        None, min_length=2, max_length=at.MAX_SAMPLES,
+        None, min_length=2, max_length=ax.MAX_SAMPLES,
         description="sample times; default 1/sample_hz apart")
 
 
@@ -117,7 +118,7 @@ class AnkleLiftSamplesIn(In):
     """One r per given sample (a ``samples`` trajectory)."""
 
     kind: Literal["samples"]
-    r: list[LiftR] = Field(min_length=2, max_length=at.MAX_SAMPLES)
+    r: list[LiftR] = Field(min_length=2, max_length=ax.MAX_SAMPLES)
 
 
 def _lift_kind(v: Any) -> str:
@@ -140,15 +141,15 @@ class AnkleValidateRequest(In):
     r: float | None = Field(None, ge=0, le=100, description="lift: translation along the "
                             "P joint in units of a1; default the middle of eq. 9's range")
     trajectory: AnkleTrajectoryIn
-    k_min: float = Field(at.DEFAULT_K_MIN, ge=0, le=1, description="lowest allowed k")
-    max_speed_dps: float = Field(at.DEFAULT_MAX_SPEED_DPS, gt=0, le=1000,
+    k_min: float = Field(av.DEFAULT_K_MIN, ge=0, le=1, description="lowest allowed k")
+    max_speed_dps: float = Field(av.DEFAULT_MAX_SPEED_DPS, gt=0, le=1000,
                                  description="fastest allowed plate rotation, each of theta and "
                                  "psi (deg/s; the default is an assumed console default)")
-    max_accel_dps2: float = Field(at.DEFAULT_MAX_ACCEL_DPS2, gt=0, le=100000,
+    max_accel_dps2: float = Field(av.DEFAULT_MAX_ACCEL_DPS2, gt=0, le=100000,
                                   description="largest allowed plate angular acceleration, each "
                                   "of theta and psi (deg/s^2; an assumed console default)")
     rom: AnkleRomIn | None = None
-    sample_hz: float = Field(at.DEFAULT_SAMPLE_HZ, ge=1, le=1000)
+    sample_hz: float = Field(ax.DEFAULT_SAMPLE_HZ, ge=1, le=1000)
     include_geometry: bool = Field(False, description="joint centres for drawing the "
                                    "mechanism at every sample")
     lift: AnkleLiftIn | None = Field(None, description="the lift r along the exercise "

@@ -359,11 +359,12 @@ def check_played_flexion(motion: PlayedMotion, limits, t0_s: float, t1_s: float)
 
 def check_played_ankle(design, motion: PlayedMotion, t0_s: float, t1_s: float, **checks):
     """Validate the played stretch of a foot-plate motion (columns theta, psi of ``q``)
-    with :func:`robot.ankle.trainer.validate_path` (ROM, inverse kinematics, k, plate
+    with :func:`robot.ankle.validation.validate_path` (ROM, inverse kinematics, k, plate
     speed and acceleration; ``checks`` are its keyword arguments), at the densities of
     :func:`check_played_motion`.  Returns the first failing chunk's report, else the last.
     """
-    from .ankle.trainer import AnklePath, validate_path
+    from .ankle.exercises import AnklePath
+    from .ankle.validation import validate_path
 
     t = _check_times(motion, t0_s, t1_s)
     rep = None

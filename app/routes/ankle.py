@@ -23,8 +23,9 @@ import numpy as np
 from fastapi import APIRouter
 
 from robot import InputError, ankle
+from robot.ankle import exercises as ax
 from robot.ankle import lift as al
-from robot.ankle import trainer as at
+from robot.ankle.kinematics import mechanism_points
 from robot.design import ankle as ankle_study
 
 from ..deps import heavy_work
@@ -130,7 +131,7 @@ def create_ankle_validation(req: AnkleValidateRequest):
                 "basis": "assumed console limits (seed 003 gives none; a request may only "
                          "tighten them)"}
     if req.include_geometry:
-        m = at.mechanism_points(design, rep.r_a1, path.psi_rad, path.theta_rad)
+        m = mechanism_points(design, rep.r_a1, path.psi_rad, path.theta_rad)
         out["geometry"] = {"B": m["B"], "P": m["P"], "A": m["A"], "O": m["O"],
                            "axes": m["axes"], "lambdas": list(design.lambdas)}
     return FastJSON(out)
@@ -143,7 +144,7 @@ def create_ankle_trainer_map(req: AnkleTrainerMapRequest):
     the middle r."""
     design = ankle.make_design(req.lambdas)
     try:  # the box is checked as a ROM is (min below max)
-        at.AnkleROM(req.psi_min_deg, req.psi_max_deg, req.theta_min_deg, req.theta_max_deg)
+        ax.AnkleROM(req.psi_min_deg, req.psi_max_deg, req.theta_min_deg, req.theta_max_deg)
     except InputError as e:
         raise InputError(e.field.removeprefix("rom."), e.value, e.allowed.replace("rom.", ""),
                          e.reason.replace("rom.", "")) from None

@@ -1,5 +1,5 @@
 """The ankle trainer's exercises: the request's path and lift in SI, its validation
-(:func:`robot.ankle.trainer.validate_path`), and playing it on the ankle's player
+(:func:`robot.ankle.validation.validate_path`), and playing it on the ankle's player
 (:func:`play_ankle`: validated at the speed asked, every transition checked as played,
 every later speed change validated again)."""
 
@@ -10,8 +10,9 @@ import math
 import numpy as np
 
 from robot import InputError, ankle
+from robot.ankle import exercises as ax
 from robot.ankle import lift as al
-from robot.ankle import trainer as at
+from robot.ankle import validation as av
 from robot.ankle.motion import AnkleMotion
 from robot.played import check_played_ankle
 
@@ -35,24 +36,24 @@ __all__ = ["build_path", "build_lift", "shows_mm", "validate_request", "play_ank
            "describe_exercise", "describe_exercise_code"]
 
 
-def build_path(req: AnkleValidateRequest) -> at.AnklePath:
+def build_path(req: AnkleValidateRequest) -> ax.AnklePath:
     tr = req.trajectory
     hz = req.sample_hz
     if isinstance(tr, AnkleEllipseIn):
-        return at.ellipse_path(tr.center_deg, tr.radii_deg, tr.period_s, cycles=tr.cycles,
+        return ax.ellipse_path(tr.center_deg, tr.radii_deg, tr.period_s, cycles=tr.cycles,
                                start_angle_deg=tr.start_angle_deg,
                                direction=1 if tr.direction == "ccw" else -1, ramp_s=tr.ramp_s,
                                sample_hz=hz)
     if isinstance(tr, AnkleLineIn):
-        return at.line_path(tr.start_deg, tr.end_deg, tr.duration_s, cycles=tr.cycles,
+        return ax.line_path(tr.start_deg, tr.end_deg, tr.duration_s, cycles=tr.cycles,
                             sample_hz=hz)
     if isinstance(tr, AnkleFreeformIn):
-        return at.freeform_path(tr.waypoints_deg, tr.duration_s, closed=tr.closed,
+        return ax.freeform_path(tr.waypoints_deg, tr.duration_s, closed=tr.closed,
                                 cycles=tr.cycles, sample_hz=hz)
-    return at.samples_path(tr.theta_deg, tr.psi_deg, tr.t_s, sample_hz=hz)
+    return ax.samples_path(tr.theta_deg, tr.psi_deg, tr.t_s, sample_hz=hz)
 
 
-def build_lift(req: AnkleValidateRequest, path: at.AnklePath) -> al.Lift | None:
+def build_lift(req: AnkleValidateRequest, path: ax.AnklePath) -> al.Lift | None:
     """The request's lift profile on ``path`` (None: no ``lift``, the fixed ``r``)."""
     lf = req.lift
     if lf is None:
@@ -91,14 +92,14 @@ def validate_request(req: AnkleValidateRequest, speed: float = 1.0):
     """``(design, path, report)`` of a request; ``speed`` checks the path played that many
     times faster (the playback speed factor)."""
     design = ankle.make_design(req.lambdas)
-    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
+    rom = ax.AnkleROM(**req.rom.model_dump()) if req.rom else ax.DEFAULT_ROM
     path = build_path(req)
     lift = build_lift(req, path)
     if lift is not None:
         path = path.with_lift(lift)
     if speed != 1.0:
         path = path.time_scaled(speed)
-    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
+    rep = av.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
                            max_speed_dps=req.max_speed_dps, max_accel_dps2=req.max_accel_dps2,
                            a1_mm=req.a1_mm, max_lift_speed_mm_s=req.max_lift_speed_mm_s,
                            max_lift_accel_mm_s2=req.max_lift_accel_mm_s2)
@@ -121,7 +122,7 @@ def play_ankle(request, req: AnklePlaybackRequest) -> dict:
     if req.speed != 1.0:
         path = build_path(req)  # the path's own time (the check ran it time-scaled)
     motion = AnkleMotion.from_path(path)
-    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
+    rom = ax.AnkleROM(**req.rom.model_dump()) if req.rom else ax.DEFAULT_ROM
     checks = {"r": req.r if req.lift is None else req.lift.r, "k_min": req.k_min, "rom": rom,
               "max_speed_dps": req.max_speed_dps, "max_accel_dps2": req.max_accel_dps2}
 
@@ -197,14 +198,14 @@ def describe_exercise_code(spec: dict, duration_s: float) -> tuple[str, dict]:
     return "ankle_samples", {"duration_s": float(duration_s), "cycles": 1}
 
 
-def _refusal_of(rep: at.AnkleReport) -> dict:
+def _refusal_of(rep: av.AnkleReport) -> dict:
     """The refusal object's failed checks, checks and violations."""
     return {"failed": [c.name for c in rep.checks if not c.ok],
             "checks": [c.to_dict() for c in rep.checks],
             "violations": [v.to_dict() for v in rep.violations[:20]]}
 
 
-def _refused(rep: at.AnkleReport, speed: float) -> Refused:
+def _refused(rep: av.AnkleReport, speed: float) -> Refused:
     body = _refusal_of(rep)
     at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
     msg = f"not played: the exercise fails {', '.join(body['failed'])}{at_speed}"

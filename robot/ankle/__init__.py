@@ -3,7 +3,10 @@
 * :mod:`.design`: the six design ratios (eq. 23-24) and the published values;
 * :mod:`.kinematics`: geometry, inverse and forward kinematics, the generalized Jacobian;
 * :mod:`.transmission`: the transmission indices and the mean index (eq. 15-22, 25);
-* :mod:`.trainer`: ankle exercises in (theta, psi) and their validation;
+* :mod:`.exercises`: ankle exercises in (theta, psi) and the patient's range of motion;
+* :mod:`.validation`: an exercise checked at every sample and instant (ROM, inverse
+  kinematics, k, plate speed and acceleration, the lift);
+* :mod:`.lift`: the lift r along an exercise;
 * :mod:`.motion`: an exercise as a joint motion for the player.
 
 The design studies (Fig. 7's sensitivity, the optimisation of eq. 26) are in

@@ -59,6 +59,7 @@ __all__ = [
     "generalized_jacobian",
     "inverse_kinematics",
     "mechanism_geometry",
+    "mechanism_points",
     "mid_r",
     "pss_r_interval",
     "reachable_r",
@@ -537,3 +538,31 @@ def generalized_jacobian(design: AnkleDesign, r, psi_rad, theta_rad) -> Generali
     return GeneralizedJacobian(*out)
 
 
+def mechanism_points(design: AnkleDesign, r, psi_rad, theta_rad) -> dict[str, np.ndarray]:
+    """Joint centres for drawing the mechanism, units of a1, base frame K (z up); ``r``
+    one lift for every pose, or one per pose.
+
+    Returns ``B`` (4, 3) base joints, ``P`` and ``A`` (N, 4, 3) the middle and platform
+    joints of limbs 1..4, ``O`` (N, 3) the platform centre O' and ``axes`` (N, 3, 3) the
+    platform's u, v, w (rows); NaN rows where a sample does not assemble.
+    """
+    ps = np.atleast_1d(np.asarray(psi_rad, dtype=float))
+    th = np.atleast_1d(np.asarray(theta_rad, dtype=float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = mechanism_geometry(
+            design, np.broadcast_to(np.asarray(r, dtype=float), ps.shape).copy(), ps, th)
+    ok = np.asarray(g["ok"], dtype=bool)
+    L = g["limbs"]
+    B = np.stack([np.asarray(L[i]["B"])[0] if np.ndim(L[i]["B"]) > 1 else L[i]["B"]
+                  for i in (1, 2, 3, 4)], 0)
+    P = np.stack([L[i]["P"] for i in (1, 2, 3, 4)], -2)
+    A = np.stack([L[i]["A"] for i in (1, 2, 3, 4)], -2)
+    w = rotation_matrix(ps, th)[..., :, 2]
+    axes = np.stack([g["u"], g["v"], w], -2)
+    nan = ~ok
+    P[nan], A[nan] = np.nan, np.nan
+    O = np.array(g["rv"], dtype=float)
+    O[nan] = np.nan
+    axes = np.array(axes)
+    axes[nan] = np.nan
+    return {"B": B, "P": P, "A": A, "O": O, "axes": axes, "ok": ok}

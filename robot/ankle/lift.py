@@ -23,7 +23,7 @@ assembles.  An exercise may hold r constant (as before) or move it along the pat
 Every profile is ``r(t) = offset + scale * p(t)[:, 0]`` with ``p`` a trajectory of
 :mod:`robot.plans.trajectory` (or constant), so it evaluates exactly at any time, time
 scales with the path and has derivative bounds for certifying the motion between check
-points (:func:`robot.ankle.trainer.validate_path`).
+points (:func:`robot.ankle.validation.validate_path`).
 
 The absolute size: seed 003 gives only ratios (eq. 23).  :data:`DEFAULT_A1_MM` (70 mm) is
 ASSUMED: it makes the foot plate (3.6 a1 along the foot in the console's drawing) about

@@ -4,7 +4,7 @@
 angles: ``q[:, 0] = theta`` (plantar/dorsiflexion), ``q[:, 1] = psi``
 (inversion/eversion), ``q[:, 2] = 0``; ``p_m`` holds ``(theta, psi)`` too (the plate has
 no end point in metres).  It evaluates the same formula the exercise was sampled from
-(:mod:`robot.ankle.trainer`: the ellipse's circle with its phase ramps, the line's
+(:mod:`robot.ankle.exercises`: the ellipse's circle with its phase ramps, the line's
 minimum-jerk out-and-back, the drawn curve's 4-3-...-3-4 or periodic spline), at any
 time.  Given samples are played through a natural C2 cubic spline (the interpolant a
 controller would run; it passes through every sample).
@@ -57,7 +57,7 @@ class AnkleMotion:
 
     @classmethod
     def from_path(cls, path) -> AnkleMotion:
-        """The motion of an :class:`robot.ankle.trainer.AnklePath` built by
+        """The motion of an :class:`robot.ankle.exercises.AnklePath` built by
         ``ellipse_path``, ``line_path``, ``freeform_path`` (from its ``spec``) or
         ``samples_path`` (its samples)."""
         from ..plans.trajectory import CircleTrajectory, FreeformTrajectory, LineTrajectory

@@ -4,7 +4,7 @@ A :class:`Check` is one verdict over the whole motion (worst value, limit, a sum
 :class:`Violation` one stretch of consecutive failing samples or instants, reported at
 its worst (``index``/``t_s``), from ``start_index``/``start_s`` to ``end_index``/``end_s``,
 with a ``code`` and its ``params`` in SI for the pages to say in their language.  A report
-(:class:`Report` for the leg, :class:`robot.ankle.trainer.AnkleReport` for the ankle
+(:class:`Report` for the leg, :class:`robot.ankle.validation.AnkleReport` for the ankle
 trainer) holds its checks and violations (:class:`Verdicts`) and its own sampled signals.
 
 :class:`AnkleCheck` and :class:`AnkleViolation` are the same values with the ankle

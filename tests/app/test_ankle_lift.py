@@ -15,13 +15,14 @@ import pytest
 from scipy.optimize import brentq, minimize_scalar
 
 from robot import InputError, ankle
+from robot.ankle import exercises as ax
 from robot.ankle import lift as al
-from robot.ankle import trainer as at
+from robot.ankle import validation as av
 
 DESIGN = ankle.make_design(ankle.TABLE2_LAMBDAS)
 R_LO, R_HI = ankle.feasible_r_range(DESIGN)
 ANY_RATE = {"max_speed_dps": 1000.0, "max_accel_dps2": 100000.0}
-WIDE = at.AnkleROM(-45.0, 45.0, -85.0, 85.0)
+WIDE = ax.AnkleROM(-45.0, 45.0, -85.0, 85.0)
 LIFT_CHECKS = ["lift", "lift_speed", "lift_acceleration"]
 
 
@@ -123,10 +124,10 @@ def _check_against_oracle(path, rep):
 def test_a_lift_sweep_is_validated_at_each_samples_own_r_as_the_loop_closure_says():
     # an ellipse wide in theta while the lift sweeps from far below eq. 9's range to above
     # it: low r fails the RRR limbs at large theta, then the poses assemble again
-    path = at.ellipse_path([0, 0], [40, 15], 4.0, sample_hz=40)
+    path = ax.ellipse_path([0, 0], [40, 15], 4.0, sample_hz=40)
     lift = al.sweep_lift(2.6, 6.6, path.duration_s, back=False)
     lp = path.with_lift(lift)
-    rep = at.validate_path(DESIGN, lp, rom=WIDE, k_min=0.0, **ANY_RATE)
+    rep = av.validate_path(DESIGN, lp, rom=WIDE, k_min=0.0, **ANY_RATE)
     # r per sample: the minimum-jerk formula, computed here
     u = np.asarray(path.t_s) / path.duration_s
     assert np.allclose(rep.r_a1, 2.6 + 4.0 * _minjerk(u), atol=1e-12)
@@ -134,17 +135,17 @@ def test_a_lift_sweep_is_validated_at_each_samples_own_r_as_the_loop_closure_say
     assert checked > 0.9 * len(range(0, len(path), 3))
     assert seen == {True, False}, "the sweep should hold both reachable and unreachable poses"
     # the same path at one fixed r reaches poses the sweep does not, and vice versa
-    fixed = at.validate_path(DESIGN, path, r=4.9, rom=WIDE, k_min=0.0, **ANY_RATE)
+    fixed = av.validate_path(DESIGN, path, r=4.9, rom=WIDE, k_min=0.0, **ANY_RATE)
     assert fixed.reachable.all() and not rep.reachable.all()
     assert not rep.valid and not rep.check("ik").ok and not rep.check("lift").ok
 
 
 def test_per_waypoint_lift_of_a_drawn_path_is_checked_at_its_r_against_the_loop_closure():
-    path = at.freeform_path([[-35, -10], [0, 15], [38, 5], [10, -15]], 5.0, closed=True,
+    path = ax.freeform_path([[-35, -10], [0, 15], [38, 5], [10, -15]], 5.0, closed=True,
                             sample_hz=40)
     lift = al.waypoints_lift(path.motion[0], [3.0, 5.5, 3.2, 6.2])
     lp = path.with_lift(lift)
-    rep = at.validate_path(DESIGN, lp, rom=WIDE, k_min=0.0, **ANY_RATE)
+    rep = av.validate_path(DESIGN, lp, rom=WIDE, k_min=0.0, **ANY_RATE)
     # the lift passes through each waypoint's r when the plate is at that waypoint
     knots = path.motion[0].curve.knots_s
     ramp = path.motion[0].ramp_s
@@ -160,16 +161,16 @@ def test_per_waypoint_lift_of_a_drawn_path_is_checked_at_its_r_against_the_loop_
 
 
 def test_k_is_taken_at_each_samples_own_lift():
-    path = at.line_path([-30, -10], [30, 12], 4.0, sample_hz=20)
+    path = ax.line_path([-30, -10], [30, 12], 4.0, sample_hz=20)
     lp = path.with_lift(al.sweep_lift(4.1, 5.8, path.duration_s))
-    rep = at.validate_path(DESIGN, lp, rom=WIDE, k_min=0.0, **ANY_RATE)
+    rep = av.validate_path(DESIGN, lp, rom=WIDE, k_min=0.0, **ANY_RATE)
     assert rep.reachable.all()
     for i in range(0, len(path), 4):
         li = ankle.local_index(DESIGN, float(rep.r_a1[i]), float(path.psi_rad[i]),
                                float(path.theta_rad[i]))
         assert rep.k[i] == pytest.approx(li.k, abs=1e-12)
     # and it differs from k at a fixed r: the lift is not ignored
-    fixed = at.validate_path(DESIGN, path, r=4.1, rom=WIDE, k_min=0.0, **ANY_RATE)
+    fixed = av.validate_path(DESIGN, path, r=4.1, rom=WIDE, k_min=0.0, **ANY_RATE)
     assert np.max(np.abs(fixed.k - rep.k)) > 1e-3
 
 
@@ -179,11 +180,11 @@ def test_k_is_taken_at_each_samples_own_lift():
 @pytest.mark.parametrize("a1_mm", [70.0, 40.0])
 def test_the_lift_speed_passes_just_above_its_peak_and_fails_just_below(a1_mm):
     T, dr = 4.0, 1.0  # a one-way sweep over a 4 s out-and-back line
-    path = at.line_path([-20, 0], [20, 0], T, sample_hz=50)
+    path = ax.line_path([-20, 0], [20, 0], T, sample_hz=50)
     lp = path.with_lift(al.sweep_lift(4.4, 4.4 + dr, T, back=False))
     peak = 1.875 * dr * a1_mm / T  # max of s'(u) = 15/8, in mm/s
     for eps, ok in ((1e-6, True), (-1e-6, False)):
-        rep = at.validate_path(DESIGN, lp, a1_mm=a1_mm, max_lift_speed_mm_s=peak * (1 + eps))
+        rep = av.validate_path(DESIGN, lp, a1_mm=a1_mm, max_lift_speed_mm_s=peak * (1 + eps))
         c = rep.check("lift_speed")
         assert c.ok is ok and rep.valid is ok, (eps, c)
         assert c.worst == pytest.approx(peak, rel=1e-9)
@@ -196,7 +197,7 @@ def test_the_lift_speed_passes_just_above_its_peak_and_fails_just_below(a1_mm):
 
 def test_the_lift_acceleration_passes_just_above_its_peak_and_fails_just_below():
     T, dr = 4.0, 1.2
-    path = at.line_path([-20, 0], [20, 0], T, sample_hz=50)
+    path = ax.line_path([-20, 0], [20, 0], T, sample_hz=50)
     lp = path.with_lift(al.sweep_lift(4.3, 4.3 + dr, T, back=True))  # out and back: T/2 each way
     half = T / 2
     peak = (10 / math.sqrt(3)) * dr * 70.0 / half**2  # max |s''(u)| = 10/sqrt(3)
@@ -210,7 +211,7 @@ def test_the_lift_acceleration_passes_just_above_its_peak_and_fails_just_below()
     above = 1e-4
     assert above * peak > slack  # the margin the continuous certification needs
     for eps, ok in ((above, True), (-1e-6, False)):
-        rep = at.validate_path(DESIGN, lp, max_lift_accel_mm_s2=peak * (1 + eps))
+        rep = av.validate_path(DESIGN, lp, max_lift_accel_mm_s2=peak * (1 + eps))
         c = rep.check("lift_acceleration")
         assert c.ok is ok, (eps, c)
         # the worst met at a check point: below the peak by at most |r''''| (h/2)^2 / 2
@@ -219,10 +220,10 @@ def test_the_lift_acceleration_passes_just_above_its_peak_and_fails_just_below()
 
 
 def test_a_played_speed_factor_scales_the_lift_speed_and_acceleration():
-    path = at.line_path([-20, 0], [20, 0], 4.0)
+    path = ax.line_path([-20, 0], [20, 0], 4.0)
     lp = path.with_lift(al.sweep_lift(4.4, 5.4, 4.0, back=False))
-    one = at.validate_path(DESIGN, lp)
-    two = at.validate_path(DESIGN, lp.time_scaled(2.0))
+    one = av.validate_path(DESIGN, lp)
+    two = av.validate_path(DESIGN, lp.time_scaled(2.0))
     assert two.check("lift_speed").worst == pytest.approx(2 * one.check("lift_speed").worst, rel=1e-9)
     assert two.check("lift_acceleration").worst == pytest.approx(
         4 * one.check("lift_acceleration").worst, rel=1e-7)
@@ -230,9 +231,9 @@ def test_a_played_speed_factor_scales_the_lift_speed_and_acceleration():
 
 
 def test_eq9s_range_bounds_the_lift_just_inside_and_just_outside():
-    path = at.ellipse_path([0, 0], [10, 5], 4.0)
+    path = ax.ellipse_path([0, 0], [10, 5], 4.0)
     for r, ok in ((R_LO + 1e-6, True), (R_LO - 1e-6, False), (R_HI - 1e-6, True), (R_HI + 1e-6, False)):
-        rep = at.validate_path(DESIGN, path.with_lift(al.constant_lift(r)))
+        rep = av.validate_path(DESIGN, path.with_lift(al.constant_lift(r)))
         assert rep.check("lift").ok is ok, r
         if not ok:
             v = next(v for v in rep.violations if v.check == "lift")
@@ -241,13 +242,13 @@ def test_eq9s_range_bounds_the_lift_just_inside_and_just_outside():
 
 
 def test_a_request_may_only_tighten_the_lift_limits_and_a1_is_bounded():
-    path = at.ellipse_path([0, 0], [10, 5], 4.0).with_lift(al.constant_lift(4.9))
+    path = ax.ellipse_path([0, 0], [10, 5], 4.0).with_lift(al.constant_lift(4.9))
     for kw, field in (({"max_lift_speed_mm_s": al.DEFAULT_MAX_LIFT_SPEED_MM_S * 1.01}, "max_lift_speed_mm_s"),
                       ({"max_lift_accel_mm_s2": al.DEFAULT_MAX_LIFT_ACCEL_MM_S2 + 1}, "max_lift_accel_mm_s2"),
                       ({"a1_mm": 10.0}, "a1_mm"), ({"a1_mm": float("nan")}, "a1_mm"),
                       ({"r": 4.9}, "r")):
         with pytest.raises(InputError) as e:
-            at.validate_path(DESIGN, path, **kw)
+            av.validate_path(DESIGN, path, **kw)
         assert e.value.field == field
 
 

@@ -1,5 +1,5 @@
 """The ankle trainer: (theta, psi) exercises checked sample by sample against the ROM, the
-inverse kinematics and a k threshold (robot/ankle/trainer.py, POST /api/ankle/validate)."""
+inverse kinematics and a k threshold (robot/ankle/validation.py, POST /api/ankle/validate)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from robot import InputError, ankle
-from robot.ankle import trainer as at
+from robot.ankle import exercises as ax
+from robot.ankle import validation as av
+from robot.ankle.kinematics import mechanism_points
 
 DESIGN = ankle.make_design(ankle.TABLE2_LAMBDAS)
-WIDE = at.AnkleROM(-45.0, 45.0, -85.0, 85.0)
+WIDE = ax.AnkleROM(-45.0, 45.0, -85.0, 85.0)
 #: for tests about the other checks: rates no path of theirs reaches
 ANY_RATE = {"max_speed_dps": 1000.0, "max_accel_dps2": 100000.0}
 CHECK_NAMES = ["rom", "ik", "k_min", "speed", "acceleration"]
@@ -44,8 +46,8 @@ def _field(resp) -> str:
 # numerics
 # --------------------------------------------------------------------------------------
 def test_an_ellipse_inside_the_task_workspace_passes_every_check():
-    path = at.ellipse_path([0, 0], [30, 12], 4.0)
-    rep = at.validate_path(DESIGN, path)
+    path = ax.ellipse_path([0, 0], [30, 12], 4.0)
+    rep = av.validate_path(DESIGN, path)
     assert rep.valid and rep.ok.all()
     assert [c.name for c in rep.checks] == CHECK_NAMES
     assert all(c.ok and c.count == 0 for c in rep.checks)
@@ -57,7 +59,7 @@ def test_an_ellipse_inside_the_task_workspace_passes_every_check():
 
 
 def test_the_ellipse_timing_starts_and_ends_at_rest_and_closes():
-    path = at.ellipse_path([5, -3], [20, 10], 4.0, cycles=2, sample_hz=100)
+    path = ax.ellipse_path([5, -3], [20, 10], 4.0, cycles=2, sample_hz=100)
     assert path.duration_s == pytest.approx(2 * 4.0 + 2.0)  # cycles * period + ramp (period / 2)
     th, ps = np.degrees(path.theta_rad), np.degrees(path.psi_rad)
     assert th[0] == pytest.approx(25.0) and ps[0] == pytest.approx(-3.0)
@@ -70,8 +72,8 @@ def test_the_ellipse_timing_starts_and_ends_at_rest_and_closes():
 
 
 def test_the_vectorised_ik_and_k_agree_with_the_pose_by_pose_functions():
-    path = at.line_path([-35, -15], [38, 18], 3.0, sample_hz=20)
-    rep = at.validate_path(DESIGN, path, **ANY_RATE)
+    path = ax.line_path([-35, -15], [38, 18], 3.0, sample_hz=20)
+    rep = av.validate_path(DESIGN, path, **ANY_RATE)
     assert rep.valid
     for i in range(0, len(path), 7):
         j = ankle.inverse_kinematics(DESIGN, rep.r, path.psi_rad[i], path.theta_rad[i])
@@ -85,9 +87,9 @@ def test_reachability_agrees_with_a_brute_force_over_single_poses():
     theta = np.linspace(-85, 85, 35)
     psi = np.linspace(-45, 45, 31)
     T, P = np.meshgrid(theta, psi)
-    path = at.samples_path(T.ravel(), P.ravel())
+    path = ax.samples_path(T.ravel(), P.ravel())
     for r in (ankle.mid_r(DESIGN), 4.3):
-        rep = at.validate_path(DESIGN, path, r=r, rom=WIDE)
+        rep = av.validate_path(DESIGN, path, r=r, rom=WIDE)
         for i in range(len(path)):
             try:
                 ankle.inverse_kinematics(DESIGN, r, path.psi_rad[i], path.theta_rad[i])
@@ -102,15 +104,15 @@ def test_the_reachable_lift_interval_matches_the_scalar_function():
     rng = np.random.default_rng(3)
     th = np.radians(rng.uniform(-80, 80, 200))
     ps = np.radians(rng.uniform(-45, 45, 200))
-    lo, hi = at.reachable_r_intervals(DESIGN, ps, th)
+    lo, hi = av.reachable_r_intervals(DESIGN, ps, th)
     for i in range(200):
         a, b = ankle.reachable_r(DESIGN, ps[i], th[i])
         assert lo[i] == pytest.approx(a) and hi[i] == pytest.approx(b)
 
 
 def test_a_path_beyond_the_rom_fails_at_the_first_sample_outside_with_the_reason():
-    path = at.ellipse_path([0, 0], [45, 12], 4.0)
-    rep = at.validate_path(DESIGN, path, **ANY_RATE)
+    path = ax.ellipse_path([0, 0], [45, 12], 4.0)
+    rep = av.validate_path(DESIGN, path, **ANY_RATE)
     assert not rep.valid
     outside = np.flatnonzero(np.abs(np.degrees(path.theta_rad)) > 40 + 1e-9)
     assert rep.check("rom").first_index == int(outside[0]) == 0
@@ -124,8 +126,8 @@ def test_a_path_beyond_the_rom_fails_at_the_first_sample_outside_with_the_reason
 
 
 def test_a_path_through_low_k_fails_with_the_samples_below_the_threshold():
-    path = at.line_path([0, 0], [75, 30], 4.0)
-    rep = at.validate_path(DESIGN, path, rom=WIDE, k_min=0.5, **ANY_RATE)
+    path = ax.line_path([0, 0], [75, 30], 4.0)
+    rep = av.validate_path(DESIGN, path, rom=WIDE, k_min=0.5, **ANY_RATE)
     assert not rep.valid and rep.check("rom").ok and rep.check("ik").ok
     k = np.array([ankle.local_index(DESIGN, rep.r, p, t).k
                   for p, t in zip(path.psi_rad, path.theta_rad, strict=True)])
@@ -138,12 +140,12 @@ def test_a_path_through_low_k_fails_with_the_samples_below_the_threshold():
     v = [x for x in rep.violations if x.check == "k_min"][0]
     assert v.start_index == int(low[0]) and "below the threshold 0.5" in v.message
     # a lower threshold passes the same path
-    assert at.validate_path(DESIGN, path, rom=WIDE, k_min=0.2, **ANY_RATE).valid
+    assert av.validate_path(DESIGN, path, rom=WIDE, k_min=0.2, **ANY_RATE).valid
 
 
 def test_an_unreachable_pose_fails_naming_the_limb_and_the_lift_that_would_reach_it():
-    path = at.line_path([0, 0], [0, 40], 4.0)
-    rep = at.validate_path(DESIGN, path, rom=WIDE)
+    path = ax.line_path([0, 0], [0, 40], 4.0)
+    rep = av.validate_path(DESIGN, path, rom=WIDE)
     assert not rep.valid and rep.check("rom").ok
     bad = np.flatnonzero(~rep.reachable)
     assert bad.size and rep.check("ik").first_index == int(bad[0])
@@ -157,28 +159,28 @@ def test_an_unreachable_pose_fails_naming_the_limb_and_the_lift_that_would_reach
     assert v.start_index == i and v.worst_index == len(path) // 2  # psi 40 deg, the farthest
     assert "unreachable" in v.message
     # at a lower lift the same path assembles (psi 40 deg needs r below 4.32)
-    assert at.validate_path(DESIGN, path, r=4.0, rom=WIDE).check("ik").ok
+    assert av.validate_path(DESIGN, path, r=4.0, rom=WIDE).check("ik").ok
 
 
 def test_an_orientation_no_lift_reaches_is_said_so():
-    path = at.samples_path([0.0, 0.0], [0.0, 60.0], [0.0, 2.0])
-    rep = at.validate_path(DESIGN, path, rom=at.AnkleROM(-70, 70, -40, 40), **ANY_RATE)
+    path = ax.samples_path([0.0, 0.0], [0.0, 60.0], [0.0, 2.0])
+    rep = av.validate_path(DESIGN, path, rom=ax.AnkleROM(-70, 70, -40, 40), **ANY_RATE)
     assert not rep.reachable[1]
     assert "no lift r reaches this orientation" in rep.reasons[1]
     assert rep.violations[0].value is None
 
 
 def test_the_checks_stack_on_one_sample():
-    path = at.samples_path([0, 50], [0, 45], [0, 2])  # outside the default ROM and unreachable
-    rep = at.validate_path(DESIGN, path, **ANY_RATE)
+    path = ax.samples_path([0, 50], [0, 45], [0, 2])  # outside the default ROM and unreachable
+    rep = av.validate_path(DESIGN, path, **ANY_RATE)
     assert rep.reasons[0] is None
     assert rep.reasons[1].startswith("rom: ") and "; ik: " in rep.reasons[1]
 
 
 def test_freeform_paths_are_smoothed_through_their_waypoints():
     pts = [[0, 0], [25, 8], [10, -12], [-20, -5]]
-    path = at.freeform_path(pts, 5.0, closed=True)
-    rep = at.validate_path(DESIGN, path)
+    path = ax.freeform_path(pts, 5.0, closed=True)
+    rep = av.validate_path(DESIGN, path)
     assert rep.valid
     th, ps = np.degrees(path.theta_rad), np.degrees(path.psi_rad)
     for t, p in pts:  # the curve passes through every waypoint
@@ -187,19 +189,19 @@ def test_freeform_paths_are_smoothed_through_their_waypoints():
 
 
 @pytest.mark.parametrize("call, field", [
-    (lambda: at.samples_path([0, 1, 2], [0, 1]), "trajectory.psi_deg"),
-    (lambda: at.samples_path([0, 95], [0, 1]), "trajectory.theta_deg[1]"),
-    (lambda: at.samples_path([0, 1], [0, float("nan")]), "trajectory.psi_deg[1]"),
-    (lambda: at.samples_path([0, 1], [0, 1], [1.0, 1.0]), "trajectory.t_s[1]"),
-    (lambda: at.ellipse_path([0, 0], [0, 0], 4.0), "trajectory.radii_deg"),
-    (lambda: at.ellipse_path([0, 0], [10, 5], 4.0, sample_hz=1000, cycles=100), "sample_hz"),
-    (lambda: at.line_path([1, 2], [1, 2], 4.0), "trajectory.end_deg"),
-    (lambda: at.freeform_path([[0, 0], [0, 0], [5, 5]], 3.0), "trajectory.waypoints_deg[1]"),
-    (lambda: at.freeform_path([[0, 0], [5, 5], [0, 0]], 3.0, closed=True), "trajectory.waypoints_deg[0]"),
-    (lambda: at.AnkleROM(10, 0), "rom.psi_min_deg"),
-    (lambda: at.AnkleROM(theta_max_deg=120), "rom.theta_max_deg"),
-    (lambda: at.validate_path(DESIGN, at.samples_path([0, 1], [0, 1]), k_min=1.5), "k_min"),
-    (lambda: at.validate_path(DESIGN, at.samples_path([0, 1], [0, 1]), r=float("inf")), "r"),
+    (lambda: ax.samples_path([0, 1, 2], [0, 1]), "trajectory.psi_deg"),
+    (lambda: ax.samples_path([0, 95], [0, 1]), "trajectory.theta_deg[1]"),
+    (lambda: ax.samples_path([0, 1], [0, float("nan")]), "trajectory.psi_deg[1]"),
+    (lambda: ax.samples_path([0, 1], [0, 1], [1.0, 1.0]), "trajectory.t_s[1]"),
+    (lambda: ax.ellipse_path([0, 0], [0, 0], 4.0), "trajectory.radii_deg"),
+    (lambda: ax.ellipse_path([0, 0], [10, 5], 4.0, sample_hz=1000, cycles=100), "sample_hz"),
+    (lambda: ax.line_path([1, 2], [1, 2], 4.0), "trajectory.end_deg"),
+    (lambda: ax.freeform_path([[0, 0], [0, 0], [5, 5]], 3.0), "trajectory.waypoints_deg[1]"),
+    (lambda: ax.freeform_path([[0, 0], [5, 5], [0, 0]], 3.0, closed=True), "trajectory.waypoints_deg[0]"),
+    (lambda: ax.AnkleROM(10, 0), "rom.psi_min_deg"),
+    (lambda: ax.AnkleROM(theta_max_deg=120), "rom.theta_max_deg"),
+    (lambda: av.validate_path(DESIGN, ax.samples_path([0, 1], [0, 1]), k_min=1.5), "k_min"),
+    (lambda: av.validate_path(DESIGN, ax.samples_path([0, 1], [0, 1]), r=float("inf")), "r"),
 ])
 def test_bad_input_is_refused_naming_the_field(call, field):
     with pytest.raises(InputError) as e:
@@ -208,8 +210,8 @@ def test_bad_input_is_refused_naming_the_field(call, field):
 
 
 def test_mechanism_points_hold_the_design_lengths():
-    path = at.ellipse_path([0, 0], [30, 12], 4.0, sample_hz=10)
-    m = at.mechanism_points(DESIGN, ankle.mid_r(DESIGN), path.psi_rad, path.theta_rad)
+    path = ax.ellipse_path([0, 0], [30, 12], 4.0, sample_hz=10)
+    m = mechanism_points(DESIGN, ankle.mid_r(DESIGN), path.psi_rad, path.theta_rad)
     n = len(path)
     assert m["P"].shape == (n, 4, 3) and m["A"].shape == (n, 4, 3) and m["B"].shape == (4, 3)
     for k, l1, l2 in ((0, DESIGN.l11, DESIGN.l21), (2, DESIGN.l11, DESIGN.l21)):
@@ -227,8 +229,8 @@ def test_a_long_path_is_checked_in_one_batch_with_the_per_pose_answer_at_every_s
     """33 001 samples are checked together (the batch layer); its per-sample k equals the
     one-pose-at-a-time ``local_index`` on a spread of samples.  How long it takes is a
     benchmark figure (``python -m bench ankle``), not a test's."""
-    path = at.ellipse_path([0, 0], [30, 12], 60.0, cycles=5, sample_hz=100)  # 33 001 samples
-    rep = at.validate_path(DESIGN, path)
+    path = ax.ellipse_path([0, 0], [30, 12], 60.0, cycles=5, sample_hz=100)  # 33 001 samples
+    rep = av.validate_path(DESIGN, path)
     assert rep.valid and len(path) > 30_000
     assert len(rep.k) == len(path)
     for i in np.linspace(0, len(path) - 1, 7).astype(int):
@@ -376,18 +378,18 @@ def test_rest_never_answers_500(tclient, center, radii, period, r, kmin):
 def test_the_plate_speed_and_acceleration_are_exact_and_agree_with_finite_differences():
     """Formula paths carry their exact rates; a 1 kHz finite difference of the samples
     agrees; the limits fail at the samples where the rate passes them."""
-    path = at.ellipse_path([0, 0], [30, 12], 4.0, sample_hz=1000)
+    path = ax.ellipse_path([0, 0], [30, 12], 4.0, sample_hz=1000)
     v, a = path.rates()
     q = np.stack([path.theta_rad, path.psi_rad], -1)
     fd_v = np.gradient(q, path.t_s, axis=0)
     fd_a = np.gradient(fd_v, path.t_s, axis=0)
     assert np.abs(np.degrees(v - fd_v))[1:-1].max() < 1e-3
     assert np.abs(np.degrees(a - fd_a))[2:-2].max() < 0.05
-    rep = at.validate_path(DESIGN, path)
+    rep = av.validate_path(DESIGN, path)
     sp = rep.check("speed")
     assert sp.ok and sp.worst == pytest.approx(30 * 2 * math.pi / 4, rel=1e-9)  # a omega
     assert rep.check("acceleration").ok
-    tight = at.validate_path(DESIGN, path, max_speed_dps=45.0)
+    tight = av.validate_path(DESIGN, path, max_speed_dps=45.0)
     bad = np.degrees(np.abs(v)).max(axis=1) > 45.0
     assert not tight.valid and np.array_equal(tight.failing_indices, np.flatnonzero(bad))
     assert tight.check("speed").first_index == int(np.flatnonzero(bad)[0])
@@ -397,21 +399,21 @@ def test_the_plate_speed_and_acceleration_are_exact_and_agree_with_finite_differ
     fast = path.time_scaled(2.0)
     v2, a2 = fast.rates()
     assert np.allclose(fast.t_s, path.t_s / 2) and np.allclose(v2, 2 * v) and np.allclose(a2, 4 * a)
-    assert at.validate_path(DESIGN, fast).check("speed").worst == pytest.approx(2 * sp.worst)
+    assert av.validate_path(DESIGN, fast).check("speed").worst == pytest.approx(2 * sp.worst)
     # given samples: the rates of the played clamped spline (at rest at both ends; the
     # end condition fades within a few samples)
     t = np.linspace(0, 4, 401)
-    s = at.samples_path(20 * np.sin(t), np.zeros_like(t), t)
+    s = ax.samples_path(20 * np.sin(t), np.zeros_like(t), t)
     vs, _ = s.rates()
     assert np.degrees(vs[10:-10, 0]) == pytest.approx(20 * np.cos(t[10:-10]), abs=0.02)
     assert np.degrees(vs[[0, -1], 0]) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_a_too_fast_exercise_fails_speed_and_acceleration():
-    rep = at.validate_path(DESIGN, at.ellipse_path([0, 0], [30, 12], 0.5))
+    rep = av.validate_path(DESIGN, ax.ellipse_path([0, 0], [30, 12], 0.5))
     assert not rep.valid and rep.check("rom").ok and rep.check("ik").ok
     assert not rep.check("speed").ok and not rep.check("acceleration").ok
-    line = at.validate_path(DESIGN, at.line_path([-30, 0], [30, 15], 1.0, sample_hz=400))
+    line = av.validate_path(DESIGN, ax.line_path([-30, 0], [30, 15], 1.0, sample_hz=400))
     # min-jerk: peak 1.875 * 60 deg / 0.5 s = 225 deg/s for theta
     assert line.check("speed").worst == pytest.approx(1.875 * 60 / 0.5, rel=1e-6)
 

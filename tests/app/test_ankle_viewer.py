@@ -52,11 +52,11 @@ def test_the_played_motion_is_the_exercise_that_was_validated(traj):
 
 
 def test_given_samples_play_through_a_c2_spline_through_every_sample():
-    from robot.ankle import trainer as at
+    from robot.ankle import exercises as ax
     from robot.ankle.motion import AnkleMotion
 
     t = np.linspace(0.0, 3.0, 61)
-    path = at.samples_path(20 * np.sin(t), 8 * np.cos(2 * t), t)
+    path = ax.samples_path(20 * np.sin(t), 8 * np.cos(2 * t), t)
     m = AnkleMotion.from_path(path)
     js = m.joint_state(t)
     np.testing.assert_allclose(js.q[:, 0], path.theta_rad, atol=1e-12)

@@ -137,14 +137,14 @@ def test_a_limit_that_would_loosen_is_a_422_naming_the_device_value(client, fiel
 
 def test_the_schema_bounds_are_the_robot_bounds():
     from app import schemas
-    from robot.ankle import trainer as ankle_trainer
+    from robot.ankle import exercises as ankle_exercises
     from robot.plans import freeform, trajectory
 
     f = schemas.CircleIn.model_fields["period_s"].metadata
     assert any(getattr(m, "ge", None) == MIN_TIME_S for m in f)
     assert any(getattr(m, "le", None) == MAX_TIME_S for m in f)
     assert trajectory.MAX_CYCLES == MAX_CYCLES and freeform.MAX_WAYPOINTS == MAX_WAYPOINTS
-    assert freeform.MAX_DURATION_S == MAX_TIME_S and ankle_trainer.MAX_SAMPLES == ANKLE_MAX_SAMPLES
+    assert freeform.MAX_DURATION_S == MAX_TIME_S and ankle_exercises.MAX_SAMPLES == ANKLE_MAX_SAMPLES
     hz = schemas.ValidateRequest.model_fields["sample_hz"].metadata
     assert any(getattr(m, "le", None) == MAX_SAMPLE_HZ for m in hz)
     assert schemas.SamplesIn.model_fields["t_s"].metadata[-1].max_length == MAX_GIVEN_SAMPLES

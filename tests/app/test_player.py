@@ -496,7 +496,7 @@ def test_the_ankle_plate_slows_to_rest_within_its_limits_and_an_open_exercise_do
         TABLE2_LAMBDAS,
         make_design,
     )
-    from robot.ankle import trainer as at
+    from robot.ankle import exercises as ax
     from robot.ankle.motion import AnkleMotion
     from robot.played import check_played_ankle
 
@@ -508,7 +508,7 @@ def test_the_ankle_plate_slows_to_rest_within_its_limits_and_an_open_exercise_do
         rep = check_played_ankle(design, played, t0, t1, **checks)
         return None if rep.valid else "; ".join(v.message for v in rep.violations[:2])
 
-    ellipse = AnkleMotion.from_path(at.ellipse_path([0, 0], [30, 12], 5.0, cycles=3))
+    ellipse = AnkleMotion.from_path(ax.ellipse_path([0, 0], [30, 12], 5.0, cycles=3))
     a = math.radians(a_lim)
     clock, frames = Clock(), []
     pl = Player(frames.append, clock=clock, threaded=False)
@@ -526,7 +526,7 @@ def test_the_ankle_plate_slows_to_rest_within_its_limits_and_an_open_exercise_do
     acc = 2.0 * np.diff(v, axis=0) / (np.diff(t)[1:] + np.diff(t)[:-1])[:, None]
     assert np.max(np.abs(v)) <= v_lim * (1 + TOL) and np.max(np.abs(acc)) <= a_lim * (1 + TOL)
     assert np.max(np.abs(acc)) > 0.5 * a_lim
-    open_line = AnkleMotion.from_path(at.freeform_path([[0, 0], [10, 5], [20, -3]], 5.0))
+    open_line = AnkleMotion.from_path(ax.freeform_path([[0, 0], [10, 5], [20, -3]], 5.0))
     pl.stop()
     with pytest.raises(PlaybackRefused, match="cannot loop"):
         pl.play(open_line, loop=True, accel_limits=[a, a, math.inf], check=check)

@@ -10,7 +10,8 @@ import pytest
 from app.routes.validation import violation_codes
 from robot import make_leg
 from robot.ankle import TABLE2_LAMBDAS, make_design
-from robot.ankle import trainer as at
+from robot.ankle import exercises as ax
+from robot.ankle import validation as av
 from robot.plans.trajectory import CircleTrajectory
 from robot.validation import Check, Report, Violation, make_limits, validate_motion, validate_samples
 from robot.validation.report import Verdicts
@@ -80,8 +81,8 @@ def test_the_rest_answer_adds_a_samples_code_and_its_params_in_rest_units(failin
 
 def test_the_ankle_trainers_checks_and_violations_are_the_leg_validators_types():
     design = make_design(TABLE2_LAMBDAS)
-    rep = at.validate_path(design, at.line_path([0, 0], [0, 40], 4.0),
-                           rom=at.AnkleROM(-45.0, 45.0, -85.0, 85.0))
+    rep = av.validate_path(design, ax.line_path([0, 0], [0, 40], 4.0),
+                           rom=ax.AnkleROM(-45.0, 45.0, -85.0, 85.0))
     assert isinstance(rep, Verdicts) and not rep.valid and rep.failed == ["ik"]
     assert all(isinstance(c, Check) and c.severity == "error" for c in rep.checks)
     assert rep.violations and all(isinstance(v, Violation) for v in rep.violations)
