@@ -68,6 +68,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(module.router)
     viewer.install_viewer(app, settings)  # the 3D scene, its proxy and the playback controls
     ankle_viewer.install_ankle_viewer(app, settings)  # the same for the ankle trainer
+    app.include_router(ankle.playback_router)  # /api/ankle/playback*: the ankle's player
     plans_store.install_session_recording(app)
     runs.install_runs(app)  # state.runs: one run at a time; interrupted sessions closed
     install_docs(app)  # Swagger UI from local files

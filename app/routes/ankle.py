@@ -1,9 +1,8 @@
 """Every computing route of the 2R1T ankle (seed 003), ``/api/ankle/*``: the mechanism's
 ``mean-index`` (eq. 25, with its r reading), ``sensitivity`` (Fig. 7), ``ik``, ``index``
 and ``map``; and the ankle trainer (the mechanism as a console device), whose exercises in
-(theta, psi) are checked sample by sample, and its k map at any lift and range.  The
-ankle's 3D view and player (``/ankle-viewer``, ``/api/ankle/playback``) are in
-:mod:`app.routes.ankle_viewer`, as the leg's are in :mod:`app.routes.viewer`.
+(theta, psi) are checked sample by sample, its k map at any lift and range, and its player.
+The ankle's 3D view (``/ankle-viewer``) is in :mod:`app.routes.ankle_viewer`.
 
 ``POST /api/ankle/validate`` answers ``valid``, ``checks`` (``rom``, ``ik``, ``k_min``),
 ``violations`` (stretches of failing samples: ``check``, ``index``, ``end_index``,
@@ -12,6 +11,18 @@ ankle's 3D view and player (``/ankle-viewer``, ``/api/ankle/playback``) are in
 where a pose does not assemble), and with ``include_geometry`` the joint centres for
 drawing the mechanism.  ``POST /api/ankle/trainer-map`` is ``/api/ankle/map`` at a chosen
 lift r over a chosen (psi, theta) box.
+
+The ankle's player, on :data:`playback_router` (included once the ankle's view and player
+are installed, :func:`app.routes.ankle_viewer.install_ankle_viewer`, as the leg's controls
+come with its view):
+
+* ``POST /api/ankle/playback``: the body of ``POST /api/ankle/validate`` plus ``speed``
+  and ``loop``; validates (ROM, inverse kinematics, k >= k_min) and plays the exercise's
+  continuous motion (:class:`robot.ankle.motion.AnkleMotion`) in the 3D view, every
+  transition checked as played (:func:`robot.played.check_played_ankle`).  A path that
+  fails a check never plays: 409 with the failed checks and the violations.
+* ``GET /api/ankle/playback`` and ``POST /api/ankle/playback/pause|resume|seek|speed|loop|stop``:
+  the same controls as the leg's player, on the ankle's player.
 """
 
 from __future__ import annotations
@@ -20,7 +31,7 @@ import math
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from robot import InputError, ankle
 from robot.ankle import exercises as ax
@@ -28,7 +39,9 @@ from robot.ankle import lift as al
 from robot.ankle.kinematics import mechanism_points
 from robot.design import ankle as ankle_study
 
-from ..deps import heavy_work
+from ..deps import ankle_view, heavy_work
+from ..errors import PLAYBACK_REFUSED
+from ..playback_controls import PlaybackStateOut, add_playback_controls
 from ..responses import FastJSON
 from ..schemas_ankle import (  # noqa: F401  (re-exported: the names' old home)
     AnkleEllipseIn,
@@ -39,6 +52,7 @@ from ..schemas_ankle import (  # noqa: F401  (re-exported: the names' old home)
     AnkleLiftSweepIn,
     AnkleLiftWaypointsIn,
     AnkleLineIn,
+    AnklePlaybackRequest,
     AnkleRomIn,
     AnkleSamplesIn,
     AnkleTrainerMapOut,
@@ -60,9 +74,16 @@ from ..schemas_design import (
     AnkleSensitivityOut,
     AnkleSensitivityRequest,
 )
-from ..services.ankle import build_lift, build_path, shows_mm, validate_request  # noqa: F401
+from ..services.ankle import (  # noqa: F401
+    build_lift,
+    build_path,
+    play_ankle,
+    shows_mm,
+    validate_request,
+)
+from ..services.playback import state_answer
 
-__all__ = ["router"]
+__all__ = ["router", "playback_router"]
 
 router = APIRouter(prefix="/api/ankle", tags=["ankle"])
 
@@ -268,3 +289,20 @@ def create_ankle_map(req: AnkleMapRequest):
     theta = np.linspace(-40.0, 40.0, req.n_theta)
     k = ankle.index_map(d, np.radians(psi), np.radians(theta))
     return FastJSON({"psi_deg": psi, "theta_deg": theta, "k": k})
+
+
+# ---------------------------------------------------------------- the ankle's player
+playback_router = APIRouter()
+
+
+@playback_router.post("/api/ankle/playback", response_model=PlaybackStateOut, tags=["ankle"],
+                      responses=PLAYBACK_REFUSED)
+def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
+    """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
+    (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
+    checks and the violations (422 for malformed input)."""
+    return state_answer(request, play_ankle(request, req), "ankle")
+
+
+add_playback_controls(playback_router, "/api/ankle/playback", ankle_view, "ankle trainer",
+                      "ankle playback", "ankle")
