@@ -78,6 +78,7 @@ from ..services.ankle import (  # noqa: F401
     build_lift,
     build_path,
     play_ankle,
+    pose_in_degrees,
     shows_mm,
     validate_request,
 )
@@ -164,11 +165,8 @@ def create_ankle_trainer_map(req: AnkleTrainerMapRequest):
     null where the pose does not assemble.  ``/api/ankle/map`` is the task workspace at
     the middle r."""
     design = ankle.make_design(req.lambdas)
-    try:  # the box is checked as a ROM is (min below max)
-        ax.AnkleROM(req.psi_min_deg, req.psi_max_deg, req.theta_min_deg, req.theta_max_deg)
-    except InputError as e:
-        raise InputError(e.field.removeprefix("rom."), e.value, e.allowed.replace("rom.", ""),
-                         e.reason.replace("rom.", "")) from None
+    # the box is checked as a ROM is (min below max), under the same names
+    ax.AnkleROM(req.psi_min_deg, req.psi_max_deg, req.theta_min_deg, req.theta_max_deg)
     rr = ankle.mid_r(design) if req.r is None else float(req.r)
     psi = np.linspace(req.psi_min_deg, req.psi_max_deg, req.n_psi)
     theta = np.linspace(req.theta_min_deg, req.theta_max_deg, req.n_theta)
@@ -266,7 +264,8 @@ def create_ankle_ik(req: AnklePoseRequest):
     """Inverse kinematics (seed 003 eq. 1-7): the actuated alpha1, q2, alpha3, q4."""
     d = _design(req.lambdas)
     r = _r(d, req.r)
-    j = ankle.inverse_kinematics(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    with pose_in_degrees():
+        j = ankle.inverse_kinematics(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
     return FastJSON({"r": r, "alpha1_deg": math.degrees(float(j.alpha1_rad)), "q2": float(j.q2),
                      "alpha3_deg": math.degrees(float(j.alpha3_rad)), "q4": float(j.q4)})
 
@@ -276,7 +275,8 @@ def create_ankle_index(req: AnklePoseRequest):
     """The local transmission index k (eq. 21-22) and its parts at one pose."""
     d = _design(req.lambdas)
     r = _r(d, req.r)
-    li = ankle.local_index(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    with pose_in_degrees():
+        li = ankle.local_index(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
     return FastJSON({"r": r, "k": float(li.k), "case": int(li.case), "k_cases": li.k_cases,
                      "iti": li.iti, "oti": li.oti, "cti": li.cti})
 

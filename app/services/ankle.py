@@ -1,11 +1,18 @@
 """The ankle trainer's exercises: the request's path and lift in SI, its validation
 (:func:`robot.ankle.validation.validate_path`), and playing it on the ankle's player
 (:func:`play_ankle`: validated at the speed asked, every transition checked as played,
-every later speed change validated again)."""
+every later speed change validated again).
+
+Also the REST names of the ankle's robot errors, in one place: :func:`build_rom` puts an
+:class:`robot.ankle.exercises.AnkleROM` error under the request's ``rom.``, and
+:func:`pose_in_degrees` turns an unreachable pose of the kinematics (``psi_rad``,
+``theta_rad``, radians) into the request's ``psi_deg``, ``theta_deg`` in degrees."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -32,8 +39,55 @@ from ..schemas_ankle import (
 )
 from .playback import refusal_409
 
-__all__ = ["build_path", "build_lift", "shows_mm", "validate_request", "play_ankle",
-           "describe_exercise", "describe_exercise_code"]
+__all__ = ["build_path", "build_lift", "build_rom", "shows_mm", "validate_request", "play_ankle",
+           "describe_exercise", "describe_exercise_code", "pose_in_degrees"]
+
+#: the kinematics' SI names of the pose's angles -> the request's
+_POSE_FIELDS = {"psi_rad": "psi_deg", "theta_rad": "theta_deg"}
+
+
+def build_rom(req: AnkleValidateRequest) -> ax.AnkleROM:
+    """The request's range of motion (default the task workspace), an error in it named as
+    the request names it (``rom.psi_min_deg``)."""
+    if not req.rom:
+        return ax.DEFAULT_ROM
+    try:
+        return ax.AnkleROM(**req.rom.model_dump())
+    except InputError as e:
+        other = e.params.get("max_field")
+        if other is None:  # a bound of one field (the schema refuses these first)
+            raise e.prefixed("rom") from None
+        field, top = f"rom.{e.field}", f"rom.{other}"
+        hi = e.params["max"]
+        raise InputError(field, e.value, f"< {top} = {hi:g} deg",
+                         f"{field} = {e.value:g} deg must be below {top} = {hi:g} deg") from None
+
+
+def _pose_error(e: InputError) -> InputError:
+    """An unreachable pose of :func:`robot.ankle.inverse_kinematics` or
+    :func:`robot.ankle.local_index` (radians) as the request names it (degrees)."""
+    p = e.params
+    if "psi_rad" not in p:
+        return e
+    where = f"psi_deg = {math.degrees(p['psi_rad']):g}, theta_deg = {math.degrees(p['theta_rad']):g}"
+    cause = f"{ankle.limb_names(p['limbs'])} cannot assemble (eq. 8, eq. 5)"
+    name, _, index = e.field.partition("[")
+    if name == "r":
+        return InputError(e.field, e.value,
+                          f"{p['r_lo']:.6g} < r < {p['r_hi']:.6g} (units of a1) at {where}",
+                          f"the pose r = {p['r']:g}, {where} is unreachable: {cause}")
+    return InputError(_POSE_FIELDS[name] + (f"[{index}" if index else ""), math.degrees(e.value),
+                      e.allowed, f"no translation reaches {where}: {cause}")
+
+
+@contextmanager
+def pose_in_degrees() -> Iterator[None]:
+    """Inside: the kinematics of one pose given in degrees; an unreachable one is refused
+    with the request's names (``psi_deg``, ``theta_deg``, the angles in degrees)."""
+    try:
+        yield
+    except InputError as e:
+        raise _pose_error(e) from None
 
 
 def build_path(req: AnkleValidateRequest) -> ax.AnklePath:
@@ -92,7 +146,7 @@ def validate_request(req: AnkleValidateRequest, speed: float = 1.0):
     """``(design, path, report)`` of a request; ``speed`` checks the path played that many
     times faster (the playback speed factor)."""
     design = ankle.make_design(req.lambdas)
-    rom = ax.AnkleROM(**req.rom.model_dump()) if req.rom else ax.DEFAULT_ROM
+    rom = build_rom(req)
     path = build_path(req)
     lift = build_lift(req, path)
     if lift is not None:
@@ -122,7 +176,7 @@ def play_ankle(request, req: AnklePlaybackRequest) -> dict:
     if req.speed != 1.0:
         path = build_path(req)  # the path's own time (the check ran it time-scaled)
     motion = AnkleMotion.from_path(path)
-    rom = ax.AnkleROM(**req.rom.model_dump()) if req.rom else ax.DEFAULT_ROM
+    rom = build_rom(req)
     checks = {"r": req.r if req.lift is None else req.lift.r, "k_min": req.k_min, "rom": rom,
               "max_speed_dps": req.max_speed_dps, "max_accel_dps2": req.max_accel_dps2}
 

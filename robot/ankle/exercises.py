@@ -63,8 +63,9 @@ class AnkleROM:
     """A patient's ankle range of motion on the trainer, degrees (as entered).
 
     Raises:
-        InputError: ``rom.<field>`` for a non-finite value, one beyond +/-90 deg, or a
-            minimum not below its maximum.
+        InputError: named by the field (``psi_min_deg``, ...) for a non-finite value, one
+            beyond +/-90 deg, or a minimum not below its maximum (then ``params`` holds
+            ``max_field`` and ``max``, the maximum it must be below).
     """
 
     psi_min_deg: float = -20.0
@@ -74,14 +75,15 @@ class AnkleROM:
 
     def __post_init__(self) -> None:
         for name in ("psi_min_deg", "psi_max_deg", "theta_min_deg", "theta_max_deg"):
-            object.__setattr__(self, name, in_span(f"rom.{name}", getattr(self, name),
+            object.__setattr__(self, name, in_span(name, getattr(self, name),
                                                 lo=-MAX_ANGLE_DEG, hi=MAX_ANGLE_DEG, unit="deg"))
         for axis in ("psi", "theta"):
             lo, hi = getattr(self, f"{axis}_min_deg"), getattr(self, f"{axis}_max_deg")
             if not lo < hi:
-                raise InputError(f"rom.{axis}_min_deg", lo, f"< rom.{axis}_max_deg = {hi:g} deg",
-                                 f"rom.{axis}_min_deg = {lo:g} deg must be below "
-                                 f"rom.{axis}_max_deg = {hi:g} deg")
+                raise InputError(f"{axis}_min_deg", lo, f"< {axis}_max_deg = {hi:g} deg",
+                                 f"{axis}_min_deg = {lo:g} deg must be below "
+                                 f"{axis}_max_deg = {hi:g} deg",
+                                 params={"max_field": f"{axis}_max_deg", "max": hi})
 
     def to_dict(self) -> dict[str, float]:
         return {"psi_min_deg": self.psi_min_deg, "psi_max_deg": self.psi_max_deg,
@@ -133,7 +135,7 @@ class AnklePath:
         if n > MAX_SAMPLES:
             raise InputError("trajectory", n, f"at most {MAX_SAMPLES} samples",
                              f"the path has {n} samples")
-        for name, a in (("t_s", t), ("theta_deg", th), ("psi_deg", ps)):
+        for name, a in (("t_s", t), ("theta_rad", th), ("psi_rad", ps)):
             bad = ~np.isfinite(a)
             if bad.any():
                 i = int(np.flatnonzero(bad)[0])
@@ -389,7 +391,12 @@ def samples_path(theta_deg: Sequence[float], psi_deg: Sequence[float],
                              f"as many values as theta_deg ({th.size})",
                              f"t_s has {t.size} values and theta_deg {th.size}")
     for name, a in (("theta_deg", th), ("psi_deg", ps)):
-        big = np.isfinite(a) & (np.abs(a) > MAX_ANGLE_DEG)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(f"trajectory.{name}[{i}]", format_value(float(a[i])),
+                             "a finite number", f"trajectory.{name}[{i}] is not finite")
+        big = np.abs(a) > MAX_ANGLE_DEG
         if big.any():
             i = int(np.flatnonzero(big)[0])
             raise InputError(f"trajectory.{name}[{i}]", float(a[i]),
@@ -399,11 +406,10 @@ def samples_path(theta_deg: Sequence[float], psi_deg: Sequence[float],
     path = AnklePath(t, np.radians(th), np.radians(ps), "samples", spec)
     from ..plans.trajectory import SampledTrajectory
 
-    try:  # the played motion: the clamped C2 spline through the samples (as the leg's)
-        spl = SampledTrajectory(path.t_s, np.stack([path.theta_rad, path.psi_rad], -1))
-    except InputError as e:
-        raise InputError(f"trajectory.{e.field}".replace("points_mm", "theta_deg"), e.value,
-                         e.allowed, e.reason) from None
+    # the played motion: the clamped C2 spline through the samples (as the leg's); the
+    # path's checks above are stricter than the spline's (times, count, finite angles
+    # within +/-90 deg), so it raises nothing of its own
+    spl = SampledTrajectory(path.t_s, np.stack([path.theta_rad, path.psi_rad], -1))
     v = np.asarray(spl.v_m_s)
     a = np.asarray(spl.a_m_s2)
     return AnklePath(path.t_s, path.theta_rad, path.psi_rad, "samples", spec, v, a,

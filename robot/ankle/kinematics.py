@@ -58,6 +58,7 @@ __all__ = [
     "forward_kinematics",
     "generalized_jacobian",
     "inverse_kinematics",
+    "limb_names",
     "mechanism_geometry",
     "mechanism_points",
     "mid_r",
@@ -306,7 +307,7 @@ def mid_r(design: AnkleDesign) -> float:
 
 def _check_pose(r, psi, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     arrays = []
-    for name, value in (("r", r), ("psi_deg", psi), ("theta_deg", theta)):
+    for name, value in (("r", r), ("psi_rad", psi), ("theta_rad", theta)):
         try:
             a = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
@@ -323,7 +324,17 @@ def _check_pose(r, psi, theta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                          "r, psi and theta have incompatible shapes") from None
 
 
+def limb_names(limbs) -> str:
+    """``limb 1 (RRR), limb 2 (P-S-S)``: the limbs ``limbs`` (numbers 1..4) and their kinds."""
+    return ", ".join(f"limb {i} ({'RRR' if i in (1, 3) else 'P-S-S'})" for i in limbs)
+
+
 def _raise_unreachable(design: AnkleDesign, g: dict, scalar: bool) -> None:
+    """Raise for the first pose of ``g`` that does not assemble: field ``r`` when some
+    translation reaches its orientation, else the angle to blame (``theta_rad`` when an RRR
+    limb fails, else ``psi_rad``), ``[j]`` the flat index in a batch; ``params``: ``r``,
+    ``psi_rad``, ``theta_rad``, ``limbs`` (the failing limbs, 1..4) and ``r_lo``, ``r_hi``
+    (the reachable interval of r at that orientation, empty when ``r_lo >= r_hi``)."""
     bad = np.flatnonzero(~g["ok"].ravel())
     j = int(bad[0])
     r = float(g["r"].ravel()[j])
@@ -331,19 +342,22 @@ def _raise_unreachable(design: AnkleDesign, g: dict, scalar: bool) -> None:
     theta = float(g["theta"].ravel()[j])
     suffix = "" if scalar else f"[{j}]"
     which = [i for i in (1, 2, 3, 4) if not bool(g["limbs"][i]["ok"].ravel()[j])]
-    limbs = ", ".join(f"limb {i} ({'RRR' if i in (1, 3) else 'P-S-S'})" for i in which)
+    limbs = limb_names(which)
     lo, hi = reachable_r(design, psi, theta)
-    where = f"psi_deg = {math.degrees(psi):g}, theta_deg = {math.degrees(theta):g}"
+    params = {"r": r, "psi_rad": psi, "theta_rad": theta, "limbs": which, "r_lo": lo, "r_hi": hi}
+    where = f"psi = {psi:.6g} rad, theta = {theta:.6g} rad"
     if lo < hi:
         raise InputError(
             "r" + suffix, r, f"{lo:.6g} < r < {hi:.6g} (units of a1) at {where}",
             f"the pose r = {r:g}, {where} is unreachable: {limbs} cannot assemble (eq. 8, eq. 5)",
+            params=params,
         )
-    blame = "theta_deg" if any(i in (1, 3) for i in which) else "psi_deg"
-    value = math.degrees(theta if blame == "theta_deg" else psi)
+    blame = "theta_rad" if any(i in (1, 3) for i in which) else "psi_rad"
     raise InputError(
-        blame + suffix, value, "an orientation some translation r can reach",
+        blame + suffix, theta if blame == "theta_rad" else psi,
+        "an orientation some translation r can reach",
         f"no translation reaches {where}: {limbs} cannot assemble (eq. 8, eq. 5)",
+        params=params,
     )
 
 
@@ -359,9 +373,11 @@ def inverse_kinematics(design: AnkleDesign, r, psi_rad, theta_rad) -> AnkleJoint
         otherwise.
 
     Raises:
-        InputError: a non-finite input, or an unreachable pose (the field is ``r`` with the
-            reachable interval at that orientation, or ``theta_deg``/``psi_deg`` when no r
-            reaches it; ``[j]`` names the flat index in a batch).
+        InputError: a non-finite input (``r``, ``psi_rad``, ``theta_rad``), or an
+            unreachable pose (the field is ``r`` with the reachable interval at that
+            orientation, or ``theta_rad``/``psi_rad`` when no r reaches it; ``[j]`` names
+            the flat index in a batch; ``params`` the pose, the failing limbs and the
+            interval, radians and units of a1).
     """
     r, psi, theta = _check_pose(r, psi_rad, theta_rad)
     g = mechanism_geometry(design, r, psi, theta)

@@ -220,7 +220,7 @@ def index_map(
     rr = _resolve_r(design, r)
     psi = np.asarray(psi_rad, dtype=float).ravel()
     theta = np.asarray(theta_rad, dtype=float).ravel()
-    for name, a in (("psi_deg", psi), ("theta_deg", theta)):
+    for name, a in (("psi_rad", psi), ("theta_rad", theta)):
         if a.size == 0 or not np.all(np.isfinite(a)):
             raise InputError(name, None, "a non-empty grid of finite angles",
                              f"the {name} grid must be non-empty and finite")

@@ -82,6 +82,22 @@ def test_an_unreachable_ankle_pose_gets_422(client):
     assert r.status_code == 422 and "reach" in r.json()["detail"][0]["msg"]
 
 
+def test_an_unreachable_ankle_pose_names_the_request_fields_in_degrees(client):
+    """The kinematics refuse in radians (psi_rad, theta_rad); the answer speaks the
+    request's names and degrees (app.services.ankle.pose_in_degrees)."""
+    d = client.post("/api/ankle/ik", json={"lambdas": TABLE2, "psi_deg": 80, "theta_deg": 0}).json()
+    e = d["detail"][0]
+    assert (e["field"], e["value"], e["loc"]) == ("psi_deg", 80.0, ["body", "psi_deg"])
+    assert e["msg"] == ("no translation reaches psi_deg = 80, theta_deg = 0: limb 2 (P-S-S) cannot "
+                        "assemble (eq. 8, eq. 5); allowed: an orientation some translation r can reach")
+    d = client.post("/api/ankle/index", json={"lambdas": TABLE2, "psi_deg": 0, "theta_deg": 0, "r": 9}).json()
+    e = d["detail"][0]
+    assert (e["field"], e["value"]) == ("r", 9.0)
+    assert e["allowed"].endswith("(units of a1) at psi_deg = 0, theta_deg = 0")
+    assert e["msg"].startswith("the pose r = 9, psi_deg = 0, theta_deg = 0 is unreachable: limb 1 "
+                               "(RRR), limb 3 (RRR) cannot assemble")
+
+
 def test_design_over_http(live_server):
     r = httpx.post(live_server + "/api/design/hip", json={"iterations": 200}, timeout=30)
     assert r.status_code == 200 and r.json()["feasible"]

@@ -166,8 +166,9 @@ def test_an_unreachable_translation_is_refused_with_the_reachable_interval():
 def test_an_unreachable_orientation_names_the_angle_and_a_batch_names_the_index():
     with pytest.raises(InputError) as err:
         inverse_kinematics(TABLE2, 5.0, math.radians(80.0), 0.0)
-    assert err.value.field == "psi_deg"
-    assert err.value.value == pytest.approx(80.0)
+    assert err.value.field == "psi_rad"  # SI: the REST boundary names it psi_deg, in degrees
+    assert err.value.value == pytest.approx(math.radians(80.0))
+    assert err.value.params["limbs"] == [2] and err.value.params["r_lo"] >= err.value.params["r_hi"]
     with pytest.raises(InputError) as err:
         inverse_kinematics(TABLE2, [5.0, 5.0, 9.0], 0.0, 0.0)
     assert err.value.field == "r[2]"
