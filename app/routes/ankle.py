@@ -75,10 +75,10 @@ from ..schemas_design import (
     AnkleSensitivityRequest,
 )
 from ..services.ankle import (  # noqa: F401
+    at_pose,
     build_lift,
     build_path,
     play_ankle,
-    pose_in_degrees,
     shows_mm,
     validate_request,
 )
@@ -187,10 +187,6 @@ def _design(lambdas):
     return ankle.make_design(lambdas)
 
 
-def _r(design, r):
-    return ankle.mid_r(design) if r is None else r
-
-
 def _r_choice(r):
     """REST r choice -> (robot argument, reading name)."""
     if r == "middle":
@@ -262,10 +258,7 @@ def create_ankle_sensitivity(req: AnkleSensitivityRequest):
 @router.post("/ik", response_model=AnkleIkOut)
 def create_ankle_ik(req: AnklePoseRequest):
     """Inverse kinematics (seed 003 eq. 1-7): the actuated alpha1, q2, alpha3, q4."""
-    d = _design(req.lambdas)
-    r = _r(d, req.r)
-    with pose_in_degrees():
-        j = ankle.inverse_kinematics(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    r, j = at_pose(req, ankle.inverse_kinematics)
     return FastJSON({"r": r, "alpha1_deg": math.degrees(float(j.alpha1_rad)), "q2": float(j.q2),
                      "alpha3_deg": math.degrees(float(j.alpha3_rad)), "q4": float(j.q4)})
 
@@ -273,10 +266,7 @@ def create_ankle_ik(req: AnklePoseRequest):
 @router.post("/index", response_model=AnkleIndexOut)
 def create_ankle_index(req: AnklePoseRequest):
     """The local transmission index k (eq. 21-22) and its parts at one pose."""
-    d = _design(req.lambdas)
-    r = _r(d, req.r)
-    with pose_in_degrees():
-        li = ankle.local_index(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    r, li = at_pose(req, ankle.local_index)
     return FastJSON({"r": r, "k": float(li.k), "case": int(li.case), "k_cases": li.k_cases,
                      "iti": li.iti, "oti": li.oti, "cti": li.cti})
 

@@ -5,14 +5,12 @@ every later speed change validated again).
 
 Also the REST names of the ankle's robot errors, in one place: :func:`build_rom` puts an
 :class:`robot.ankle.exercises.AnkleROM` error under the request's ``rom.``, and
-:func:`pose_in_degrees` turns an unreachable pose of the kinematics (``psi_rad``,
-``theta_rad``, radians) into the request's ``psi_deg``, ``theta_deg`` in degrees."""
+:func:`at_pose` turns an unreachable pose of the kinematics (``psi_rad``, ``theta_rad``,
+radians) into the request's ``psi_deg``, ``theta_deg`` in degrees."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 import numpy as np
 
@@ -37,10 +35,11 @@ from ..schemas_ankle import (
     AnklePlaybackRequest,
     AnkleValidateRequest,
 )
+from ..schemas_design import AnklePoseRequest
 from .playback import refusal_409
 
 __all__ = ["build_path", "build_lift", "build_rom", "shows_mm", "validate_request", "play_ankle",
-           "describe_exercise", "describe_exercise_code", "pose_in_degrees"]
+           "describe_exercise", "describe_exercise_code", "at_pose"]
 
 #: the kinematics' SI names of the pose's angles -> the request's
 _POSE_FIELDS = {"psi_rad": "psi_deg", "theta_rad": "theta_deg"}
@@ -80,12 +79,15 @@ def _pose_error(e: InputError) -> InputError:
                       e.allowed, f"no translation reaches {where}: {cause}")
 
 
-@contextmanager
-def pose_in_degrees() -> Iterator[None]:
-    """Inside: the kinematics of one pose given in degrees; an unreachable one is refused
-    with the request's names (``psi_deg``, ``theta_deg``, the angles in degrees)."""
+def at_pose(req: AnklePoseRequest, f):
+    """``(r, f(design, r, psi_rad, theta_rad))`` at the request's pose (degrees; r default
+    the middle of eq. 9's range), ``f`` :func:`robot.ankle.inverse_kinematics` or
+    :func:`robot.ankle.local_index`; an unreachable pose is refused with the request's
+    names (``psi_deg``, ``theta_deg``, the angles in degrees)."""
+    design = ankle.make_design(req.lambdas)
+    r = ankle.mid_r(design) if req.r is None else req.r
     try:
-        yield
+        return r, f(design, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
     except InputError as e:
         raise _pose_error(e) from None
 

@@ -84,7 +84,7 @@ def test_an_unreachable_ankle_pose_gets_422(client):
 
 def test_an_unreachable_ankle_pose_names_the_request_fields_in_degrees(client):
     """The kinematics refuse in radians (psi_rad, theta_rad); the answer speaks the
-    request's names and degrees (app.services.ankle.pose_in_degrees)."""
+    request's names and degrees (app.services.ankle.at_pose)."""
     d = client.post("/api/ankle/ik", json={"lambdas": TABLE2, "psi_deg": 80, "theta_deg": 0}).json()
     e = d["detail"][0]
     assert (e["field"], e["value"], e["loc"]) == ("psi_deg", 80.0, ["body", "psi_deg"])
