@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["readonly"]
+__all__ = ["frozen_copy", "readonly"]
+
+
+def frozen_copy(a, dtype=float) -> np.ndarray:
+    """A read-only copy of ``a`` as ``dtype``: what a frozen value keeps, so that a caller
+    changing its own array later changes nothing in the value."""
+    out = np.array(a, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out
 
 
 def readonly(a, dtype=float) -> np.ndarray:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .. import bounds as _bounds
+from .._arrays import frozen_copy
 from .._checks import in_span
 from ..errors import InputError, format_value
 
@@ -47,12 +48,6 @@ MAX_SAMPLES = _bounds.ANKLE_MAX_SAMPLES
 #: Angles beyond this (deg) are refused outright: no ankle and no mechanism goes there.
 MAX_ANGLE_DEG = 90.0
 DEFAULT_SAMPLE_HZ = 50.0
-
-
-def _ro(a: Any, dtype: Any = float) -> np.ndarray:
-    out = np.array(a, dtype=dtype, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -146,23 +141,23 @@ class AnklePath:
             i = int(np.flatnonzero(step)[0]) + 1
             raise InputError(f"trajectory.t_s[{i}]", float(t[i]), f"> t_s[{i - 1}] = {t[i - 1]:g} s",
                              "t_s must be strictly increasing")
-        object.__setattr__(self, "t_s", _ro(t))
-        object.__setattr__(self, "theta_rad", _ro(th))
-        object.__setattr__(self, "psi_rad", _ro(ps))
+        object.__setattr__(self, "t_s", frozen_copy(t))
+        object.__setattr__(self, "theta_rad", frozen_copy(th))
+        object.__setattr__(self, "psi_rad", frozen_copy(ps))
         for name in ("rate_rad_s", "acc_rad_s2"):
             a = getattr(self, name)
             if a is not None:
                 a = np.asarray(a, dtype=float)
                 if a.shape != (n, 2) or not np.all(np.isfinite(a)):
                     raise ValueError(f"{name} must be finite, shape ({n}, 2)")
-                object.__setattr__(self, name, _ro(a))
+                object.__setattr__(self, name, frozen_copy(a))
         for name in ("r_a1", "r_rate", "r_acc"):
             a = getattr(self, name)
             if a is not None:
                 a = np.asarray(a, dtype=float)
                 if a.shape != (n,) or not np.all(np.isfinite(a)):
                     raise ValueError(f"{name} must be finite, shape ({n},)")
-                object.__setattr__(self, name, _ro(a))
+                object.__setattr__(self, name, frozen_copy(a))
 
     def with_lift(self, lift) -> AnklePath:
         """The same path with the lift profile ``lift`` (:class:`robot.ankle.lift.Lift`),

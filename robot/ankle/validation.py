@@ -43,13 +43,14 @@ from typing import Any
 
 import numpy as np
 
+from .._arrays import frozen_copy
 from .._checks import in_span
 from ..errors import InputError
 from ..validation.report import AnkleCheck, AnkleViolation, Verdicts, runs, worst_runs
 from . import kinematics
 from . import lift as _lift
 from .design import AnkleDesign
-from .exercises import DEFAULT_ROM, AnklePath, AnkleROM, _ro
+from .exercises import DEFAULT_ROM, AnklePath, AnkleROM
 from .transmission import index_arrays
 
 __all__ = [
@@ -567,12 +568,13 @@ def validate_path(design: AnkleDesign, path: AnklePath, *, r: float | None = Non
     return AnkleReport(
         valid=bool(ok.all()) and all(c.ok for c in checks), design=design, r=float(rr),
         r_range=(float(r_range[0]), float(r_range[1])), k_min=s.k_min, rom=rom, path=path,
-        rom_ok=_ro(s.rom_ok, bool), reachable=_ro(s.reachable, bool), k_ok=_ro(s.k_ok, bool),
-        ok=_ro(ok, bool), k=_ro(s.k), case=_ro(s.case, int), joints=_ro(s.joints),
-        joint_rates=_ro(s.rates), r_lo=_ro(s.r_lo), r_hi=_ro(s.r_hi),
-        failed_limbs=_ro(s.failed, bool),
+        rom_ok=frozen_copy(s.rom_ok, bool), reachable=frozen_copy(s.reachable, bool),
+        k_ok=frozen_copy(s.k_ok, bool), ok=frozen_copy(ok, bool), k=frozen_copy(s.k),
+        case=frozen_copy(s.case, int), joints=frozen_copy(s.joints),
+        joint_rates=frozen_copy(s.rates), r_lo=frozen_copy(s.r_lo), r_hi=frozen_copy(s.r_hi),
+        failed_limbs=frozen_copy(s.failed, bool),
         reasons=tuple(reasons), checks=tuple(checks), violations=tuple(violations),
-        r_a1=_ro(rv), a1_mm=s.a1, lifted=s.lifted,
+        r_a1=frozen_copy(rv), a1_mm=s.a1, lifted=s.lifted,
         lift_limits=(s.lvmax, s.lamax),
     )
 

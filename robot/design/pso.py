@@ -48,18 +48,13 @@ from typing import Any
 
 import numpy as np
 
+from .._arrays import frozen_copy
 from .._checks import count, finite, interval, number
 from ..errors import InputError
 
 __all__ = ["PSOResult", "pso", "inertia_weights"]
 
 Objective = Callable[[np.ndarray], np.ndarray]
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -263,13 +258,13 @@ def pso(
 
     margins = MappingProxyType({nm: float(v) for nm, v in zip(names, p_g[gi], strict=True)})
     return PSOResult(
-        x=_frozen(p_x[gi]),
+        x=frozen_copy(p_x[gi]),
         objective=float(p_f[gi]),
         feasible=bool(p_v[gi] == 0),
         margins=margins,
         violation=float(p_v[gi]),
-        history=_frozen(history[:done]),
-        history_violation=_frozen(history_v[:done]),
+        history=frozen_copy(history[:done]),
+        history_violation=frozen_copy(history_v[:done]),
         iterations=done,
         evaluations=evals,
         seconds=time.perf_counter() - t0,
