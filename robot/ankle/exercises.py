@@ -256,12 +256,13 @@ def _pair_deg(fieldname: str, value: Any, *, positive: bool = False) -> tuple[fl
 
 
 def _relabel(e: InputError, prefix: str) -> InputError:
-    """An error of the sagittal trajectory classes (mm names) in this module's terms."""
-    def fix(text: str) -> str:
-        return text.replace("waypoints_mm", "waypoints_deg").replace("center_mm", "center_deg")
-
-    return InputError(f"{prefix}.{fix(e.field)}", None if isinstance(e.value, list) else e.value,
-                      fix(e.allowed), fix(e.reason))
+    """An error of the sagittal trajectory classes on the unit figure (``period_s``,
+    ``duration_s``, ``cycles``, ``ramp_s``, ...: the names the exercise shares with them)
+    under ``prefix``.  The figure's points are this module's own (a unit circle or line,
+    or waypoints already checked by :func:`freeform_path`), so none of their errors names
+    a point."""
+    return InputError(f"{prefix}.{e.field}", None if isinstance(e.value, list) else e.value,
+                      e.allowed, e.reason)
 
 
 def ellipse_path(center_deg: Sequence[float], radii_deg: Sequence[float], period_s: float, *,
@@ -355,6 +356,10 @@ def freeform_path(waypoints_deg: Sequence[Sequence[float]], duration_s: float, *
                              + (" (a closed curve returns to its first point by itself)"
                                 if closed and j == 0 else ": remove the duplicate"))
     hz = _sample_hz(sample_hz)
+    if closed and len(pts) < 3:  # the periodic spline's count, checked here in degrees
+        shape = f"3..{_bounds.MAX_WAYPOINTS} [x, y] pairs"
+        raise InputError("trajectory.waypoints_deg", len(pts), shape,
+                         f"waypoints_deg has {len(pts)} points; {shape} are needed")
     w = np.radians(np.array(pts, dtype=float))
     try:
         ff = FreeformTrajectory(w, duration_s, closed=bool(closed), cycles=cycles)
