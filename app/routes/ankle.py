@@ -43,21 +43,10 @@ from ..deps import ankle_view, heavy_work
 from ..errors import PLAYBACK_REFUSED
 from ..playback_controls import PlaybackStateOut, add_playback_controls
 from ..responses import FastJSON
-from ..schemas_ankle import (  # noqa: F401  (re-exported: the names' old home)
-    AnkleEllipseIn,
-    AnkleFreeformIn,
-    AnkleLiftConstantIn,
-    AnkleLiftIn,
-    AnkleLiftSamplesIn,
-    AnkleLiftSweepIn,
-    AnkleLiftWaypointsIn,
-    AnkleLineIn,
+from ..schemas_ankle import (
     AnklePlaybackRequest,
-    AnkleRomIn,
-    AnkleSamplesIn,
     AnkleTrainerMapOut,
     AnkleTrainerMapRequest,
-    AnkleTrajectoryIn,
     AnkleValidateOut,
     AnkleValidateRequest,
 )
@@ -74,14 +63,7 @@ from ..schemas_design import (
     AnkleSensitivityOut,
     AnkleSensitivityRequest,
 )
-from ..services.ankle import (  # noqa: F401
-    at_pose,
-    build_lift,
-    build_path,
-    play_ankle,
-    shows_mm,
-    validate_request,
-)
+from ..services.ankle import at_pose, play_ankle, shows_mm, validate_request
 from ..services.playback import state_answer
 
 __all__ = ["router", "playback_router"]

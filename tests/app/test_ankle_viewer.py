@@ -32,7 +32,8 @@ TOO_FAR = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [50, 12], "peri
 def test_the_played_motion_is_the_exercise_that_was_validated(traj):
     """The ankle's continuous motion passes through the validated samples with their exact
     rates, and its rates are the derivatives of its angles (finite differences)."""
-    from app.routes.ankle import AnkleValidateRequest, build_path
+    from app.schemas_ankle import AnkleValidateRequest
+    from app.services.ankle import build_path
     from robot.ankle.motion import AnkleMotion
 
     path = build_path(AnkleValidateRequest.model_validate({"trajectory": traj}))
