@@ -1,9 +1,8 @@
 """Every computing route of the 2R1T ankle (seed 003), ``/api/ankle/*``: the mechanism's
 ``mean-index`` (eq. 25, with its r reading), ``sensitivity`` (Fig. 7), ``ik``, ``index``
 and ``map``; and the ankle trainer (the mechanism as a console device), whose exercises in
-(theta, psi) are checked sample by sample, and its k map at any lift and range.  The
-ankle's 3D view and player (``/ankle-viewer``, ``/api/ankle/playback``) are in
-:mod:`app.routes.ankle_viewer`, as the leg's are in :mod:`app.routes.viewer`.
+(theta, psi) are checked sample by sample, its k map at any lift and range, and its player.
+The ankle's 3D view (``/ankle-viewer``) is in :mod:`app.routes.ankle_viewer`.
 
 ``POST /api/ankle/validate`` answers ``valid``, ``checks`` (``rom``, ``ik``, ``k_min``),
 ``violations`` (stretches of failing samples: ``check``, ``index``, ``end_index``,
@@ -12,6 +11,18 @@ ankle's 3D view and player (``/ankle-viewer``, ``/api/ankle/playback``) are in
 where a pose does not assemble), and with ``include_geometry`` the joint centres for
 drawing the mechanism.  ``POST /api/ankle/trainer-map`` is ``/api/ankle/map`` at a chosen
 lift r over a chosen (psi, theta) box.
+
+The ankle's player, on :data:`playback_router` (included once the ankle's view and player
+are installed, :func:`app.routes.ankle_viewer.install_ankle_viewer`, as the leg's controls
+come with its view):
+
+* ``POST /api/ankle/playback``: the body of ``POST /api/ankle/validate`` plus ``speed``
+  and ``loop``; validates (ROM, inverse kinematics, k >= k_min) and plays the exercise's
+  continuous motion (:class:`robot.ankle.motion.AnkleMotion`) in the 3D view, every
+  transition checked as played (:func:`robot.played.check_played_ankle`).  A path that
+  fails a check never plays: 409 with the failed checks and the violations.
+* ``GET /api/ankle/playback`` and ``POST /api/ankle/playback/pause|resume|seek|speed|loop|stop``:
+  the same controls as the leg's player, on the ankle's player.
 """
 
 from __future__ import annotations
@@ -20,29 +31,22 @@ import math
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from robot import InputError, ankle
+from robot.ankle import exercises as ax
 from robot.ankle import lift as al
-from robot.ankle import trainer as at
+from robot.ankle.kinematics import mechanism_points
 from robot.design import ankle as ankle_study
 
-from ..deps import heavy_work
+from ..deps import ankle_view, heavy_work
+from ..errors import PLAYBACK_REFUSED
+from ..playback_controls import PlaybackStateOut, add_playback_controls
 from ..responses import FastJSON
-from ..schemas_ankle import (  # noqa: F401  (re-exported: the names' old home)
-    AnkleEllipseIn,
-    AnkleFreeformIn,
-    AnkleLiftConstantIn,
-    AnkleLiftIn,
-    AnkleLiftSamplesIn,
-    AnkleLiftSweepIn,
-    AnkleLiftWaypointsIn,
-    AnkleLineIn,
-    AnkleRomIn,
-    AnkleSamplesIn,
+from ..schemas_ankle import (
+    AnklePlaybackRequest,
     AnkleTrainerMapOut,
     AnkleTrainerMapRequest,
-    AnkleTrajectoryIn,
     AnkleValidateOut,
     AnkleValidateRequest,
 )
@@ -59,9 +63,10 @@ from ..schemas_design import (
     AnkleSensitivityOut,
     AnkleSensitivityRequest,
 )
-from ..services.ankle import build_lift, build_path, shows_mm, validate_request  # noqa: F401
+from ..services.ankle import at_pose, play_ankle, shows_mm, validate_request
+from ..services.playback import state_answer
 
-__all__ = ["router"]
+__all__ = ["router", "playback_router"]
 
 router = APIRouter(prefix="/api/ankle", tags=["ankle"])
 
@@ -130,7 +135,7 @@ def create_ankle_validation(req: AnkleValidateRequest):
                 "basis": "assumed console limits (seed 003 gives none; a request may only "
                          "tighten them)"}
     if req.include_geometry:
-        m = at.mechanism_points(design, rep.r_a1, path.psi_rad, path.theta_rad)
+        m = mechanism_points(design, rep.r_a1, path.psi_rad, path.theta_rad)
         out["geometry"] = {"B": m["B"], "P": m["P"], "A": m["A"], "O": m["O"],
                            "axes": m["axes"], "lambdas": list(design.lambdas)}
     return FastJSON(out)
@@ -142,11 +147,8 @@ def create_ankle_trainer_map(req: AnkleTrainerMapRequest):
     null where the pose does not assemble.  ``/api/ankle/map`` is the task workspace at
     the middle r."""
     design = ankle.make_design(req.lambdas)
-    try:  # the box is checked as a ROM is (min below max)
-        at.AnkleROM(req.psi_min_deg, req.psi_max_deg, req.theta_min_deg, req.theta_max_deg)
-    except InputError as e:
-        raise InputError(e.field.removeprefix("rom."), e.value, e.allowed.replace("rom.", ""),
-                         e.reason.replace("rom.", "")) from None
+    # the box is checked as a ROM is (min below max), under the same names
+    ax.AnkleROM(req.psi_min_deg, req.psi_max_deg, req.theta_min_deg, req.theta_max_deg)
     rr = ankle.mid_r(design) if req.r is None else float(req.r)
     psi = np.linspace(req.psi_min_deg, req.psi_max_deg, req.n_psi)
     theta = np.linspace(req.theta_min_deg, req.theta_max_deg, req.n_theta)
@@ -165,10 +167,6 @@ def create_ankle_trainer_map(req: AnkleTrainerMapRequest):
 # ---------------------------------------------------------------- the mechanism (seed 003)
 def _design(lambdas):
     return ankle.make_design(lambdas)
-
-
-def _r(design, r):
-    return ankle.mid_r(design) if r is None else r
 
 
 def _r_choice(r):
@@ -242,9 +240,7 @@ def create_ankle_sensitivity(req: AnkleSensitivityRequest):
 @router.post("/ik", response_model=AnkleIkOut)
 def create_ankle_ik(req: AnklePoseRequest):
     """Inverse kinematics (seed 003 eq. 1-7): the actuated alpha1, q2, alpha3, q4."""
-    d = _design(req.lambdas)
-    r = _r(d, req.r)
-    j = ankle.inverse_kinematics(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    r, j = at_pose(req, ankle.inverse_kinematics)
     return FastJSON({"r": r, "alpha1_deg": math.degrees(float(j.alpha1_rad)), "q2": float(j.q2),
                      "alpha3_deg": math.degrees(float(j.alpha3_rad)), "q4": float(j.q4)})
 
@@ -252,9 +248,7 @@ def create_ankle_ik(req: AnklePoseRequest):
 @router.post("/index", response_model=AnkleIndexOut)
 def create_ankle_index(req: AnklePoseRequest):
     """The local transmission index k (eq. 21-22) and its parts at one pose."""
-    d = _design(req.lambdas)
-    r = _r(d, req.r)
-    li = ankle.local_index(d, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    r, li = at_pose(req, ankle.local_index)
     return FastJSON({"r": r, "k": float(li.k), "case": int(li.case), "k_cases": li.k_cases,
                      "iti": li.iti, "oti": li.oti, "cti": li.cti})
 
@@ -267,3 +261,20 @@ def create_ankle_map(req: AnkleMapRequest):
     theta = np.linspace(-40.0, 40.0, req.n_theta)
     k = ankle.index_map(d, np.radians(psi), np.radians(theta))
     return FastJSON({"psi_deg": psi, "theta_deg": theta, "k": k})
+
+
+# ---------------------------------------------------------------- the ankle's player
+playback_router = APIRouter()
+
+
+@playback_router.post("/api/ankle/playback", response_model=PlaybackStateOut, tags=["ankle"],
+                      responses=PLAYBACK_REFUSED)
+def create_ankle_playback(req: AnklePlaybackRequest, request: Request):
+    """Validate an ankle exercise, then play it in the 3D view of the ankle trainer
+    (``/ankle-viewer/``).  A path that fails a check never plays: 409 with the failed
+    checks and the violations (422 for malformed input)."""
+    return state_answer(request, play_ankle(request, req), "ankle")
+
+
+add_playback_controls(playback_router, "/api/ankle/playback", ankle_view, "ankle trainer",
+                      "ankle playback", "ankle")

@@ -1,7 +1,12 @@
 """The ankle trainer's exercises: the request's path and lift in SI, its validation
-(:func:`robot.ankle.trainer.validate_path`), and playing it on the ankle's player
+(:func:`robot.ankle.validation.validate_path`), and playing it on the ankle's player
 (:func:`play_ankle`: validated at the speed asked, every transition checked as played,
-every later speed change validated again)."""
+every later speed change validated again).
+
+Also the REST names of the ankle's robot errors, in one place: :func:`build_rom` puts an
+:class:`robot.ankle.exercises.AnkleROM` error under the request's ``rom.``, and
+:func:`at_pose` turns an unreachable pose of the kinematics (``psi_rad``, ``theta_rad``,
+radians) into the request's ``psi_deg``, ``theta_deg`` in degrees."""
 
 from __future__ import annotations
 
@@ -10,8 +15,9 @@ import math
 import numpy as np
 
 from robot import InputError, ankle
+from robot.ankle import exercises as ax
 from robot.ankle import lift as al
-from robot.ankle import trainer as at
+from robot.ankle import validation as av
 from robot.ankle.motion import AnkleMotion
 from robot.played import check_played_ankle
 
@@ -27,32 +33,83 @@ from ..schemas_ankle import (
     AnklePlaybackRequest,
     AnkleValidateRequest,
 )
+from ..schemas_design import AnklePoseRequest
 from ..viewer.ankle import AnkleScene
 from ..viewer.player import PlaybackRefused, PlaybackStateError
 from .playback import refusal_409
 
-__all__ = ["build_path", "build_lift", "shows_mm", "validate_request", "play_ankle",
-           "describe_exercise", "describe_exercise_code"]
+__all__ = ["build_path", "build_lift", "build_rom", "shows_mm", "validate_request", "play_ankle",
+           "describe_exercise", "describe_exercise_code", "at_pose"]
+
+#: the kinematics' SI names of the pose's angles -> the request's
+_POSE_FIELDS = {"psi_rad": "psi_deg", "theta_rad": "theta_deg"}
 
 
-def build_path(req: AnkleValidateRequest) -> at.AnklePath:
+def build_rom(req: AnkleValidateRequest) -> ax.AnkleROM:
+    """The request's range of motion (default the task workspace), an error in it named as
+    the request names it (``rom.psi_min_deg``)."""
+    if not req.rom:
+        return ax.DEFAULT_ROM
+    try:
+        return ax.AnkleROM(**req.rom.model_dump())
+    except InputError as e:
+        other = e.params.get("max_field")
+        if other is None:  # a bound of one field (the schema refuses these first)
+            raise e.prefixed("rom") from None
+        field, top = f"rom.{e.field}", f"rom.{other}"
+        hi = e.params["max"]
+        raise InputError(field, e.value, f"< {top} = {hi:g} deg",
+                         f"{field} = {e.value:g} deg must be below {top} = {hi:g} deg") from None
+
+
+def _pose_error(e: InputError) -> InputError:
+    """An unreachable pose of :func:`robot.ankle.inverse_kinematics` or
+    :func:`robot.ankle.local_index` (radians) as the request names it (degrees)."""
+    p = e.params
+    if "psi_rad" not in p:
+        return e
+    where = f"psi_deg = {math.degrees(p['psi_rad']):g}, theta_deg = {math.degrees(p['theta_rad']):g}"
+    cause = f"{ankle.limb_names(p['limbs'])} cannot assemble (eq. 8, eq. 5)"
+    name, _, index = e.field.partition("[")
+    if name == "r":
+        return InputError(e.field, e.value,
+                          f"{p['r_lo']:.6g} < r < {p['r_hi']:.6g} (units of a1) at {where}",
+                          f"the pose r = {p['r']:g}, {where} is unreachable: {cause}")
+    return InputError(_POSE_FIELDS[name] + (f"[{index}" if index else ""), math.degrees(e.value),
+                      e.allowed, f"no translation reaches {where}: {cause}")
+
+
+def at_pose(req: AnklePoseRequest, f):
+    """``(r, f(design, r, psi_rad, theta_rad))`` at the request's pose (degrees; r default
+    the middle of eq. 9's range), ``f`` :func:`robot.ankle.inverse_kinematics` or
+    :func:`robot.ankle.local_index`; an unreachable pose is refused with the request's
+    names (``psi_deg``, ``theta_deg``, the angles in degrees)."""
+    design = ankle.make_design(req.lambdas)
+    r = ankle.mid_r(design) if req.r is None else req.r
+    try:
+        return r, f(design, r, math.radians(req.psi_deg), math.radians(req.theta_deg))
+    except InputError as e:
+        raise _pose_error(e) from None
+
+
+def build_path(req: AnkleValidateRequest) -> ax.AnklePath:
     tr = req.trajectory
     hz = req.sample_hz
     if isinstance(tr, AnkleEllipseIn):
-        return at.ellipse_path(tr.center_deg, tr.radii_deg, tr.period_s, cycles=tr.cycles,
+        return ax.ellipse_path(tr.center_deg, tr.radii_deg, tr.period_s, cycles=tr.cycles,
                                start_angle_deg=tr.start_angle_deg,
                                direction=1 if tr.direction == "ccw" else -1, ramp_s=tr.ramp_s,
                                sample_hz=hz)
     if isinstance(tr, AnkleLineIn):
-        return at.line_path(tr.start_deg, tr.end_deg, tr.duration_s, cycles=tr.cycles,
+        return ax.line_path(tr.start_deg, tr.end_deg, tr.duration_s, cycles=tr.cycles,
                             sample_hz=hz)
     if isinstance(tr, AnkleFreeformIn):
-        return at.freeform_path(tr.waypoints_deg, tr.duration_s, closed=tr.closed,
+        return ax.freeform_path(tr.waypoints_deg, tr.duration_s, closed=tr.closed,
                                 cycles=tr.cycles, sample_hz=hz)
-    return at.samples_path(tr.theta_deg, tr.psi_deg, tr.t_s, sample_hz=hz)
+    return ax.samples_path(tr.theta_deg, tr.psi_deg, tr.t_s, sample_hz=hz)
 
 
-def build_lift(req: AnkleValidateRequest, path: at.AnklePath) -> al.Lift | None:
+def build_lift(req: AnkleValidateRequest, path: ax.AnklePath) -> al.Lift | None:
     """The request's lift profile on ``path`` (None: no ``lift``, the fixed ``r``)."""
     lf = req.lift
     if lf is None:
@@ -91,14 +148,14 @@ def validate_request(req: AnkleValidateRequest, speed: float = 1.0):
     """``(design, path, report)`` of a request; ``speed`` checks the path played that many
     times faster (the playback speed factor)."""
     design = ankle.make_design(req.lambdas)
-    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
+    rom = build_rom(req)
     path = build_path(req)
     lift = build_lift(req, path)
     if lift is not None:
         path = path.with_lift(lift)
     if speed != 1.0:
         path = path.time_scaled(speed)
-    rep = at.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
+    rep = av.validate_path(design, path, r=req.r, k_min=req.k_min, rom=rom,
                            max_speed_dps=req.max_speed_dps, max_accel_dps2=req.max_accel_dps2,
                            a1_mm=req.a1_mm, max_lift_speed_mm_s=req.max_lift_speed_mm_s,
                            max_lift_accel_mm_s2=req.max_lift_accel_mm_s2)
@@ -121,7 +178,7 @@ def play_ankle(request, req: AnklePlaybackRequest) -> dict:
     if req.speed != 1.0:
         path = build_path(req)  # the path's own time (the check ran it time-scaled)
     motion = AnkleMotion.from_path(path)
-    rom = at.AnkleROM(**req.rom.model_dump()) if req.rom else at.DEFAULT_ROM
+    rom = build_rom(req)
     checks = {"r": req.r if req.lift is None else req.lift.r, "k_min": req.k_min, "rom": rom,
               "max_speed_dps": req.max_speed_dps, "max_accel_dps2": req.max_accel_dps2}
 
@@ -197,14 +254,14 @@ def describe_exercise_code(spec: dict, duration_s: float) -> tuple[str, dict]:
     return "ankle_samples", {"duration_s": float(duration_s), "cycles": 1}
 
 
-def _refusal_of(rep: at.AnkleReport) -> dict:
+def _refusal_of(rep: av.AnkleReport) -> dict:
     """The refusal object's failed checks, checks and violations."""
     return {"failed": [c.name for c in rep.checks if not c.ok],
             "checks": [c.to_dict() for c in rep.checks],
             "violations": [v.to_dict() for v in rep.violations[:20]]}
 
 
-def _refused(rep: at.AnkleReport, speed: float) -> Refused:
+def _refused(rep: av.AnkleReport, speed: float) -> Refused:
     body = _refusal_of(rep)
     at_speed = f" at speed x{speed:g}" if speed != 1.0 else ""
     msg = f"not played: the exercise fails {', '.join(body['failed'])}{at_speed}"

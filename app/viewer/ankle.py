@@ -2,7 +2,7 @@
 
 One :class:`AnkleScene` owns one ``viser.ViserServer`` (loopback, a free port, its own
 thread), started lazily like :class:`app.viewer.leg.OrthosisScene`; a paced player animates it
-through :meth:`AnkleScene.show_frame`.  The geometry is :func:`robot.ankle.trainer.mechanism_points`
+through :meth:`AnkleScene.show_frame`.  The geometry is :func:`robot.ankle.kinematics.mechanism_points`
 (eq. 1-7 of :mod:`robot.ankle`): the same joint centres the ankle page's 2D views
 draw (``static/ankle.js``, ``drawViews``).
 
@@ -55,7 +55,7 @@ from robot.ankle import (
     make_design,
     mid_r,
 )
-from robot.ankle.trainer import mechanism_points
+from robot.ankle.kinematics import mechanism_points
 
 from .base import AXIS_Y, Rig, SceneNode, ViserScene, legend_items, wxyz_from_matrix
 

@@ -32,7 +32,8 @@ TOO_FAR = {"kind": "ellipse", "center_deg": [0, 0], "radii_deg": [50, 12], "peri
 def test_the_played_motion_is_the_exercise_that_was_validated(traj):
     """The ankle's continuous motion passes through the validated samples with their exact
     rates, and its rates are the derivatives of its angles (finite differences)."""
-    from app.routes.ankle import AnkleValidateRequest, build_path
+    from app.schemas_ankle import AnkleValidateRequest
+    from app.services.ankle import build_path
     from robot.ankle.motion import AnkleMotion
 
     path = build_path(AnkleValidateRequest.model_validate({"trajectory": traj}))
@@ -52,11 +53,11 @@ def test_the_played_motion_is_the_exercise_that_was_validated(traj):
 
 
 def test_given_samples_play_through_a_c2_spline_through_every_sample():
-    from robot.ankle import trainer as at
+    from robot.ankle import exercises as ax
     from robot.ankle.motion import AnkleMotion
 
     t = np.linspace(0.0, 3.0, 61)
-    path = at.samples_path(20 * np.sin(t), 8 * np.cos(2 * t), t)
+    path = ax.samples_path(20 * np.sin(t), 8 * np.cos(2 * t), t)
     m = AnkleMotion.from_path(path)
     js = m.joint_state(t)
     np.testing.assert_allclose(js.q[:, 0], path.theta_rad, atol=1e-12)
