@@ -4,7 +4,7 @@ One :class:`AnkleScene` owns one ``viser.ViserServer`` (loopback, a free port, i
 thread), started lazily like :class:`app.scene.OrthosisScene`; a paced player animates it
 through :meth:`AnkleScene.show_frame`.  The geometry is :func:`robot.ankle.trainer.mechanism_points`
 (eq. 1-7 of :mod:`robot.ankle`): the same joint centres the ankle page's 2D views
-draw (``static/ankle.js``, ``drawViews``).
+draw (``static/js/ankle/main.js``, ``drawViews``).
 
 Frames and scale: the base frame K of :mod:`robot.ankle` (origin O at the base
 centre, x towards B1, z up), world z up.  Seed 003 gives every length in units of a1 (the
@@ -67,7 +67,7 @@ log = logging.getLogger("rehab_console.ankle_scene")
 #: Seed 003 gives no absolute size; 70 mm for a1 puts the foot plate at ~0.25 m.
 DEFAULT_A1_M = 0.07
 
-# the foot plate (units of a1, platform frame u, v, w), as static/ankle.js footCorners
+# the foot plate (units of a1, platform frame u, v, w), as static/js/ankle/main.js footCorners
 FOOT_HALF_U = 1.8
 FOOT_HALF_V = 0.7
 FOOT_LIFT = 0.12

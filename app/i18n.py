@@ -1,6 +1,6 @@
 """The pages' message catalogues (static/i18n/<lang>.json) read in Python, for text the
 server draws itself in the page's language: the 3D views' GUI panels.  The same files
-and the same ``{name}`` placeholders as static/i18n.js; English when a key or a
+and the same ``{name}`` placeholders as static/js/lib/i18n.js; English when a key or a
 language is missing."""
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def language(asked: Any) -> str:
 
 def text(lang: str, key: str, **params: Any) -> str:
     """The message ``key`` in ``lang`` with ``{name}`` replaced by ``params[name]`` (as
-    t() in static/i18n.js); the English one when ``lang`` lacks it; KeyError when
+    t() in static/js/lib/i18n.js); the English one when ``lang`` lacks it; KeyError when
     neither has it."""
     s = catalogue(language(lang)).get(key)
     if s is None:

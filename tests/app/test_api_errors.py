@@ -216,7 +216,7 @@ def test_every_reason_has_a_sentence_in_both_languages():
 def test_the_pages_strip_no_field_names_with_regexes():
     # the sentences come from the catalogue by reason; no page parses an allowed text or
     # rewrites a server sentence (the English msg is shown whole, for an unknown reason only)
-    for path in sorted((ROOT / "static").glob("*.js")):
+    for path in sorted((ROOT / "static" / "js").rglob("*.js")):
         js = path.read_text()
         for pattern in (r"allowed\.match\(", r"allowed\)\.match\(", r"\.(msg|message)\.replace\(",
                         r"replace\(/\^\[\\w", r"replace\(/\^not played"):

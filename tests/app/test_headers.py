@@ -30,7 +30,7 @@ def _directives(policy: str) -> dict[str, list[str]]:
 def test_every_answer_says_it_may_be_framed_by_the_console_only(live_server):
     with httpx.Client(base_url=live_server, timeout=60) as c:
         answers = {
-            "page": c.get("/"), "static js": c.get("/static/app.js"), "docs": c.get("/docs"),
+            "page": c.get("/"), "static js": c.get("/static/js/console/main.js"), "docs": c.get("/docs"),
             "json": c.get("/api/health"), "openapi": c.get("/openapi.json"),
             "422": c.post("/api/workspace", json={"leg": {}}),
             "404": c.get("/api/no-such-thing"),

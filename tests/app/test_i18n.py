@@ -18,7 +18,7 @@ def catalogue(lang: str) -> dict[str, str]:
     return json.loads((STATIC / "i18n" / f"{lang}.json").read_text(encoding="utf-8"))
 
 
-# t("key") and tr("key") (app.js's alias), also inside a ternary t(c ? "a" : "b")
+# t("key") and tr("key") (the mechanism page's alias), also inside a ternary t(c ? "a" : "b")
 CALL = re.compile(r"\b(?:t|tr)\(\s*\"([^\"]+)\"")
 TERNARY = re.compile(r"\b(?:t|tr)\([^()\"]*\?\s*\"([^\"]+)\"\s*:\s*\"([^\"]+)\"")
 # t(`prefix.${...}`): the prefix must name at least one key
@@ -29,7 +29,7 @@ PLACEHOLDER = re.compile(r"\{(\w+)\}")
 
 def used_keys() -> tuple[set[str], set[str]]:
     keys, prefixes = set(), set()
-    for js in STATIC.glob("*.js"):
+    for js in (STATIC / "js").rglob("*.js"):
         text = js.read_text(encoding="utf-8")
         keys |= set(CALL.findall(text))
         for a, b in TERNARY.findall(text):

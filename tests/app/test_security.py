@@ -526,7 +526,7 @@ def test_a_loopback_console_checks_the_host_of_every_request(local):
             r = c.get("/api/health", headers={"Host": host})
             assert r.status_code == 200, (host, r.text)
         for method, path in (("GET", "/api/health"), ("GET", "/"), ("GET", "/docs"),
-                             ("GET", "/openapi.json"), ("GET", "/static/app.js"),
+                             ("GET", "/openapi.json"), ("GET", "/static/js/console/main.js"),
                              ("GET", "/viewer/"), ("POST", "/api/workspace")):
             for host in (f"evil.example:{port}", f"192.168.1.20:{port}", f"127.0.0.1.nip.io:{port}",
                          f"[::ffff:7f00:1]:{port}", f"0.0.0.0:{port}"):

@@ -55,9 +55,9 @@ def test_the_page_opens_on_a_demonstration_patient_with_its_workspace(page, arti
 
 def _open_console(browser, base: str, fail_first: str | None = None, hold_app_js: bool = False):
     """Open the console in a new context.  ``fail_first``: that path's first POST is
-    answered 503.  ``hold_app_js``: /static/app.js is answered only once the first
+    answered 503.  ``hold_app_js``: /static/js/console/main.js is answered only once the first
     workspace's three POSTs have left (or after 20 s).  Returns the POSTs sent (in order)
-    once the first workspace is drawn, the POSTs sent while app.js was held, the failed
+    once the first workspace is drawn, the POSTs sent while main.js was held, the failed
     request, the largest circle's radius drawn, and the page's errors."""
     ctx = browser.new_context(viewport={"width": 1500, "height": 1000})
     pg = ctx.new_page()
@@ -75,7 +75,7 @@ def _open_console(browser, base: str, fail_first: str | None = None, hold_app_js
         pg.route("**/api/" + fail_first, fail)
     held: list = []
     if hold_app_js:
-        pg.route("**/static/app.js", lambda r: held.append(r))
+        pg.route("**/static/js/console/main.js", lambda r: held.append(r))
     try:
         pg.goto(base + "/", wait_until="commit")
         before_app = None
@@ -85,7 +85,7 @@ def _open_console(browser, base: str, fail_first: str | None = None, hold_app_js
             while time.monotonic() < deadline and not (held and three <= set(sent)):
                 pg.wait_for_timeout(50)
             before_app = list(sent)
-            assert held, "app.js was never asked for"
+            assert held, "main.js was never asked for"
             held[0].continue_()
         pg.wait_for_function("() => window.__rc && window.__rc.redraws > 0", timeout=60_000)
         radius = pg.evaluate("window.__rc.state.circles.largest.radius_mm")
@@ -95,8 +95,8 @@ def _open_console(browser, base: str, fail_first: str | None = None, hold_app_js
 
 
 def test_the_first_workspace_is_asked_for_once_before_the_page_s_scripts_run(browser, live_server):
-    """static/console_start.js sends the first workspace's three POSTs before the page's
-    own scripts have run (here app.js is held back until they have left); the first
+    """static/js/console/start.js sends the first workspace's three POSTs before the page's
+    own scripts have run (here main.js is held back until they have left); the first
     refresh takes those answers (no second request), and the circles it draws are the ones
     the server plans for the demonstration leg inside the page's comfort margin (5 deg)."""
     import httpx

@@ -249,7 +249,7 @@ def test_the_servers_refusals_are_shown_as_sentences_by_their_field_never_raw(op
     # the server's own 422s (a period of 0, a patient limit above the schema's bound, a
     # shank outside the device, a minimum above its maximum), turned into sentences
     said = pg.evaluate("""async () => {
-      const { plainErrors } = await import('/static/messages.js');
+      const { plainErrors } = await import('/static/js/lib/messages.js');
       const leg = { ...window.__rc.state.leg, shank_mm: 600, hip_min_deg: 75 };
       const body = { leg, device: 'llr-ro-2018', limits: { knee_max_speed_dps: 20000 },
         trajectory: { kind: 'circle', center_mm: [569, 161], radius_mm: 100, period_s: 0 } };

@@ -155,7 +155,7 @@ def test_the_language_is_switched_in_the_header_and_survives_a_reload(open_zh):
 
 def test_numbers_and_dates_are_formatted_for_the_language(open_zh):
     pg = open_zh("console")
-    got = pg.evaluate("""async () => { const m = await import('/static/i18n.js');
+    got = pg.evaluate("""async () => { const m = await import('/static/js/lib/i18n.js');
       return [m.fmt(1234.5, 1), m.fmt(NaN), m.fmtDate('2026-03-04T10:00:00Z')]; }""")
     assert got[0] == "1234.5" and got[1] == "–"
     assert "2026" in got[2] and "3" in got[2] and "月" in got[2]
@@ -311,7 +311,7 @@ def test_a_server_refusal_a_failed_workspace_check_and_a_posture_note_show_no_en
 
     pg = open_zh("console")
     # a 422 from the server: a radius out of range, as the page's own api() turns it into words
-    said = pg.evaluate("""async () => { const { api } = await import('/static/common.js');
+    said = pg.evaluate("""async () => { const { api } = await import('/static/js/lib/common.js');
       const leg = window.__rc.state.leg;
       try { await api('/api/validate', { leg, trajectory: { kind: 'circle', center_mm: [300, -400],
             radius_mm: 5000, period_s: 5 } }); return null; }

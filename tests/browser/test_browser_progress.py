@@ -1,4 +1,4 @@
-"""The records page's assessments and progress view (static/progress.js) in a real browser,
+"""The records page's assessments and progress view (static/js/console/progress.js) in a real browser,
 against a known stored record (tests/records_data.py): every plotted point is where its
 stored value puts it on the plot's axes (read back from the SVG's geometry), and an
 assessment entered on the page proposes limits that apply only when accepted with a

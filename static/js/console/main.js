@@ -1,11 +1,11 @@
 // Rehab Console: the therapist page. Plain ES module; the numbers come from the REST API.
 "use strict";
 import { api, control, describeRun, iconButton, sayCode, installRunBar, isActive, live, openViewer,
-  showServerWarnings, withUplot } from "/static/common.js";
-import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/messages.js";
-import { fmt, has, lang, t } from "/static/i18n.js";
-import { COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO, earlyAnswer, workspaceRequests } from "/static/console_start.js";
-import { fitLabels } from "/static/ws_labels.js";
+  showServerWarnings, withUplot } from "/static/js/lib/common.js";
+import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/js/lib/messages.js";
+import { fmt, has, lang, t } from "/static/js/lib/i18n.js";
+import { COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO, earlyAnswer, workspaceRequests } from "/static/js/console/start.js";
+import { fitLabels } from "/static/js/console/ws_labels.js";
 const tr = t; // where `t` names a time or a text element
 
 const $ = (id) => document.getElementById(id);
@@ -117,7 +117,7 @@ function buildLimitFields() {
     box.appendChild(div);
   }
 }
-// Comfort headroom (a page default, not the REST default; console_start.js holds the
+// Comfort headroom (a page default, not the REST default; start.js holds the
 // numbers): the exercise keeps COMFORT_MARGIN_DEG inside each end of the patient's range
 // of motion and uses at most COMFORT_PCT % of the device's speed, acceleration and torque
 // limits, so that the largest circle and line no longer touch the range of motion and
@@ -254,7 +254,7 @@ async function refresh() {
   S.formInvalid = false;
   const m = comfortMargin();
   // the workspace, and the circles and lines inside the margin; the page's first one was
-  // asked for as the page started (console_start.js)
+  // asked for as the page started (start.js)
   const { body, planMargin, requests } = workspaceRequests(leg, S.device.id, m);
   const key = JSON.stringify([body, m]);
   S.pendingKey = key;
@@ -508,7 +508,7 @@ function drawAll() {
   el("title", {}, tk).textContent = tr("corner.K.tech");
   el("circle", { cx: 0, cy: 0, r: fs(5), class: "joint" }, g);
   const th = el("text", { x: fs(6), y: fs(16), class: "corner-label", "font-size": fs(12) }, labels); th.textContent = tr("console.ws.hip");
-  fitLabels(svg); // every label whole inside the plot (static/ws_labels.js)
+  fitLabels(svg); // every label whole inside the plot (ws_labels.js)
   drawPlans(g);
   drawTrajectory(g);
   drawLeg(g, currentPose());

@@ -2,7 +2,7 @@
 // GET /api/me: with accounts, "<name> (<role>)" and a Sign out button (POST
 // /api/auth/logout, then the sign-in page, coming back here after); in single-user mode a
 // short note that nobody signs in; nothing when the page cannot ask (no credential yet).
-import { has, t } from "/static/i18n.js";
+import { has, t } from "/static/js/lib/i18n.js";
 
 export async function installAccount() {
   const host = document.querySelector("header.top");

@@ -1,8 +1,8 @@
 // Rehab Console: what every page shares: REST calls, the access token, the 3D viewers.
 "use strict";
-import { noteText, plainError, plainErrors } from "/static/messages.js";
-import { fmt, lang, t } from "/static/i18n.js";
-import { installAccount } from "/static/account.js";
+import { noteText, plainError, plainErrors } from "/static/js/lib/messages.js";
+import { fmt, lang, t } from "/static/js/lib/i18n.js";
+import { installAccount } from "/static/js/lib/account.js";
 
 const TOKEN_KEY = "rehab-token";
 export const auth = { token: sessionStorage.getItem(TOKEN_KEY) || null, asking: null };
@@ -55,7 +55,7 @@ export function ask({ title, text, label, value, ok, danger, secret }) {
     }, { once: true });
   });
 }
-// a refusal as sentences (static/messages.js): never the validator's raw wording
+// a refusal as sentences (messages.js): never the validator's raw wording
 export function describeError(data) {
   return plainErrors(data).join(" ");
 }

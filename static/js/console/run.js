@@ -4,9 +4,9 @@
 // and its planned/measured samples); a reload reads the run's stored trace first.
 // Stop is the run bar's (on every page, Esc too) and the one here.
 "use strict";
-import { api, apiOnce, live, installRunBar } from "./common.js";
-import { fmt, has, lang, t } from "/static/i18n.js";
-import { labelOf, plainError } from "/static/messages.js";
+import { api, apiOnce, live, installRunBar } from "/static/js/lib/common.js";
+import { fmt, has, lang, t } from "/static/js/lib/i18n.js";
+import { labelOf, plainError } from "/static/js/lib/messages.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";

@@ -2,9 +2,9 @@
 // 5, 6a) for the current design against the unoptimised one, PSO runs with their
 // convergence curves, and saving a design as a custom device profile.
 "use strict";
-import { api, ask, installRunBar, showServerWarnings } from "/static/common.js";
-import { noteText, plainError } from "/static/messages.js";
-import { fmt as fmtN, has, t as tr } from "/static/i18n.js";
+import { api, ask, installRunBar, showServerWarnings } from "/static/js/lib/common.js";
+import { noteText, plainError } from "/static/js/lib/messages.js";
+import { fmt as fmtN, has, t as tr } from "/static/js/lib/i18n.js";
 
 const $ = (id) => document.getElementById(id);
 const UNOPT = { hip: { a1_mm: 200, b1_mm: 200, r1_mm: 200, beta1_deg: 150 },

@@ -1,7 +1,7 @@
 // The sign-in page of a console with accounts: POST /api/auth/login sets the session
 // cookie (HttpOnly: this script never sees it), then the console opens.
-import { has, t } from "/static/i18n.js";
-import { plainErrors } from "/static/messages.js";
+import { has, t } from "/static/js/lib/i18n.js";
+import { plainErrors } from "/static/js/lib/messages.js";
 
 const $ = (id) => document.getElementById(id);
 

@@ -1,5 +1,5 @@
 // The workspace plot's labels kept whole inside the plot (issue 14: "knee straightest" ran
-// off the right edge at 1024x768). Called once the plot (static/app.js drawAll) is drawn:
+// off the right edge at 1024x768). Called once the plot (main.js drawAll) is drawn:
 // - a grid number that would be cut is left out (moving it would put it by the wrong line);
 // - the axes caption and the named labels (the arcs, the start corner, the hip) are moved
 //   into the part of the SVG the page shows, and an arc's label that would cover a label

@@ -7,7 +7,7 @@
 
 // the label of each field the pages send (the last part of its path): the catalogue's
 // "field.<name>" (static/i18n/*.json)
-import { fmt, has, t } from "/static/i18n.js";
+import { fmt, has, t } from "/static/js/lib/i18n.js";
 export const FIELD_NAMES = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg", "knee_max_deg",
   "ankle_min_deg", "ankle_max_deg", "body_mass_kg", "period_s", "duration_s", "cycles", "speed", "t_s",
   "radius_mm", "center_mm", "start_mm", "end_mm", "waypoints_mm", "sample_hz", "margin_deg",

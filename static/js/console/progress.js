@@ -1,5 +1,5 @@
 // Rehab Console: a patient's assessments and progress over time, in the records of the
-// therapist page.  Follows the patient chosen in #patient-select (static/patients.js).
+// therapist page.  Follows the patient chosen in #patient-select (patients.js).
 //  - assessments: add a ROM measurement, a lower-extremity Fugl-Meyer score or a scored
 //    test; a ROM one shows the limits it proposes (clipped to the device, saying why) and
 //    the workspace before and after; they apply only when "Accept" is pressed with a reason.
@@ -7,8 +7,8 @@
 //    point carries data-date / data-value, and every plot its axis mapping (data-x0 ...),
 //    so what is drawn can be read back and compared with what is stored.
 //  - the progress report (PDF) over a date range, and the FHIR R4 export.
-import { api, ask, download } from "/static/common.js";
-import { fmtDateTime, t } from "/static/i18n.js";
+import { api, ask, download } from "/static/js/lib/common.js";
+import { fmtDateTime, t } from "/static/js/lib/i18n.js";
 "use strict";
 
 const $ = (id) => document.getElementById(id);

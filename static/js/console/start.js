@@ -2,7 +2,7 @@
 // The console opens on the demonstration leg: its workspace, circles and lines (three
 // POSTs).  This module imports nothing, so it runs as soon as it has loaded (index.html
 // loads it `async`), while the catalogue, the other scripts and the form are still on their
-// way, and sends those three requests then.  app.js's first refresh takes an answer from
+// way, and sends those three requests then.  main.js's first refresh takes an answer from
 // here only when it asks for exactly the same body; otherwise (another leg, another device,
 // a changed margin), and whenever an early request failed (e.g. a token is needed), it
 // asks as usual.  Each early answer is given out once.
@@ -16,7 +16,7 @@ export const DEMO = {
 };
 // Comfort headroom (a page default, not the REST default): the exercise keeps
 // COMFORT_MARGIN_DEG inside each end of the patient's range of motion and uses at most
-// COMFORT_PCT % of the device's speed, acceleration and torque limits (see app.js).
+// COMFORT_PCT % of the device's speed, acceleration and torque limits (see main.js).
 export const COMFORT_MARGIN_DEG = 5, COMFORT_PCT = 80;
 
 // The three requests that draw the workspace of `leg` on `device`: the workspace itself,

@@ -4,9 +4,9 @@
 // animated in three 2D projections of the joint positions the server computes.
 "use strict";
 import { api, control, describeRun, iconButton, installRunBar, isActive, isMoving, live, openViewer,
-  showServerWarnings } from "/static/common.js";
-import { fmt as fmtN, lang, t } from "/static/i18n.js";
-import { plainError, plainErrors } from "/static/messages.js";
+  showServerWarnings } from "/static/js/lib/common.js";
+import { fmt as fmtN, lang, t } from "/static/js/lib/i18n.js";
+import { plainError, plainErrors } from "/static/js/lib/messages.js";
 
 const tr = t; // t is also the name of a time here and there
 
