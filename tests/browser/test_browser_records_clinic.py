@@ -25,7 +25,10 @@ STATIC = Path(__file__).resolve().parents[2] / "static"
 
 def test_no_page_uses_the_browsers_prompt_confirm_or_alert():
     calls = re.compile(r"(?<![\w.])(?:window\.)?(prompt|confirm|alert)\s*\(")
-    found = [(js.name, m.group(0)) for js in (STATIC / "js").rglob("*.js") for m in calls.finditer(js.read_text())]
+    scripts = sorted((STATIC / "js").rglob("*.js"))
+    assert scripts
+    found = [(str(js.relative_to(STATIC)), m.group(0))
+             for js in scripts for m in calls.finditer(js.read_text())]
     assert found == []
 
 
