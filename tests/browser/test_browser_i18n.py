@@ -311,7 +311,7 @@ def test_a_server_refusal_a_failed_workspace_check_and_a_posture_note_show_no_en
 
     pg = open_zh("console")
     # a 422 from the server: a radius out of range, as the page's own api() turns it into words
-    said = pg.evaluate("""async () => { const { api } = await import('/static/js/lib/common.js');
+    said = pg.evaluate("""async () => { const { api } = await import('/static/js/lib/api.js');
       const leg = window.__rc.state.leg;
       try { await api('/api/validate', { leg, trajectory: { kind: 'circle', center_mm: [300, -400],
             radius_mm: 5000, period_s: 5 } }); return null; }

@@ -3,8 +3,10 @@
 // (ROM, inverse kinematics, k >= threshold) by POST /api/ankle/validate, and the platform
 // animated in three 2D projections of the joint positions the server computes.
 "use strict";
-import { api, control, describeRun, iconButton, installRunBar, isActive, isMoving, live, openViewer,
-  showServerWarnings } from "/static/js/lib/common.js";
+import { api, showServerWarnings } from "/static/js/lib/api.js";
+import { iconButton } from "/static/js/lib/dom.js";
+import { control, describeRun, installRunBar, isActive, isMoving, live } from "/static/js/lib/runbar.js";
+import { openViewer } from "/static/js/lib/viewer.js";
 import { fmt as fmtN, lang, t } from "/static/js/lib/i18n.js";
 import { plainError, plainErrors } from "/static/js/lib/messages.js";
 

@@ -4,7 +4,8 @@
 // shows its Figs. 11-12 as published (GET /api/demos/{id}/figures: the joint angles and
 // rates and the lead-screw displacements and velocities, computed by robot/mechanism.py).
 "use strict";
-import { api, apiOnce, withUplot } from "/static/js/lib/common.js";
+import { api, apiOnce } from "/static/js/lib/api.js";
+import { withUplot } from "/static/js/lib/dom.js";
 import { fmt, lang, t } from "/static/js/lib/i18n.js";
 
 const $ = (id) => document.getElementById(id);

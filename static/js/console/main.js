@@ -1,7 +1,9 @@
 // Rehab Console: the therapist page. Plain ES module; the numbers come from the REST API.
 "use strict";
-import { api, control, describeRun, iconButton, sayCode, installRunBar, isActive, live, openViewer,
-  showServerWarnings, withUplot } from "/static/js/lib/common.js";
+import { api, showServerWarnings } from "/static/js/lib/api.js";
+import { iconButton, sayCode, withUplot } from "/static/js/lib/dom.js";
+import { control, describeRun, installRunBar, isActive, live } from "/static/js/lib/runbar.js";
+import { openViewer } from "/static/js/lib/viewer.js";
 import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } from "/static/js/lib/messages.js";
 import { fmt, has, lang, t } from "/static/js/lib/i18n.js";
 import { COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO, earlyAnswer, workspaceRequests } from "/static/js/console/start.js";

@@ -1,6 +1,7 @@
 // Patient records on the therapist page: choose or create a patient, save the current
 // plan, see the plans (stale ones marked) and the session history; export and import.
-import { ask, download, iconButton } from "/static/js/lib/common.js";
+import { download } from "/static/js/lib/api.js";
+import { ask, iconButton } from "/static/js/lib/dom.js";
 import { applyI18n, fmt, fmtDate, fmtDateTime, t } from "/static/js/lib/i18n.js";
 import { violationText } from "/static/js/lib/messages.js";
 "use strict";

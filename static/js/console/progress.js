@@ -7,7 +7,8 @@
 //    point carries data-date / data-value, and every plot its axis mapping (data-x0 ...),
 //    so what is drawn can be read back and compared with what is stored.
 //  - the progress report (PDF) over a date range, and the FHIR R4 export.
-import { api, ask, download } from "/static/js/lib/common.js";
+import { api, download } from "/static/js/lib/api.js";
+import { ask } from "/static/js/lib/dom.js";
 import { fmtDateTime, t } from "/static/js/lib/i18n.js";
 "use strict";
 

@@ -4,7 +4,8 @@
 // and its planned/measured samples); a reload reads the run's stored trace first.
 // Stop is the run bar's (on every page, Esc too) and the one here.
 "use strict";
-import { api, apiOnce, live, installRunBar } from "/static/js/lib/common.js";
+import { api, apiOnce } from "/static/js/lib/api.js";
+import { installRunBar, live } from "/static/js/lib/runbar.js";
 import { fmt, has, lang, t } from "/static/js/lib/i18n.js";
 import { labelOf, plainError } from "/static/js/lib/messages.js";
 

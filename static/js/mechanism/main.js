@@ -2,7 +2,9 @@
 // 5, 6a) for the current design against the unoptimised one, PSO runs with their
 // convergence curves, and saving a design as a custom device profile.
 "use strict";
-import { api, ask, installRunBar, showServerWarnings } from "/static/js/lib/common.js";
+import { api, showServerWarnings } from "/static/js/lib/api.js";
+import { ask } from "/static/js/lib/dom.js";
+import { installRunBar } from "/static/js/lib/runbar.js";
 import { noteText, plainError } from "/static/js/lib/messages.js";
 import { fmt as fmtN, has, t as tr } from "/static/js/lib/i18n.js";
 

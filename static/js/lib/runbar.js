@@ -1,169 +1,11 @@
-// Rehab Console: what every page shares: REST calls, the access token, the 3D viewers.
+// Rehab Console: the run bar on every page and what it follows (/api/live): what plays,
+// its controls, Esc to stop.
 "use strict";
-import { noteText, plainError, plainErrors } from "/static/js/lib/messages.js";
+import { plainError } from "/static/js/lib/messages.js";
 import { fmt, lang, t } from "/static/js/lib/i18n.js";
 import { installAccount } from "/static/js/lib/account.js";
-
-const TOKEN_KEY = "rehab-token";
-export const auth = { token: sessionStorage.getItem(TOKEN_KEY) || null, asking: null };
-
-// In remote mode a change needs `Authorization: Bearer <token>`: the first 401 asks for the
-// token (once, however many requests were refused at the same time) and keeps it for the
-// tab (sessionStorage).  Then the viewer cookie is fetched, so the 3D views can connect.
-function askToken(wrong) {
-  if (!auth.asking) {
-    auth.asking = new Promise((resolve) => {
-      setTimeout(async () => {
-        const typed = await ask({ title: t("common.token.title"), text: t(wrong ? "common.token.wrong" : "common.token.ask"),
-          label: t("common.token.label"), secret: true, ok: t("common.dialog.ok") });
-        auth.asking = null;
-        if (typed && typed.trim()) { auth.token = typed.trim(); sessionStorage.setItem(TOKEN_KEY, auth.token); resolve(true); }
-        else resolve(false);
-      }, 0);
-    });
-  }
-  return auth.asking;
-}
-
-const $ = (id) => document.getElementById(id);
-// An in-page dialog (never window.prompt/confirm): a title, what will happen, an optional
-// text field; resolves to the text (or true) on OK, null on Cancel or Escape.
-export function ask({ title, text, label, value, ok, danger, secret }) {
-  let dlg = $("rc-dialog");
-  if (!dlg) {
-    dlg = document.createElement("dialog"); dlg.id = "rc-dialog"; dlg.className = "rc-dialog";
-    dlg.setAttribute("aria-labelledby", "rc-dialog-title"); dlg.setAttribute("aria-describedby", "rc-dialog-text");
-    dlg.innerHTML = `<form method="dialog"><h3 id="rc-dialog-title"></h3><p id="rc-dialog-text"></p>
-      <div class="field" id="rc-dialog-field"><label for="rc-dialog-input" id="rc-dialog-label"></label><input id="rc-dialog-input" maxlength="200" autocomplete="off">
-      <span class="err" id="rc-dialog-err" role="alert"></span></div>
-      <div class="btns"><button type="submit" id="rc-dialog-ok" value="ok"></button><button type="button" id="rc-dialog-cancel"></button></div></form>`;
-    document.body.appendChild(dlg);
-    $("rc-dialog-cancel").addEventListener("click", () => dlg.close("cancel"));
-  }
-  $("rc-dialog-title").textContent = title; $("rc-dialog-text").textContent = text;
-  $("rc-dialog-field").hidden = label === undefined;
-  $("rc-dialog-label").textContent = label || ""; $("rc-dialog-input").value = value || ""; $("rc-dialog-input").type = secret ? "password" : "text"; $("rc-dialog-err").textContent = "";
-  $("rc-dialog-ok").textContent = ok || t("common.dialog.ok"); $("rc-dialog-ok").className = danger ? "stop" : "primary";
-  $("rc-dialog-cancel").textContent = t("common.dialog.cancel");
-  dlg.returnValue = "";
-  dlg.showModal();
-  if (label !== undefined) { $("rc-dialog-input").focus(); $("rc-dialog-input").select(); } else $("rc-dialog-cancel").focus();
-  return new Promise((resolve) => {
-    dlg.addEventListener("close", () => {
-      if (dlg.returnValue !== "ok") return resolve(null);
-      resolve(label !== undefined ? $("rc-dialog-input").value.trim() || null : true);
-    }, { once: true });
-  });
-}
-// a refusal as sentences (messages.js): never the validator's raw wording
-export function describeError(data) {
-  return plainErrors(data).join(" ");
-}
-
-// uPlot (a classic script, index.html) loads `async` so that no module waits for it; what
-// draws a plot waits for this first
-export function withUplot() {
-  if (typeof uPlot !== "undefined") return Promise.resolve();
-  const tag = document.querySelector('script[src$="/uPlot.iife.min.js"]');
-  if (!tag) return Promise.reject(new Error("uPlot is not on this page"));
-  return new Promise((resolve, reject) => {
-    tag.addEventListener("load", resolve, { once: true });
-    tag.addEventListener("error", () => reject(new Error("uPlot did not load")), { once: true });
-  });
-}
-
-export async function api(path, body, method, signal, retried) {
-  const opts = { method: method || (body === undefined ? "GET" : "POST"), headers: {}, signal };
-  if (body !== undefined) { opts.headers["content-type"] = "application/json"; opts.body = JSON.stringify(body); }
-  const sent = auth.token;
-  if (sent) opts.headers.authorization = "Bearer " + sent;
-  const r = await fetch(path, opts);
-  if (r.status === 401 && !retried) {
-    // another request may have got the token meanwhile; else ask
-    if ((auth.token && auth.token !== sent) || await askToken(Boolean(sent))) {
-      if (path !== "/api/viewer-access") await grantViewer();
-      return api(path, body, method, signal, true);
-    }
-  }
-  const text = await r.text();
-  let data = null;
-  try { data = text ? JSON.parse(text) : null; } catch { data = { detail: text }; }
-  if (!r.ok) { const e = new Error(describeError(data)); e.status = r.status; e.data = data; throw e; }
-  return data;
-}
-
-// The viewer cookie: browsers cannot send a header on a websocket, so the server gives
-// this browser an HttpOnly, SameSite=Strict cookie for its viewer websockets.
-let granted = false;
-// GET `path` once per page for the modules that all read it (e.g. /api/demos: the run panel
-// and the demonstration loader); a failed answer is asked again next time
-const gets = new Map();
-export function apiOnce(path) {
-  if (!gets.has(path)) gets.set(path, api(path).catch((e) => { gets.delete(path); throw e; }));
-  return gets.get(path);
-}
-
-export async function grantViewer() {
-  try { const r = await api("/api/viewer-access", {}); granted = r.cookie_set || !r.token_required; } catch { granted = false; }
-  for (const fn of viewerListeners) fn();
-  return granted;
-}
-const viewerListeners = [];
-
-// Show viser's page at `src` (e.g. "/viewer/") in `iframe`, or say why not.  In remote mode
-// the token is asked for first (the websocket would be refused without the cookie).
-// GET /api/health once per page (the viewers and the warnings banner both read it)
-let healthOnce = null;
-function readHealth() {
-  if (!healthOnce) healthOnce = fetch("/api/health").then((r) => r.json()).catch(() => null);
-  return healthOnce;
-}
-
-export async function openViewer(iframe, src, what) {
-  const health = await readHealth();
-  if (health && health.token_required && !granted) await grantViewer();
-  let ok = false;
-  try { ok = (await fetch(src, { method: "GET" })).ok; } catch { ok = false; }
-  if (!ok) {
-    iframe.replaceWith(Object.assign(document.createElement("p"), { className: "note", textContent: what ? t("common.viewer.off_of", { what }) : t("common.viewer.off") }));
-    return false;
-  }
-  if (health && health.token_required && !granted) {
-    const p = Object.assign(document.createElement("p"), { className: "note", textContent: t("common.viewer.token") });
-    const b = Object.assign(document.createElement("button"), { type: "button", textContent: t("common.viewer.enter_token") });
-    b.onclick = async () => { if (await askToken(false) && await grantViewer()) { p.replaceWith(iframe); iframe.src = src; } };
-    p.appendChild(b);
-    iframe.replaceWith(p);
-    return false;
-  }
-  iframe.src = src;
-  escapeStopsIn(iframe);
-  // a token entered later (a 401 elsewhere on the page) reloads a view that could not connect
-  viewerListeners.push(() => { if (granted && iframe.isConnected) iframe.src = src; });
-  return true;
-}
-
-// What the server works around (a user device file it skipped, ...): a banner above the page.
-export async function showServerWarnings() {
-  const h = await readHealth();
-  if (!h || !h.warnings || !h.warnings.length) return;
-  const div = Object.assign(document.createElement("div"), { id: "server-warnings", className: "banner warn", role: "alert" });
-  const words = h.warning_items && h.warning_items.length ? h.warning_items.map((n) => noteText(n)) : h.warnings;
-  div.textContent = t("common.server_reports", { warnings: words.join(" · ") });
-  document.querySelector("main").before(div);
-}
-
-// Save what `path` answers as a file (with the token: patient data needs it in remote mode).
-export async function download(path, filename) {
-  const headers = auth.token ? { authorization: "Bearer " + auth.token } : {};
-  let r = await fetch(path, { headers });
-  if (r.status === 401 && await askToken(Boolean(auth.token))) r = await fetch(path, { headers: { authorization: "Bearer " + auth.token } });
-  if (!r.ok) throw new Error(t("common.download_failed", { status: r.status }));
-  const a = document.createElement("a");
-  a.href = URL.createObjectURL(await r.blob());
-  a.download = filename; a.click();
-  setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
-}
+import { api, askToken, auth, grantViewer, readHealth, viewerGranted } from "/static/js/lib/api.js";
+import { iconButton, sayCode } from "/static/js/lib/dom.js";
 
 // ---------------------------------------------------------------- what moves: /api/live
 // The server owns the state of both players ("leg": the orthosis, "ankle": the ankle
@@ -205,7 +47,7 @@ function stopPolling() { clearInterval(pollTimer); pollTimer = null; live.pollin
 
 async function connectLive() {
   const health = await readHealth();
-  if (health && health.token_required && !granted) await grantViewer();
+  if (health && health.token_required && !viewerGranted()) await grantViewer();
   const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/api/live`);
   live.socket = ws;
   ws.onopen = () => { live.connected = true; live.retry = 500; stopPolling(); renderBar(); };
@@ -224,19 +66,6 @@ async function connectLive() {
 // speed in force, Pause/Resume and a large Stop, for each player that has something; a
 // compact "Nothing playing" otherwise.  Esc stops everything from anywhere on the page
 // (the 3D views' frames included).
-const SVGNS_ = "http://www.w3.org/2000/svg";
-const ICONS = { play: "M6 4l14 8-14 8z", pause: "M6 4h4v16H6zM14 4h4v16h-4z", stop: "M5 5h14v14H5z" };
-export function icon(name, cls) {
-  const s = document.createElementNS(SVGNS_, "svg");
-  s.setAttribute("viewBox", "0 0 24 24"); s.setAttribute("aria-hidden", "true"); s.setAttribute("focusable", "false");
-  s.setAttribute("class", "icon " + (cls || ""));
-  const p = document.createElementNS(SVGNS_, "path"); p.setAttribute("d", ICONS[name]); p.setAttribute("fill", "currentColor");
-  s.appendChild(p);
-  return s;
-}
-export function iconButton(btn, name, label) {
-  btn.replaceChildren(icon(name), document.createTextNode(" " + label));
-}
 const fmtS = (x) => fmt(x, 1);
 const STATE_WORDS = Object.fromEntries(["playing", "pausing", "paused", "stopping", "seeking", "finished", "idle",
   "ready", "running"].map((k) => [k, t(`runbar.state.${k}`)]));
@@ -252,18 +81,6 @@ function describeKind(w) {
   return t("runbar.kind.other");
 }
 
-// a number as short as it is exact (to 0.01), for the language: 20, 8.5, 1.25
-export function fmtShort(x) {
-  if (typeof x !== "number" || !isFinite(x)) return String(x);
-  for (const d of [0, 1]) if (Math.abs(x * 10 ** d - Math.round(x * 10 ** d)) < 1e-9) return fmt(x, d);
-  return fmt(x, 2);
-}
-// a server's code and parameters (what.<code>, fastest.<code>) in this page's language
-export function sayCode(prefix, code, params) {
-  const p = {};
-  for (const [k, v] of Object.entries(params || {})) p[k] = typeof v === "number" ? fmtShort(v) : v;
-  return t(`${prefix}.${code}`, p);
-}
 // what plays in words, from its code (the server's English description is for programs)
 function describeWhat(w) {
   const p = w.description_params || {};
