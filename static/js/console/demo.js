@@ -7,6 +7,8 @@
 import { api, apiOnce } from "/static/js/lib/api.js";
 import { withUplot } from "/static/js/lib/dom.js";
 import { fmt, lang, t } from "/static/js/lib/i18n.js";
+import { loadLeg, loadTrajectory, refresh, validateNow } from "/static/js/console/main.js";
+import { S } from "/static/js/console/state.js";
 
 const $ = (id) => document.getElementById(id);
 const D = { demos: [], plots: [], figures: null };
@@ -19,14 +21,13 @@ function title(d) {
 }
 
 async function loadDemo() {
-  const rc = window.__rc;
   const d = D.demos.find((x) => x.id === $("run-demo").value);
-  if (!d || !rc || !rc.loadTrajectory || rc.state.locked) return; // nothing is loaded over what moves
+  if (!d || S.locked) return; // nothing is loaded over what moves
   $("run-msg").textContent = "";
-  rc.loadLeg({ ...d.leg, device: d.device });
-  rc.loadTrajectory(d.trajectory, { margin_deg: 0 }); // as published: no margin inside the ROM
-  await rc.refresh();
-  await rc.validateNow();
+  loadLeg({ ...d.leg, device: d.device });
+  loadTrajectory(d.trajectory, { margin_deg: 0 }); // as published: no margin inside the ROM
+  await refresh();
+  await validateNow();
   $("run-msg").textContent = t("run.demo_loaded", { title: title(d) });
   if (d.figures) await showFigures(d); else hideFigures();
 }

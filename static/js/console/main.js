@@ -8,6 +8,8 @@ import { labelOf, noteText, plainError, plainErrors, unitOf, violationText } fro
 import { fmt, has, lang, t } from "/static/js/lib/i18n.js";
 import { COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO, earlyAnswer, workspaceRequests } from "/static/js/console/start.js";
 import { fitLabels } from "/static/js/console/ws_labels.js";
+import { initPatients, showPlans, showSessions } from "/static/js/console/patients.js";
+import { S } from "/static/js/console/state.js";
 const tr = t; // where `t` names a time or a text element
 
 const $ = (id) => document.getElementById(id);
@@ -41,14 +43,6 @@ const arcShort = (n) => ARCS.includes(n) ? t(`arc.${n}.short`) : n;
 const joinAnd = (list) => list.length <= 1 ? (list[0] || "") : t("common.and", { a: list.slice(0, -1).join(t("common.comma")), b: list[list.length - 1] });
 const DOMAINS = { O12: ["S1", "S2"], O13: ["S1", "S3"], O24: ["S2", "S4"], O34: ["S3", "S4"] };
 
-const S = { // page state
-  devices: {}, device: null, leg: null, ws: null, circles: null, lines: null,
-  mode: "circle", domain: null, radiusIndex: 0, lineIndex: 0,
-  draw: { kind: "free", points: [], closed: false, finished: false, smooth: null, leaves: null,
-          circle: null, line: null, fit: null, drag: -1, cursor: null, live: null, hint: "" },
-  validation: null, validatedKey: null, plots: [], run: null, livePose: null, locked: false,
-  inputT0: null, patientId: null,
-};
 window.__rc = { redraws: 0, lastRedrawMs: null, state: S };
 
 // ---------------------------------------------------------------- REST
@@ -242,7 +236,7 @@ function serverErrors(e) {
 }
 
 // ---------------------------------------------------------------- workspace + plans
-async function refresh() {
+export async function refresh() {
   const { leg, errors } = readLeg();
   showErrors(errors);
   if (Object.keys(errors).length) {
@@ -949,7 +943,7 @@ function cyclesOk() {
   return ok;
 }
 
-async function validateNow() {
+export async function validateNow() {
   if (!cyclesOk()) { status(tr("console.fix_cycles"), "bad"); return null; }
   if (S.formInvalid) { status(tr("console.fix_fields_validate"), "bad"); return null; }
   const t = currentTrajectory();
@@ -1201,7 +1195,7 @@ async function play() {
     if (lim.limits) body.limits = lim.limits;
     if (S.patientId) body.patient_id = S.patientId; // a play for a patient is one of their sessions
     await api("/api/playback", body);
-    if (S.patientId && window.RehabPatients) window.RehabPatients.showSessions().catch(() => {});
+    if (S.patientId) showSessions().catch(() => {});
   } catch (e) {
     const d = e.data && e.data.detail;
     const lines = d && d.violations ? d.violations.slice(0, 3).map(violationText).join("; ") : "";
@@ -1318,8 +1312,8 @@ function onLive(msg, state) {
     });
   }
   const ended = msg.type === "event" && (msg.event === "stopped" || msg.event === "finished");
-  if (ended && window.RehabPatients && S.patientId) window.RehabPatients.showSessions().catch(() => {});
-  if (was && isActive(was) && !active && window.RehabPatients && S.patientId) window.RehabPatients.showPlans().catch(() => {});
+  if (ended && S.patientId) showSessions().catch(() => {});
+  if (was && isActive(was) && !active && S.patientId) showPlans().catch(() => {});
 }
 // load what runs into the form (its leg, device, trajectory and limits), as a plan loads
 async function showRun() {
@@ -1331,7 +1325,7 @@ async function showRun() {
   await validateNow();
   onLive({ type: "state" }, live.state);
 }
-function loadTrajectory(t, limits) {
+export function loadTrajectory(t, limits) {
   setMode("draw");
   if (t.kind === "circle") {
     const extra = Object.fromEntries(["start_angle_deg", "direction", "ramp_s"].filter((k) => t[k] !== undefined && t[k] !== null).map((k) => [k, t[k]]));
@@ -1442,7 +1436,7 @@ async function init() {
   const viewer = () => openViewer($("viewer"), "/viewer/", t("console.viewer.orthosis"))
     .then((open) => open && fetch(`/viewer/?lang=${lang}`)).catch(() => {});
   await refresh().finally(viewer);
-  if (window.RehabPatients) await window.RehabPatients.init({ S, api, loadLeg, refresh, status, loadTrajectory, setMode, patientLimits, applyPatientLimits });
+  await initPatients({ S, api, loadLeg, refresh, status, loadTrajectory, setMode, patientLimits, applyPatientLimits });
   live.on(onLive);
 }
 // the patient's own limits as typed (what their profile keeps), and back into the form
@@ -1460,7 +1454,7 @@ function applyPatientLimits(limits) {
   $("comfort-pct").value = L.comfort_pct ?? 100;
   invalidate(); readLimits();
 }
-function loadLeg(leg) {
+export function loadLeg(leg) {
   $("device").value = leg.device || "orthosis-2014";
   showDevice();
   for (const f of LEG_FIELDS) $(f).value = leg[f] ?? "";
@@ -1469,7 +1463,5 @@ function loadLeg(leg) {
   $("pedal_offset_mm").value = leg.pedal_offset_mm ?? "";
   showPedal();
 }
-window.__rc.loadLeg = loadLeg; window.__rc.refresh = refresh;
-Object.assign(window.__rc, { loadTrajectory, validateNow, status });
 installRunBar();
 init().catch((e) => status(t("console.could_not_start", { why: e.message }), "bad")); showServerWarnings();

@@ -62,10 +62,6 @@ async function choosePatient(id) {
   ctx.status(t("records.loaded", { code: p.code }), "ok");
 }
 
-function legFromForm() {
-  const { leg } = readForm();
-  return leg;
-}
 function readForm() {
   const fields = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg", "knee_max_deg",
     "ankle_min_deg", "ankle_max_deg", "body_mass_kg"];
@@ -277,23 +273,23 @@ function render() {
   $("leg-form").after(panel);
 }
 
-window.RehabPatients = {
-  async init(c) {
-    ctx = c;
-    render();
-    $("patient-select").addEventListener("change", (e) => choosePatient(e.target.value).catch((err) => ctx.status(err.message, "bad")));
-    $("patient-create").addEventListener("click", createPatient);
-    $("patient-update").addEventListener("click", updatePatient);
-    $("patient-export").addEventListener("click", exportPatient);
-    $("patient-rename").addEventListener("click", () => renamePatient().catch((e) => { $("patient-msg").textContent = "✗ " + e.message; }));
-    $("patient-delete").addEventListener("click", () => deletePatient().catch((e) => { $("patient-msg").textContent = "✗ " + e.message; }));
-    $("patient-import").addEventListener("change", (e) => e.target.files[0] && importPatient(e.target.files[0]));
-    $("save-plan").addEventListener("click", savePlan);
-    try {
-      const list = await loadPatients();
-      const last = Number(localStorage.getItem(LAST));
-      if (last && list.some((p) => p.id === last)) { $("patient-select").value = String(last); await choosePatient(last); }
-    } catch (e) { ctx.status(t("records.unavailable", { why: e.message }), "bad"); }
-  },
-  showPlans, showSessions, legFromForm,
-};
+// the records panel, wired to the console (c: its state and the functions this panel calls
+// back: given here, not imported, since the console's main module imports this one)
+export async function initPatients(c) {
+  ctx = c;
+  render();
+  $("patient-select").addEventListener("change", (e) => choosePatient(e.target.value).catch((err) => ctx.status(err.message, "bad")));
+  $("patient-create").addEventListener("click", createPatient);
+  $("patient-update").addEventListener("click", updatePatient);
+  $("patient-export").addEventListener("click", exportPatient);
+  $("patient-rename").addEventListener("click", () => renamePatient().catch((e) => { $("patient-msg").textContent = "✗ " + e.message; }));
+  $("patient-delete").addEventListener("click", () => deletePatient().catch((e) => { $("patient-msg").textContent = "✗ " + e.message; }));
+  $("patient-import").addEventListener("change", (e) => e.target.files[0] && importPatient(e.target.files[0]));
+  $("save-plan").addEventListener("click", savePlan);
+  try {
+    const list = await loadPatients();
+    const last = Number(localStorage.getItem(LAST));
+    if (last && list.some((p) => p.id === last)) { $("patient-select").value = String(last); await choosePatient(last); }
+  } catch (e) { ctx.status(t("records.unavailable", { why: e.message }), "bad"); }
+}
+export { showPlans, showSessions };

@@ -402,4 +402,3 @@ function init() {
 }
 
 init();
-window.RehabProgress = { refresh, plot };

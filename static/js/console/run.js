@@ -8,6 +8,7 @@ import { api, apiOnce } from "/static/js/lib/api.js";
 import { installRunBar, live } from "/static/js/lib/runbar.js";
 import { fmt, has, lang, t } from "/static/js/lib/i18n.js";
 import { labelOf, plainError } from "/static/js/lib/messages.js";
+import { S } from "/static/js/console/state.js";
 
 const $ = (id) => document.getElementById(id);
 const SVGNS = "http://www.w3.org/2000/svg";
@@ -160,8 +161,7 @@ function renderSummary(sm, st) {
 }
 
 function validNow() {
-  const S = window.__rc && window.__rc.state;
-  return !!(S && S.validation && S.validation.valid && S.validatedTrajectory && S.device);
+  return !!(S.validation && S.validation.valid && S.validatedTrajectory && S.device);
 }
 // -- the ROS 2 link's settings: the device file's (GET /api/devices/{id}/links), changed
 // here for a run; only what differs is sent (POST /api/runs link overrides), checked first
@@ -321,7 +321,7 @@ function rlVisible() { $("run-ros2").hidden = !(RL.entry && $("run-link").value 
 
 // the console form's device; null until the console has loaded it (guessing one here would
 // show that device's links first and then flip the choice when the real one arrives)
-const formDevice = () => { const S = window.__rc && window.__rc.state; return (S && S.device && S.device.id) || null; };
+const formDevice = () => (S.device && S.device.id) || null;
 async function loadLinks() {
   // the links the form's device offers (the simulated orthosis, a ROS 2 robot when its file says so)
   const dev = formDevice();
@@ -384,7 +384,6 @@ async function start(body) {
   }
 }
 function startValidated() {
-  const S = window.__rc.state;
   const body = { leg: S.leg, device: S.device.id, trajectory: S.validatedTrajectory };
   if (S.validatedLimits) body.limits = S.validatedLimits;
   if (S.patientId) body.patient_id = S.patientId;
