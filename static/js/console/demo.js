@@ -7,7 +7,9 @@
 import { api, apiOnce } from "/static/js/lib/api.js";
 import { withUplot } from "/static/js/lib/dom.js";
 import { fmt, lang, t } from "/static/js/lib/i18n.js";
-import { loadLeg, loadTrajectory, refresh, validateNow } from "/static/js/console/main.js";
+import { validateNow } from "/static/js/console/checks.js";
+import { loadLeg } from "/static/js/console/form.js";
+import { loadTrajectory, refresh } from "/static/js/console/workspace.js";
 import { S } from "/static/js/console/state.js";
 
 const $ = (id) => document.getElementById(id);

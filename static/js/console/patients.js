@@ -1,13 +1,13 @@
 // Patient records on the therapist page: choose or create a patient, save the current
 // plan, see the plans (stale ones marked) and the session history; export and import.
-import { download } from "/static/js/lib/api.js";
+"use strict";
+import { api, download } from "/static/js/lib/api.js";
 import { ask, iconButton } from "/static/js/lib/dom.js";
 import { applyI18n, fmt, fmtDate, fmtDateTime, t } from "/static/js/lib/i18n.js";
 import { violationText } from "/static/js/lib/messages.js";
-"use strict";
-
-const $ = (id) => document.getElementById(id);
-let ctx = null; // {S, api, loadLeg, refresh, status}
+import { applyPatientLimits, LEG_FIELDS, loadLeg, patientLimits } from "/static/js/console/form.js";
+import { $, S, status } from "/static/js/console/state.js";
+import { loadTrajectory, refresh } from "/static/js/console/workspace.js";
 
 const LAST = "rehab.patient"; // the last patient chosen in this browser (an id, not a name)
 
@@ -27,7 +27,7 @@ function esc(s) { const d = document.createElement("div"); d.textContent = Strin
 const when = (iso) => fmtDateTime(iso);
 
 async function loadPatients(selectId) {
-  const list = await ctx.api("/api/patients");
+  const list = await api("/api/patients");
   const sel = $("patient-select");
   sel.innerHTML = "";
   sel.add(new Option(t("records.none"), ""));
@@ -37,7 +37,6 @@ async function loadPatients(selectId) {
 }
 
 async function choosePatient(id) {
-  const S = ctx.S;
   S.patientId = id ? Number(id) : null;
   S.planId = null; S.patientCode = null;
   for (const b of ["patient-update", "patient-export", "patient-rename", "patient-delete"]) $(b).disabled = !S.patientId;
@@ -45,28 +44,26 @@ async function choosePatient(id) {
   if (!S.patientId) {
     localStorage.removeItem(LAST);
     $("plans-list").innerHTML = ""; $("sessions-list").innerHTML = ""; $("patient-notes").value = "";
-    ctx.applyPatientLimits(null); // the next patient never inherits these limits
-    await ctx.refresh(); // the plans inside the (default) comfort margin
+    applyPatientLimits(null); // the next patient never inherits these limits
+    await refresh(); // the plans inside the (default) comfort margin
     return;
   }
-  const p = await ctx.api(`/api/patients/${S.patientId}`);
+  const p = await api(`/api/patients/${S.patientId}`);
   localStorage.setItem(LAST, String(p.id));
   S.patientCode = p.code;
-  ctx.loadLeg({ ...p.leg, device: p.device });
-  ctx.applyPatientLimits(p.limits);
+  loadLeg({ ...p.leg, device: p.device });
+  applyPatientLimits(p.limits);
   $("patient-notes").value = p.notes || "";
   S.patientVersion = p.version;
-  await ctx.refresh();
+  await refresh();
   await showPlans();
   await showSessions();
-  ctx.status(t("records.loaded", { code: p.code }), "ok");
+  status(t("records.loaded", { code: p.code }), "ok");
 }
 
 function readForm() {
-  const fields = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg", "knee_max_deg",
-    "ankle_min_deg", "ankle_max_deg", "body_mass_kg"];
   const leg = {};
-  for (const f of fields) { const v = $(f).value.trim(); if (v !== "") leg[f] = Number(v); }
+  for (const f of LEG_FIELDS) { const v = $(f).value.trim(); if (v !== "") leg[f] = Number(v); }
   leg.side = $("side").value; leg.posture = $("posture").value;
   if ($("end_point") && $("end_point").value === "pedal") {
     leg.end_point = "pedal";
@@ -81,7 +78,7 @@ async function createPatient() {
   if (!code) { $("patient-msg").textContent = t("records.code_needed"); return; }
   try {
     const { leg, device } = readForm();
-    const p = await ctx.api("/api/patients", { code, leg, device, notes: $("patient-notes").value, limits: ctx.patientLimits() });
+    const p = await api("/api/patients", { code, leg, device, notes: $("patient-notes").value, limits: patientLimits() });
     await loadPatients(p.id);
     await choosePatient(p.id);
     $("patient-code").value = "";
@@ -89,11 +86,10 @@ async function createPatient() {
 }
 
 async function updatePatient() {
-  const S = ctx.S;
   try {
-    const cur = await ctx.api(`/api/patients/${S.patientId}`);
+    const cur = await api(`/api/patients/${S.patientId}`);
     const { leg, device } = readForm();
-    await ctx.api(`/api/patients/${S.patientId}`, { code: cur.code, leg, device, notes: $("patient-notes").value, limits: ctx.patientLimits(), version: cur.version }, "PUT");
+    await api(`/api/patients/${S.patientId}`, { code: cur.code, leg, device, notes: $("patient-notes").value, limits: patientLimits(), version: cur.version }, "PUT");
     $("patient-msg").textContent = t("records.saved");
     await showPlans();
   } catch (e) { $("patient-msg").textContent = "✗ " + e.message; }
@@ -114,13 +110,12 @@ function profileDiff(saved) {
 
 // rename: the code changes, the plans and sessions stay the patient's
 async function renamePatient() {
-  const S = ctx.S;
-  const cur = await ctx.api(`/api/patients/${S.patientId}`);
+  const cur = await api(`/api/patients/${S.patientId}`);
   const code = await ask({ title: t("records.rename.title", { code: cur.code }), text: t("records.rename.text"),
     label: t("records.rename.label"), value: cur.code, ok: t("records.rename.ok") });
   if (!code || code === cur.code) return;
   try {
-    await ctx.api(`/api/patients/${S.patientId}`, { code, leg: cur.leg, device: cur.device, notes: cur.notes, version: cur.version }, "PUT");
+    await api(`/api/patients/${S.patientId}`, { code, leg: cur.leg, device: cur.device, notes: cur.notes, version: cur.version }, "PUT");
     await loadPatients(S.patientId);
     S.patientCode = code;
     $("patient-msg").textContent = t("records.renamed", { old: cur.code, code });
@@ -128,15 +123,14 @@ async function renamePatient() {
 }
 // delete: says first how many plans and sessions go with the patient
 async function deletePatient() {
-  const S = ctx.S;
-  const [cur, plans, sessions] = await Promise.all([ctx.api(`/api/patients/${S.patientId}`),
-    ctx.api(`/api/patients/${S.patientId}/plans`), ctx.api(`/api/sessions?patient=${S.patientId}`)]);
+  const [cur, plans, sessions] = await Promise.all([api(`/api/patients/${S.patientId}`),
+    api(`/api/patients/${S.patientId}/plans`), api(`/api/sessions?patient=${S.patientId}`)]);
   const yes = await ask({ title: t("records.delete_patient.title", { code: cur.code }),
     text: t("records.delete_patient.text", { code: cur.code, plans: plans.length, sessions: sessions.length }),
     ok: t("records.delete_patient.ok"), danger: true });
   if (!yes) return;
   try {
-    await ctx.api(`/api/patients/${S.patientId}`, undefined, "DELETE");
+    await api(`/api/patients/${S.patientId}`, undefined, "DELETE");
     await loadPatients();
     await choosePatient("");
     $("patient-msg").textContent = t("records.deleted", { code: cur.code, plans: plans.length, sessions: sessions.length });
@@ -144,9 +138,8 @@ async function deletePatient() {
 }
 
 async function savePlan() {
-  const S = ctx.S;
   if (!S.patientId || !S.validatedTrajectory) return;
-  const saved = await ctx.api(`/api/patients/${S.patientId}`);
+  const saved = await api(`/api/patients/${S.patientId}`);
   const diff = profileDiff(saved);
   if (diff.length && !(await ask({ title: t("records.diff_title"), text: t("records.diff_confirm", { code: saved.code, diff: diff.slice(0, 4).join(t("common.comma")) + (diff.length > 4 ? "…" : "") }), ok: t("records.diff_ok") }))) {
     $("patient-msg").textContent = t("records.plan_not_saved");
@@ -158,18 +151,17 @@ async function savePlan() {
   try {
     const body = { name, trajectory: S.validatedTrajectory };
     if (S.validatedLimits) body.limits = S.validatedLimits;
-    const plan = await ctx.api(`/api/patients/${S.patientId}/plans`, body);
+    const plan = await api(`/api/patients/${S.patientId}/plans`, body);
     S.planId = plan.id;
-    ctx.status(t(plan.valid ? "records.plan_saved_valid" : "records.plan_saved_invalid", { name: plan.name }), plan.valid ? "ok" : "bad");
+    status(t(plan.valid ? "records.plan_saved_valid" : "records.plan_saved_invalid", { name: plan.name }), plan.valid ? "ok" : "bad");
     await showPlans();
-  } catch (e) { ctx.status(e.message, "bad"); }
+  } catch (e) { status(e.message, "bad"); }
 }
 
 async function showPlans() {
-  const S = ctx.S;
   const box = $("plans-list");
   if (!S.patientId) { box.innerHTML = ""; return; }
-  const plans = await ctx.api(`/api/patients/${S.patientId}/plans`);
+  const plans = await api(`/api/patients/${S.patientId}/plans`);
   if (!plans.length) { box.replaceChildren(Object.assign(document.createElement("p"), { className: "note", textContent: t("records.no_plans") })); return; }
   box.innerHTML = "";
   const ul = document.createElement("ul"); ul.className = "checklist";
@@ -191,16 +183,16 @@ async function showPlans() {
     const span = li.children[1];
     const mk = (label, fn, disabled) => { const b = document.createElement("button"); b.type = "button"; b.textContent = label; b.disabled = !!disabled; b.onclick = fn; span.append(b, " "); };
     mk(t("records.load"), () => loadPlan(p));
-    mk(t("records.revalidate"), async () => { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}/revalidate`, {}); await showPlans(); });
+    mk(t("records.revalidate"), async () => { await api(`/api/patients/${S.patientId}/plans/${p.id}/revalidate`, {}); await showPlans(); });
     mk("Play", async () => {
-      try { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}/play`, {}); ctx.status(t("records.playing", { name: p.name }), "ok"); await showSessions(); }
-      catch (e) { ctx.status(t("console.play.not_played", { why: e.message }), "bad"); }
+      try { await api(`/api/patients/${S.patientId}/plans/${p.id}/play`, {}); status(t("records.playing", { name: p.name }), "ok"); await showSessions(); }
+      catch (e) { status(t("console.play.not_played", { why: e.message }), "bad"); }
     }, p.stale || !p.valid);
     iconButton(span.querySelectorAll("button")[2], "play", t("console.play"));
     mk(t("records.delete"), async () => {
       if (!(await ask({ title: t("records.delete_plan.title", { name: p.name }), text: t("records.delete_confirm", { name: p.name }), ok: t("records.delete"), danger: true }))) return;
-      try { await ctx.api(`/api/patients/${S.patientId}/plans/${p.id}`, undefined, "DELETE"); await showPlans(); }
-      catch (e) { ctx.status("✗ " + e.message, "bad"); }
+      try { await api(`/api/patients/${S.patientId}/plans/${p.id}`, undefined, "DELETE"); await showPlans(); }
+      catch (e) { status("✗ " + e.message, "bad"); }
     });
     ul.appendChild(li);
   }
@@ -211,17 +203,16 @@ async function showPlans() {
 }
 
 function loadPlan(p) {
-  ctx.S.planId = p.id;
-  ctx.loadTrajectory(p.trajectory, p.limits); // shown as a drawn trajectory of its kind
-  ctx.refresh();
-  ctx.status(t("records.plan_loaded", { name: p.name }), "ok");
+  S.planId = p.id;
+  loadTrajectory(p.trajectory, p.limits); // shown as a drawn trajectory of its kind
+  refresh();
+  status(t("records.plan_loaded", { name: p.name }), "ok");
 }
 
 async function showSessions() {
-  const S = ctx.S;
   const box = $("sessions-list");
   if (!S.patientId) { box.innerHTML = ""; return; }
-  const sessions = await ctx.api(`/api/sessions?patient=${S.patientId}`);
+  const sessions = await api(`/api/sessions?patient=${S.patientId}`);
   if (!sessions.length) { box.replaceChildren(Object.assign(document.createElement("p"), { className: "note", textContent: t("records.no_sessions") })); return; }
   const rows = sessions.map((s) => `<tr><td>${when(s.started_at)}</td><td>${esc(s.plan_name)}</td><td>${s.duration_s === null ? t("records.session.running") : fmt(s.duration_s, 1) + " s"}</td><td>${s.cycles_completed}</td><td>${t(s.stopped_early ? "records.session.stopped" : s.ended_at ? "records.session.completed" : "records.session.none")}</td></tr>`).join("");
   box.innerHTML = `<table class="sessions"><thead><tr><th>${t("records.th.started")}</th><th>${t("records.th.plan")}</th><th>${t("records.th.length")}</th><th>${t("records.th.cycles")}</th><th>${t("records.th.end")}</th></tr></thead><tbody>${rows}</tbody></table>
@@ -233,8 +224,7 @@ async function showSessions() {
 }
 
 async function exportPatient() {
-  const S = ctx.S;
-  const doc = await ctx.api(`/api/patients/${S.patientId}/export`);
+  const doc = await api(`/api/patients/${S.patientId}/export`);
   const a = document.createElement("a");
   a.href = URL.createObjectURL(new Blob([JSON.stringify(doc, null, 1)], { type: "application/json" }));
   a.download = `patient-${doc.patient ? doc.patient.code : S.patientId}.json`; a.click();
@@ -242,7 +232,7 @@ async function exportPatient() {
 async function importPatient(file) {
   try {
     const doc = JSON.parse(await file.text());
-    const r = await ctx.api("/api/patients/import?on_conflict=suffix", doc);
+    const r = await api("/api/patients/import?on_conflict=suffix", doc);
     await loadPatients(r.id);
     await choosePatient(r.id);
     $("patient-msg").textContent = t("records.imported", { code: r.code || t("records.patient_n", { id: r.id }) });
@@ -273,12 +263,10 @@ function render() {
   $("leg-form").after(panel);
 }
 
-// the records panel, wired to the console (c: its state and the functions this panel calls
-// back: given here, not imported, since the console's main module imports this one)
-export async function initPatients(c) {
-  ctx = c;
+// the records panel: drawn under the leg form, then the patient chosen last in this browser
+export async function initPatients() {
   render();
-  $("patient-select").addEventListener("change", (e) => choosePatient(e.target.value).catch((err) => ctx.status(err.message, "bad")));
+  $("patient-select").addEventListener("change", (e) => choosePatient(e.target.value).catch((err) => status(err.message, "bad")));
   $("patient-create").addEventListener("click", createPatient);
   $("patient-update").addEventListener("click", updatePatient);
   $("patient-export").addEventListener("click", exportPatient);
@@ -290,6 +278,6 @@ export async function initPatients(c) {
     const list = await loadPatients();
     const last = Number(localStorage.getItem(LAST));
     if (last && list.some((p) => p.id === last)) { $("patient-select").value = String(last); await choosePatient(last); }
-  } catch (e) { ctx.status(t("records.unavailable", { why: e.message }), "bad"); }
+  } catch (e) { status(t("records.unavailable", { why: e.message }), "bad"); }
 }
 export { showPlans, showSessions };

@@ -1,4 +1,4 @@
-// Rehab Console: the console's one shared state object.  Each part has one module that
+// Rehab Console: the console's one shared state object, the status line and the test hook.  Each part has one module that
 // writes it (named below); the others only read it.  Fields marked "(set later)" are
 // absent until their owner first sets them.  Tests read it as window.__rc.state.
 "use strict";
@@ -26,3 +26,11 @@ export const S = {
   // the patient chosen (patients.js); (set later) patientCode, patientVersion, planId
   patientId: null,
 };
+
+// the test hook: tests read the state, and how many redraws the workspace had and how long
+// the last one took from an edit (workspace.js), how often the form was locked (playback.js)
+window.__rc = { redraws: 0, lastRedrawMs: null, state: S };
+
+export const $ = (id) => document.getElementById(id);
+// the status line under the header: what the page did last, ok or bad
+export function status(msg, kind) { const el = $("status"); el.textContent = msg || ""; el.className = "status " + (kind || ""); }

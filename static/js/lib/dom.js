@@ -73,3 +73,10 @@ export function sayCode(prefix, code, params) {
   for (const [k, v] of Object.entries(params || {})) p[k] = typeof v === "number" ? fmtShort(v) : v;
   return t(`${prefix}.${code}`, p);
 }
+
+// a number as typed, strictly: "3x0", "0x10", "1,5" and "" are not numbers (NaN), never 30
+const NUMBER = /^[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?$/;
+export function parseNumber(raw) {
+  const t = String(raw ?? "").trim();
+  return NUMBER.test(t) ? Number(t) : NaN;
+}
