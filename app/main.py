@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.responses import FileResponse, RedirectResponse
+from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
-from . import __version__
+from . import __version__, pages
 from .docs import install_docs
 from .errors import document_error_responses, install_error_handlers
 from .json_guard import JSONGuardMiddleware
@@ -81,7 +81,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if state.accounts_required and state.token is None \
                     and getattr(request.state, "principal", None) is None:
                 return RedirectResponse("/login", status_code=303)
-            return FileResponse(STATIC_DIR / "index.html")
+            return HTMLResponse(pages.index_html(STATIC_DIR))
+
+        @app.get("/static/index.html", include_in_schema=False)
+        def index_file():  # the same page at its file's address (bookmarked), before the mount
+            return HTMLResponse(pages.index_html(STATIC_DIR))
 
         @app.get("/login", include_in_schema=False)
         def login_page():

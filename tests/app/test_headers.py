@@ -14,7 +14,7 @@ import pytest
 
 pytestmark = pytest.mark.http
 
-PAGES = ["/", "/static/mechanism.html", "/static/ankle.html", "/docs"]
+PAGES = ["/", "/static/index.html", "/static/mechanism.html", "/static/ankle.html", "/docs"]
 VIEWERS = ["/viewer/", "/ankle-viewer/"]
 
 
@@ -55,9 +55,10 @@ def test_the_console_pages_allow_no_inline_script_or_style_and_no_eval(live_serv
         csp = _directives(r.headers["content-security-policy"])
         assert csp["script-src"] == ["'self'"] and csp["style-src"] == ["'self'"], (path, csp)
         assert csp["default-src"] == ["'self'"] and csp["connect-src"] == ["'self'"], path
-        # and the pages hold none: no <script> without src, no style="" or on...= attribute
+        # and the pages hold none: no <script> without src (but a data block, which no browser
+        # runs: the console's defaults, app/pages.py), no style="" or on...= attribute
         html = r.text
-        assert not re.search(r"<script(?![^>]*\bsrc=)[^>]*>", html), path
+        assert not re.search(r'<script(?![^>]*\bsrc=)(?![^>]*\btype="application/json")[^>]*>', html), path
         assert not re.search(r"<[^>]+\sstyle\s*=", html, re.I), path
         assert not re.search(r"<[^>]+\son[a-z]+\s*=", html, re.I), path
         assert "cdn." not in html and "https://" not in html, path  # nothing from elsewhere

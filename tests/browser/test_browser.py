@@ -105,12 +105,29 @@ def test_the_first_workspace_is_asked_for_once_before_the_page_s_scripts_run(bro
     assert sorted(before_app) == ["plans/circles", "plans/lines", "workspace"], before_app
     first = [x for x in sent if x in ("workspace", "plans/circles", "plans/lines")]
     assert first.count("workspace") == 1 and first.count("plans/circles") == 1, sent
-    leg = {"thigh_mm": 420, "shank_mm": 330, "hip_min_deg": 15, "hip_max_deg": 65, "knee_min_deg": -105,
-           "knee_max_deg": -15, "ankle_min_deg": -15, "ankle_max_deg": 30, "body_mass_kg": 70,
-           "side": "right", "posture": "lying"}
-    want = httpx.post(live_server + "/api/plans/circles", json={"leg": leg, "device": "llr-ro-2018"},
+    from app.pages import COMFORT_MARGIN_DEG, DEMO_LEG
+
+    m = COMFORT_MARGIN_DEG
+    leg = {k: v for k, v in DEMO_LEG.items() if k != "device"}
+    leg.update(hip_min_deg=leg["hip_min_deg"] + m, hip_max_deg=leg["hip_max_deg"] - m,
+               knee_min_deg=leg["knee_min_deg"] + m, knee_max_deg=leg["knee_max_deg"] - m)
+    want = httpx.post(live_server + "/api/plans/circles", json={"leg": leg, "device": DEMO_LEG["device"]},
                       timeout=60).json()["largest"]["radius_mm"]
     assert radius == want
+
+
+def test_the_form_opens_on_the_python_demo_leg_and_comfort_defaults(page):
+    """The leg, device and comfort headroom the console opens with are app/pages.py's (the
+    page reads them from the block the server writes into index.html)."""
+    from app.pages import COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO_LEG
+
+    got = page.evaluate("""() => Object.fromEntries(["device", "thigh_mm", "shank_mm", "hip_min_deg",
+      "hip_max_deg", "knee_min_deg", "knee_max_deg", "ankle_min_deg", "ankle_max_deg", "body_mass_kg",
+      "side", "posture", "lim-margin_deg", "comfort-pct"]
+      .map((id) => [id, document.getElementById(id).value]))""")
+    want = {k: str(v) for k, v in DEMO_LEG.items()}
+    want.update({"lim-margin_deg": str(COMFORT_MARGIN_DEG), "comfort-pct": str(COMFORT_PCT)})
+    assert got == want
 
 
 def test_a_failed_early_request_is_asked_again_and_the_workspace_is_drawn(browser, live_server):

@@ -4,7 +4,7 @@
 "use strict";
 import { api } from "/static/js/lib/api.js";
 import { fmt, t } from "/static/js/lib/i18n.js";
-import { drawnPath, invalidate, pathKey, timeValue } from "/static/js/console/exercise.js";
+import { drawnPath, invalidate, pathKey, TIME_MIN_S, timeValue } from "/static/js/console/exercise.js";
 import { drawAll, view } from "/static/js/console/plot.js";
 import { $, S, status } from "/static/js/console/state.js";
 const tr = t; // where `t` names a time or a text element
@@ -71,7 +71,7 @@ export async function smoothDrawn() {
   const d = S.draw, seq = ++smoothSeq;
   const closed = d.closed && d.points.length >= 3;
   try {
-    const r = await api("/api/plans/freeform", { waypoints_mm: d.points, duration_s: Math.max(0.1, timeValue() || 10), closed, sample_hz: 50, leg: S.leg, device: S.device.id });
+    const r = await api("/api/plans/freeform", { waypoints_mm: d.points, duration_s: Math.max(TIME_MIN_S, timeValue() || 10), closed, sample_hz: 50, leg: S.leg, device: S.device.id });
     if (seq !== smoothSeq) return;
     d.smooth = r.points_mm; d.leaves = r.inside ? null : r.leaves; d.smoothFor = d.points.length;
     drawAll(); updateDrawInfo(); liveCheck();

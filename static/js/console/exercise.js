@@ -4,11 +4,12 @@
 "use strict";
 import { parseNumber } from "/static/js/lib/dom.js";
 import { t } from "/static/js/lib/i18n.js";
+import { BOUNDS } from "/static/js/console/start.js";
 import { $, S } from "/static/js/console/state.js";
 const tr = t; // where `t` names a time or a text element
 
 export function timeValue() { return parseNumber($("time-value").value); }
-const TIME_MIN_S = 0.1, TIME_MAX_S = 3600; // robot.bounds MIN_TIME_S, MAX_TIME_S
+export const [TIME_MIN_S, TIME_MAX_S] = BOUNDS.time_s; // robot.bounds MIN_TIME_S, MAX_TIME_S
 // the period / duration as typed: a sentence when it is not one the server takes
 export function timeError() {
   const raw = $("time-value").value.trim(), v = parseNumber(raw), label = $("time-label").firstChild.textContent.trim();
@@ -18,9 +19,9 @@ export function timeError() {
 }
 // the ankle profile of the form ({mode, ...} in REST units), null when the ankle is held at
 // 0; {error} when a field is not one the server takes (said next to the field)
-const ANKLE_FIELDS = { foot_angle: [["ankle-foot-deg", "foot_deg", -90, 90]],
-  flexion: [["ankle-amplitude-deg", "amplitude_deg", 0, 90], ["ankle-center-deg", "center_deg", -90, 90],
-    ["ankle-cycles", "cycles", 1, 1000]] };
+const ANKLE_FIELDS = { foot_angle: [["ankle-foot-deg", "foot_deg", ...BOUNDS.foot_deg]],
+  flexion: [["ankle-amplitude-deg", "amplitude_deg", ...BOUNDS.amplitude_deg], ["ankle-center-deg", "center_deg", ...BOUNDS.center_deg],
+    ["ankle-cycles", "cycles", ...BOUNDS.ankle_cycles]] };
 export function ankleSpec() {
   const mode = $("ankle-mode").value;
   for (const list of Object.values(ANKLE_FIELDS)) for (const [id] of list) { $("err-" + id).textContent = ""; $(id).setAttribute("aria-invalid", "false"); }
@@ -89,10 +90,10 @@ export function drawnPath() {
   return null;
 }
 export const pathKey = (path) => path ? `${path.length}:${path[0]}:${path[path.length >> 1]}:${path[path.length - 1]}` : "";
-// cycles as typed: a whole number 1..1000, never rounded or clamped behind the user's back
+// cycles as typed: a whole number in BOUNDS.cycles (1..1000), never rounded or clamped behind the user's back
 function readCycles() {
   const raw = $("cycles").value.trim(), n = /^\d+$/.test(raw) ? Number(raw) : NaN;
-  return Number.isInteger(n) && n >= 1 && n <= 1000 ? n : NaN;
+  return Number.isInteger(n) && n >= BOUNDS.cycles[0] && n <= BOUNDS.cycles[1] ? n : NaN;
 }
 export function cyclesOk() {
   const ok = Number.isFinite(readCycles());

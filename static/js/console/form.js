@@ -7,7 +7,7 @@ import { parseNumber } from "/static/js/lib/dom.js";
 import { fmt, has, t } from "/static/js/lib/i18n.js";
 import { labelOf, plainError, unitOf } from "/static/js/lib/messages.js";
 import { invalidate } from "/static/js/console/exercise.js";
-import { COMFORT_MARGIN_DEG, COMFORT_PCT, DEMO } from "/static/js/console/start.js";
+import { BOUNDS, COMFORT_MARGIN_DEG, COMFORT_PCT, DEFAULT_DEVICE, DEMO } from "/static/js/console/start.js";
 import { $, S } from "/static/js/console/state.js";
 
 export const LEG_FIELDS = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg",
@@ -34,7 +34,7 @@ function deviceRanges(dev) {
     hip_min_deg: [j.hip.min_deg, j.hip.max_deg], hip_max_deg: [j.hip.min_deg, j.hip.max_deg],
     knee_min_deg: [j.knee.min_deg, j.knee.max_deg], knee_max_deg: [j.knee.min_deg, j.knee.max_deg],
     ankle_min_deg: [j.ankle.min_deg, j.ankle.max_deg], ankle_max_deg: [j.ankle.min_deg, j.ankle.max_deg],
-    body_mass_kg: [20, 250],
+    body_mass_kg: BOUNDS.body_mass_kg,
   };
 }
 // the sentence for a value outside lo..hi (the same words as the server's refusals)
@@ -68,8 +68,8 @@ export function showDevice() {
     const el = $(`lim-${f}`); if (!el) continue;
     const d = src ? dev.joints[src[0]][src[1]] : null;
     el.placeholder = d ? t("console.limit.placeholder", { value: fmt(d.value, 0), assumed: d.assumed ? t("console.assumed") : "" }) : "0";
-    el.dataset.max = d ? d.value : 30;
-    $(`range-lim-${f}`).textContent = d ? t("console.limit.range", { hi: fmt(d.value, 0), unit }) : `0–30 ${unit}`;
+    el.dataset.max = d ? d.value : BOUNDS.margin_deg[1];
+    $(`range-lim-${f}`).textContent = d ? t("console.limit.range", { hi: fmt(d.value, 0), unit }) : `${BOUNDS.margin_deg[0]}–${BOUNDS.margin_deg[1]} ${unit}`;
     el.title = d ? t("console.limit.title", { value: d.value, unit, assumed: d.assumed ? t("console.limit.assumed") : "" }) : t("console.limit.margin_title");
   }
 }
@@ -91,9 +91,9 @@ function buildLimitFields() {
 // a limit typed for the patient is used as typed.
 function comfortPct() {
   const raw = $("comfort-pct").value.trim(), v = parseNumber(raw);
-  const label = t("console.comfort.label");
+  const label = t("console.comfort.label"), [lo, hi] = BOUNDS.comfort_pct;
   const err = !Number.isFinite(v) ? t("msg.not_number", { label, got: t("msg.got_typed", { value: raw }) })
-    : v < 1 || v > 100 ? t("msg.between", { label, lo: 1, hi: 100, unit: " %", got: t("msg.got_number", { value: v, unit: "" }) }) : "";
+    : v < lo || v > hi ? t("msg.between", { label, lo, hi, unit: " %", got: t("msg.got_number", { value: v, unit: "" }) }) : "";
   $("err-comfort-pct").textContent = err;
   $("comfort-pct").setAttribute("aria-invalid", err ? "true" : "false");
   return err ? NaN : v;
@@ -101,7 +101,7 @@ function comfortPct() {
 // the margin inside the ROM the plans and the checks keep (deg; 0 when blank or invalid)
 export function comfortMargin() {
   const v = parseNumber($("lim-margin_deg").value);
-  return Number.isFinite(v) && v >= 0 && v <= 30 ? v : 0;
+  return Number.isFinite(v) && v >= BOUNDS.margin_deg[0] && v <= BOUNDS.margin_deg[1] ? v : 0;
 }
 function showComfort() {
   const m = comfortMargin(), pct = comfortPct();
@@ -218,7 +218,7 @@ export function applyPatientLimits(limits) {
   invalidate(); readLimits();
 }
 export function loadLeg(leg) {
-  $("device").value = leg.device || "orthosis-2014";
+  $("device").value = leg.device || DEFAULT_DEVICE;
   showDevice();
   for (const f of LEG_FIELDS) $(f).value = leg[f] ?? "";
   $("side").value = leg.side || "right"; $("posture").value = leg.posture || "sitting";

@@ -8,16 +8,18 @@
 // asks as usual.  Each early answer is given out once.
 "use strict";
 
-// seed 001 simulation: thigh 420, calf 330, hip 10..70, knee -110..-10
-export const DEMO = {
-  device: "llr-ro-2018", thigh_mm: 420, shank_mm: 330, hip_min_deg: 10, hip_max_deg: 70,
-  knee_min_deg: -110, knee_max_deg: -10, ankle_min_deg: -15, ankle_max_deg: 30,
-  body_mass_kg: 70, side: "right", posture: "lying",
-};
-// Comfort headroom (a page default, not the REST default): the exercise keeps
-// COMFORT_MARGIN_DEG inside each end of the patient's range of motion and uses at most
-// COMFORT_PCT % of the device's speed, acceleration and torque limits (see main.js).
-export const COMFORT_MARGIN_DEG = 5, COMFORT_PCT = 80;
+// The numbers the page needs before its first request, as the server wrote them into
+// index.html from its Python constants (app/pages.py; never re-typed here): the leg the
+// console opens on, the device a leg without one is planned on, the bounds the form checks
+// as typed (the REST schemas'), and the comfort headroom (a page default, not the REST
+// default): the exercise keeps COMFORT_MARGIN_DEG inside each end of the patient's range
+// of motion and uses at most COMFORT_PCT % of the device's speed, acceleration and torque
+// limits (see form.js).
+const DEFAULTS = JSON.parse(document.getElementById("console-defaults").textContent);
+export const DEMO = DEFAULTS.demo_leg;
+export const DEFAULT_DEVICE = DEFAULTS.default_device;
+export const BOUNDS = DEFAULTS.bounds; // [lowest, highest] of each
+export const COMFORT_MARGIN_DEG = DEFAULTS.comfort_margin_deg, COMFORT_PCT = DEFAULTS.comfort_pct;
 
 // The three requests that draw the workspace of `leg` on `device`: the workspace itself,
 // and its circles and lines inside the comfort margin `m` (deg) when the range of motion

@@ -4,16 +4,8 @@
 // 450 mm (you entered 600)".  The raw validator wording ("String should match pattern ...",
 // "Input should be ...") is never shown.
 "use strict";
-
-// the label of each field the pages send (the last part of its path): the catalogue's
-// "field.<name>" (static/i18n/*.json)
 import { fmt, has, t } from "/static/js/lib/i18n.js";
-export const FIELD_NAMES = ["thigh_mm", "shank_mm", "hip_min_deg", "hip_max_deg", "knee_min_deg", "knee_max_deg",
-  "ankle_min_deg", "ankle_max_deg", "body_mass_kg", "period_s", "duration_s", "cycles", "speed", "t_s",
-  "radius_mm", "center_mm", "start_mm", "end_mm", "waypoints_mm", "sample_hz", "margin_deg",
-  "hip_max_speed_dps", "knee_max_speed_dps", "ankle_max_speed_dps", "hip_max_accel_dps2", "knee_max_accel_dps2",
-  "ankle_max_accel_dps2", "hip_max_torque_nm", "knee_max_torque_nm", "ankle_max_torque_nm", "screw_max_speed_mm_s",
-  "code", "notes", "name", "id", "device", "side", "posture"];
+
 // how a value may be written, for fields with a fixed alphabet
 const PATTERN_WORDS = { code: "msg.pattern.code", id: "msg.pattern.id" };
 
@@ -23,6 +15,8 @@ export function unitOf(field) {
   for (const [suffix, unit] of UNIT_OF) if (field.endsWith(suffix)) return unit;
   return "";
 }
+// the label of a field the pages send (the last part of its path): the catalogue's
+// "field.<name>" (static/i18n/*.json)
 const last = (field) => String(field || "").split(".").pop().replace(/\[\d+\]$/, "");
 export function labelOf(field) {
   const f = last(field);
