@@ -7,11 +7,14 @@ The page reads them from ``<script type="application/json" id="console-defaults"
 (``script-src 'self'``, no inline script) is unchanged.  They are the leg the console
 opens on (its first workspace is asked for before anything else has loaded), the comfort
 headroom the page applies by default, the device a leg without one is planned on, and the
-bounds the form checks as typed (the same as the REST schemas', read from them)."""
+bounds the form checks as typed (the same as the REST schemas', read from them).  The
+bounds are also written as text into the page's range notes (``<span class="range"
+data-bounds="time_s" data-unit=" s">``: "0.1–3600 s")."""
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -74,10 +77,26 @@ def console_defaults() -> dict[str, Any]:
     }
 
 
+RANGE_NOTE = re.compile(r'(<span class="range"[^>]*\bdata-bounds="(\w+)" data-unit="([^"]*)">)(</span>)')
+
+
+def _number(x: float) -> str:
+    """As the page writes a bound: 0.1, 3600, −90 (a minus sign, not a hyphen)."""
+    return f"{x:g}".replace("-", "\u2212")
+
+
 def index_html(static_dir: Path) -> str:
-    """index.html with the defaults' block at its marker."""
+    """index.html with the defaults' block at its marker and the bounds in its range notes."""
     page = (static_dir / "index.html").read_text(encoding="utf-8")
-    data = json.dumps(console_defaults(), separators=(",", ":")).replace("<", "\\u003c")
+    defaults = console_defaults()
+    bounds = defaults["bounds"]
+
+    def note(m: re.Match) -> str:
+        lo, hi = bounds[m[2]]
+        return f"{m[1]}{_number(lo)}–{_number(hi)}{m[3]}{m[4]}"
+
+    page = RANGE_NOTE.sub(note, page)
+    data = json.dumps(defaults, separators=(",", ":")).replace("<", "\\u003c")
     block = f'<script type="application/json" id="console-defaults">{data}</script>'
     if MARKER not in page:
         raise RuntimeError(f"static/index.html has no {MARKER}")

@@ -92,3 +92,12 @@ def test_the_console_scripts_retype_none_of_the_python_defaults():
         assert not re.search(r"thigh_mm:\s*\d", js), name
         assert not re.search(r"\b3600\b|\b250\b", js), name
         assert not re.search(r"COMFORT_\w+\s*=\s*\d", js), name
+
+
+def test_the_range_notes_say_the_bounds_the_page_checks(client):
+    html = client.get("/").text
+    notes = dict(re.findall(r'<span class="range"[^>]*\bdata-bounds="(\w+)"[^>]*>([^<]*)</span>', html))
+    assert notes == {"body_mass_kg": "20–250 kg", "time_s": "0.1–3600 s", "cycles": "1–1000",
+                     "amplitude_deg": "0–90°", "center_deg": "\u221290–90°", "ankle_cycles": "1–1000"}
+    raw = (STATIC / "index.html").read_text(encoding="utf-8")
+    assert len(re.findall(r'data-bounds="\w+"[^>]*></span>', raw)) == len(notes)  # the file leaves them empty
