@@ -4,8 +4,13 @@
 // shows its Figs. 11-12 as published (GET /api/demos/{id}/figures: the joint angles and
 // rates and the lead-screw displacements and velocities, computed by robot/mechanism.py).
 "use strict";
-import { api, apiOnce, withUplot } from "/static/common.js";
-import { fmt, lang, t } from "/static/i18n.js";
+import { api, apiOnce } from "/static/js/lib/api.js";
+import { withUplot } from "/static/js/lib/dom.js";
+import { fmt, lang, t } from "/static/js/lib/i18n.js";
+import { validateNow } from "/static/js/console/checks.js";
+import { loadLeg } from "/static/js/console/form.js";
+import { loadTrajectory, refresh } from "/static/js/console/workspace.js";
+import { S } from "/static/js/console/state.js";
 
 const $ = (id) => document.getElementById(id);
 const D = { demos: [], plots: [], figures: null };
@@ -18,14 +23,13 @@ function title(d) {
 }
 
 async function loadDemo() {
-  const rc = window.__rc;
   const d = D.demos.find((x) => x.id === $("run-demo").value);
-  if (!d || !rc || !rc.loadTrajectory || rc.state.locked) return; // nothing is loaded over what moves
+  if (!d || S.locked) return; // nothing is loaded over what moves
   $("run-msg").textContent = "";
-  rc.loadLeg({ ...d.leg, device: d.device });
-  rc.loadTrajectory(d.trajectory, { margin_deg: 0 }); // as published: no margin inside the ROM
-  await rc.refresh();
-  await rc.validateNow();
+  loadLeg({ ...d.leg, device: d.device });
+  loadTrajectory(d.trajectory, { margin_deg: 0 }); // as published: no margin inside the ROM
+  await refresh();
+  await validateNow();
   $("run-msg").textContent = t("run.demo_loaded", { title: title(d) });
   if (d.figures) await showFigures(d); else hideFigures();
 }
