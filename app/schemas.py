@@ -636,6 +636,18 @@ TrajectoryOut = Annotated[CircleTrajectoryOut | LineTrajectoryOut | FreeformTraj
                           | SamplesTrajectoryOut, Field(discriminator="kind")]
 
 
+class SamplesKindOut(Out):
+    """Given samples, by kind only (their points are the request's)."""
+
+    kind: Literal["samples"]
+    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
+
+
+#: a trajectory as a run, a simulation or a demonstration names it (given samples by kind)
+RunTrajectoryOut = Annotated[CircleTrajectoryOut | LineTrajectoryOut | FreeformTrajectoryOut
+                             | SamplesKindOut, Field(discriminator="kind")]
+
+
 class FreeformRequest(In):
     waypoints_mm: list[PointMm] = Field(min_length=2, max_length=MAX_WAYPOINTS)
     duration_s: Seconds

@@ -16,11 +16,13 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, ConfigDict, Field, model_validator
 
 from .schemas import DEVICE_FIELD, In, LegIn, LimitsIn, Out, TrajectoryIn
+from .schemas_runs import EndpointErrorOut, FaultOut, LinkSpecOut, TrackingOut, TrackingSummaryOut
 
 __all__ = [
     "CODE_PATTERN", "EXPORT_FORMAT", "EXPORT_FORMAT_VERSION", "MAX_ID", "MAX_JSON_DEPTH",
     "check_json", "PatientIn", "PatientUpdateIn", "PatientOut", "PlanIn", "PlanOut",
-    "SessionOut", "PatientExportIn", "PatientImportOut", "NotFoundOut", "ConflictOut",
+    "SessionOut", "SessionDetailOut", "SessionTraceOut", "AuditRecordOut",
+    "PatientExportIn", "PatientImportOut", "NotFoundOut", "ConflictOut",
 ]
 
 EXPORT_FORMAT = "rehab-console.patient"
@@ -180,6 +182,78 @@ class SessionOut(Out):
     duration_s: float | None
     cycles_completed: int
     stopped_early: bool
+    kind: Literal["playback", "run"] = "playback"
+    ended: str | None = Field(None, description="a run's end: completed, stopped, guard, "
+                              "interrupted (running while it runs)")
+    leg: LegIn | None = None
+    device: str | None = None
+    link: LinkSpecOut | None = Field(None, description="a run's link as asked for")
+    #: open: the trajectory as it was stored (a playback's request, a run's trajectory)
+    trajectory: dict[str, Any] | None = None
+    speed: float | None = None
+    tracking: TrackingSummaryOut | None = Field(None, description="a run's tracking summary")
+    fault: FaultOut | None = None
+    repetitions: int | None = None
+    trace_samples: int | None = None
+    flushed_at: datetime | None = None
+
+
+class SessionDetailOut(SessionOut):
+    """``GET /api/sessions/{id}``: the session with its run's summary spread out."""
+
+    tracking: TrackingOut | None = Field(None, description="a run's tracking errors per joint")
+    summary: TrackingSummaryOut | None = Field(None, description="a run's tracking summary")
+    endpoint_error_mm: EndpointErrorOut | None = None
+    trace: str | None = Field(None, description="where a run's trace is")
+
+
+class SessionTraceOut(Out):
+    """A run's trace: one list per column (degrees, deg/s, N m, mm, s from the run's first
+    sample; null where a value is not finite)."""
+
+    session_id: int
+    ended: str | None
+    samples: int
+    columns: list[str]
+    t_s: list[float | None]
+    motion_t_s: list[float | None]
+    hip_planned_deg: list[float | None]
+    hip_measured_deg: list[float | None]
+    knee_planned_deg: list[float | None]
+    knee_measured_deg: list[float | None]
+    ankle_planned_deg: list[float | None]
+    ankle_measured_deg: list[float | None]
+    hip_planned_dps: list[float | None]
+    hip_measured_dps: list[float | None]
+    knee_planned_dps: list[float | None]
+    knee_measured_dps: list[float | None]
+    ankle_planned_dps: list[float | None]
+    ankle_measured_dps: list[float | None]
+    hip_effort_nm: list[float | None]
+    knee_effort_nm: list[float | None]
+    ankle_effort_nm: list[float | None]
+    planned_x_mm: list[float | None]
+    planned_y_mm: list[float | None]
+    measured_x_mm: list[float | None]
+    measured_y_mm: list[float | None]
+
+
+# -- the audit trail ---------------------------------------------------------------------
+
+class AuditRecordOut(Out):
+    id: int
+    at: datetime
+    user: str
+    role: str | None
+    client: str | None
+    action: str
+    target: str | None
+    patient_id: int | None
+    reason: str | None
+    #: open: what each action records differs (a run's id and state, a device's file, ...)
+    detail: dict[str, Any] | None
+    imported_at: datetime | None
+    original_id: int | None = Field(description="an imported record's id in its file")
 
 
 # -- export and import -------------------------------------------------------------------

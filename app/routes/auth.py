@@ -24,9 +24,10 @@ from ..deps import StoreDep, state_of
 from ..params import PatientId
 from ..responses import FastJSON
 from ..schemas import In
+from ..schemas_accounts import LoginOut, MeOut, NewTokenOut, TokenOut, UserOut
 from ..state import app_state
 from ..store import ConflictError, NotFoundError
-from ..store_schemas import MAX_ID, ConflictOut, NotFoundOut
+from ..store_schemas import MAX_ID, AuditRecordOut, ConflictOut, NotFoundOut
 
 __all__ = ["router", "install_accounts", "accounts_of"]
 
@@ -93,7 +94,7 @@ def accounts_of(request: Request) -> Accounts:
 
 # -- login -------------------------------------------------------------------------------
 
-@router.post("/api/auth/login", operation_id="login",
+@router.post("/api/auth/login", response_model=LoginOut, operation_id="login",
              responses={401: {"description": "wrong username or password"},
                         429: {"description": "locked after too many wrong passwords"}})
 def login(req: LoginIn, request: Request, store: StoreDep):
@@ -132,7 +133,7 @@ def logout(request: Request, store: StoreDep):
     return resp
 
 
-@router.get("/api/me", operation_id="read_me")
+@router.get("/api/me", response_model=MeOut, operation_id="read_me")
 def read_me(who: CurrentUser, request: Request):
     """Who is signed in: ``username``, ``role``, ``via`` (single-user, shared-token,
     session, api-token) and the console's ``auth`` mode."""
@@ -150,7 +151,8 @@ def _own(who) -> int:
     return who.user_id
 
 
-@router.post("/api/me/tokens", status_code=201, operation_id="create_token", responses=_NOT_AN_ACCOUNT)
+@router.post("/api/me/tokens", status_code=201, response_model=NewTokenOut, operation_id="create_token",
+             responses=_NOT_AN_ACCOUNT)
 def create_token(req: TokenIn, who: CurrentUser, request: Request, store: StoreDep):
     """A new API token for the signed-in user (``token`` is shown once; send it as
     ``Authorization: Bearer <token>``)."""
@@ -160,7 +162,7 @@ def create_token(req: TokenIn, who: CurrentUser, request: Request, store: StoreD
     return FastJSON(rec | {"token": secret}, status_code=201)
 
 
-@router.get("/api/me/tokens", operation_id="list_tokens")
+@router.get("/api/me/tokens", response_model=list[TokenOut], operation_id="list_tokens")
 def list_tokens(who: CurrentUser, request: Request):
     """The signed-in user's API tokens (never their secrets)."""
     if who.user_id is None:
@@ -168,7 +170,8 @@ def list_tokens(who: CurrentUser, request: Request):
     return FastJSON(accounts_of(request).list_tokens(who.user_id))
 
 
-@router.delete("/api/me/tokens/{token_id}", operation_id="revoke_token", responses=_NO_TOKEN)
+@router.delete("/api/me/tokens/{token_id}", response_model=TokenOut, operation_id="revoke_token",
+                responses=_NO_TOKEN)
 def revoke_token(token_id: Id, who: CurrentUser, request: Request, store: StoreDep):
     """Revoke one of the user's tokens (it is refused from then on)."""
     if who.user_id is None:
@@ -180,12 +183,13 @@ def revoke_token(token_id: Id, who: CurrentUser, request: Request, store: StoreD
 
 # -- users (administrators) --------------------------------------------------------------
 
-@router.get("/api/users", operation_id="list_users")
+@router.get("/api/users", response_model=list[UserOut], operation_id="list_users")
 def list_users(admin: AdminUser, request: Request):
     return FastJSON(accounts_of(request).list_users())
 
 
-@router.post("/api/users", status_code=201, operation_id="create_user", responses=_TAKEN)
+@router.post("/api/users", status_code=201, response_model=UserOut, operation_id="create_user",
+             responses=_TAKEN)
 def create_user(req: UserIn, admin: AdminUser, request: Request, store: StoreDep):
     try:
         user = accounts_of(request).add_user(req.username, req.password, req.role)
@@ -198,7 +202,8 @@ def create_user(req: UserIn, admin: AdminUser, request: Request, store: StoreDep
     return FastJSON(user, status_code=201)
 
 
-@router.patch("/api/users/{user_id}", operation_id="update_user", responses=_NO_USER)
+@router.patch("/api/users/{user_id}", response_model=UserOut, operation_id="update_user",
+              responses=_NO_USER)
 def update_user(user_id: Id, req: UserUpdateIn, admin: AdminUser, request: Request,
                 store: StoreDep):
     """Change a user's role, disable them (their sessions and tokens end), or set a new
@@ -211,13 +216,15 @@ def update_user(user_id: Id, req: UserUpdateIn, admin: AdminUser, request: Reque
     return FastJSON(user)
 
 
-@router.get("/api/users/{user_id}/tokens", operation_id="list_user_tokens", responses=_NO_USER)
+@router.get("/api/users/{user_id}/tokens", response_model=list[TokenOut], operation_id="list_user_tokens",
+            responses=_NO_USER)
 def list_user_tokens(user_id: Id, admin: AdminUser, request: Request):
     accounts_of(request).get_user(user_id)
     return FastJSON(accounts_of(request).list_tokens(user_id))
 
 
-@router.delete("/api/users/{user_id}/tokens/{token_id}", operation_id="revoke_user_token",
+@router.delete("/api/users/{user_id}/tokens/{token_id}", response_model=TokenOut,
+                operation_id="revoke_user_token",
                 responses={404: {"model": NotFoundOut, "description": "no such user or token"}})
 def revoke_user_token(user_id: Id, token_id: Id, admin: AdminUser, request: Request,
                       store: StoreDep):
@@ -233,7 +240,7 @@ Limit = Annotated[int, Query(ge=1, le=100_000)]
 Offset = Annotated[int, Query(ge=0, le=MAX_ID)]
 
 
-@router.get("/api/audit", operation_id="list_audit")
+@router.get("/api/audit", response_model=list[AuditRecordOut], operation_id="list_audit")
 def list_audit(store: StoreDep, who: CurrentUser,
                patient_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None,
                limit: Limit = 10_000, offset: Offset = 0):
@@ -251,7 +258,8 @@ def audit_csv(store: StoreDep, who: CurrentUser,
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})
 
 
-@router.get("/api/patients/{patient_id}/audit", operation_id="patient_audit")
+@router.get("/api/patients/{patient_id}/audit", response_model=list[AuditRecordOut],
+            operation_id="patient_audit")
 def patient_audit(patient_id: PatientId, store: StoreDep, who: CurrentUser,
                   limit: Limit = 10_000, offset: Offset = 0):
     """The patient's audit trail (also after the patient was deleted)."""

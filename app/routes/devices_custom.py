@@ -135,6 +135,26 @@ class MechanismReportOut(Out):
     knee: KneeReportOut | None = None
 
 
+class CustomDeviceItemOut(Out):
+    """A custom device (a file in the custom-devices folder) with its ESCM designs."""
+
+    id: str
+    name: str
+    base: str | None = Field(description="the device it was copied from")
+    saved_at: str | None = Field(description="ISO 8601")
+    file: str
+    #: open: the device file's ESCM block as written (numbers, or {value, assumed, basis}
+    #: for an assumed constant; a hand-written file may hold more)
+    hip_escm: dict[str, Any] | None = Field(description="the file's hip ESCM block (null: not "
+                                            "an ESCM device)")
+    knee_escm: dict[str, Any] | None = Field(description="the file's knee ESCM block")
+
+
+class DeletedDeviceOut(Out):
+    deleted: str = Field(description="the deleted device's id")
+    patients_using: list[str] = Field(description="the codes of the patient records that use it")
+
+
 class CustomDeviceOut(Out):
     device: DeviceOut
     custom: bool
@@ -364,7 +384,7 @@ def _write(folder: Path, dev_id: str, raw: dict[str, Any], existing: Path | None
 # --------------------------------------------------------------------------------------
 # routes
 # --------------------------------------------------------------------------------------
-@router.get("/custom")
+@router.get("/custom", response_model=list[CustomDeviceItemOut])
 def read_custom_devices(request: Request):
     """The custom devices (files in the custom-devices folder), with their ESCM designs."""
     folder = _folder(request)
@@ -426,7 +446,7 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
                     status_code=201 if existing is None else 200)
 
 
-@router.delete("/{device_id}", status_code=200,
+@router.delete("/{device_id}", status_code=200, response_model=DeletedDeviceOut,
                responses={404: {"description": "no such device"},
                           409: {"description": "patient records use it (send force=true)"}})
 def delete_custom_device(

@@ -39,6 +39,7 @@ from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
+from ..schemas_runs import DemoFiguresOut, DemoOut, DeviceLinksOut, RunStateOut, SimulateOut
 from ..services.runs import STALE_RUN_S, console_id, install_runs  # noqa: F401  (re-exported)
 from ..services.validation import (
     ankle_of,
@@ -211,7 +212,7 @@ def demo_payload(demo_id: str) -> dict:
                        "simulator parameter (robot.sim.SimParams)"}
 
 
-@router.get("/api/demos", operation_id="list_demos")
+@router.get("/api/demos", response_model=list[DemoOut], operation_id="list_demos")
 def list_demos():
     """Built-in demonstrations: seed 001's subjects I-III on ``llr-ro-2018`` (the leg,
     device and trajectory, ready for ``POST /api/simulate`` or ``POST /api/runs``)."""
@@ -272,7 +273,7 @@ def _figures_for(device) -> dict:
     }
 
 
-@router.get("/api/demos/{demo_id}/figures", operation_id="demo_figures",
+@router.get("/api/demos/{demo_id}/figures", response_model=DemoFiguresOut, operation_id="demo_figures",
             responses={404: {"description": "no such demonstration, or one without figures"}})
 def demo_figures(demo_id: str):
     """Seed 000 Figs. 11-12 for ``seed000-cycling``: hip and knee angles and rates, the
@@ -288,7 +289,7 @@ def demo_figures(demo_id: str):
     return FastJSON(_figures_payload())
 
 
-@router.get("/api/devices/{device_id}/links", operation_id="device_links",
+@router.get("/api/devices/{device_id}/links", response_model=DeviceLinksOut, operation_id="device_links",
             responses={404: {"model": ConflictOut, "description": "no such device (``detail``: "
                                                                  "the field, the value, the devices "
                                                                  "there are)"}})
@@ -403,7 +404,8 @@ def _prepared(leg, traj, limits, speed: float, cap_s: float, field: str, ankle=N
 
 # -- runs ----------------------------------------------------------------------------------
 
-@router.post("/api/runs", status_code=201, operation_id="create_run", responses=_REFUSED)
+@router.post("/api/runs", status_code=201, response_model=RunStateOut, operation_id="create_run",
+             responses=_REFUSED)
 def create_run(req: RunIn, request: Request):
     """Start a run on the device (one at a time; the server owns it).  409 with the
     reasons when it may not run now."""
@@ -466,7 +468,7 @@ def _audit_run(request: Request, action: str, st: dict, detail: dict | None = No
         logging.getLogger("rehab_console.audit").exception("could not audit %s", action)
 
 
-@router.get("/api/runs/current", operation_id="read_current_run")
+@router.get("/api/runs/current", response_model=RunStateOut, operation_id="read_current_run")
 def read_current_run(request: Request):
     """The run on the device, or the last one: ``state`` (idle, ready, running, paused,
     stopping, completed, stopped, faulted, interrupted), ``t_s`` along the trajectory,
@@ -500,13 +502,13 @@ for _action, _doc in (
         ("estop", "Emergency stop: hold the measured position at once (fine when nothing "
                   "runs).")):
     router.add_api_route(f"/api/runs/current/{_action}", _control(_action, _doc), methods=["POST"],
-                         operation_id=f"{_action}_run", name=f"{_action}_run",
+                         response_model=RunStateOut, operation_id=f"{_action}_run", name=f"{_action}_run",
                          responses={409: {"description": "not in this state"}})
 
 
 # -- the prediction ------------------------------------------------------------------------
 
-@router.post("/api/simulate", operation_id="simulate", responses=_REFUSED)
+@router.post("/api/simulate", response_model=SimulateOut, operation_id="simulate", responses=_REFUSED)
 def simulate(req: SimulateIn, request: Request):
     """Run the trajectory on the simulated orthosis, unpaced, with the runtime guard:
     the predicted tracking errors (deg), end-point errors (mm) and efforts (N m), and

@@ -19,7 +19,7 @@ from robot.tracking import Trace
 
 from ..deps import get_store
 from ..responses import FastJSON
-from ..store_schemas import MAX_ID, NotFoundOut
+from ..store_schemas import MAX_ID, NotFoundOut, SessionDetailOut, SessionTraceOut
 
 __all__ = ["router", "session_payload", "session_trace", "TRACE_COLUMNS"]
 
@@ -66,7 +66,8 @@ def trace_columns(tr: Trace) -> dict[str, np.ndarray]:
     return {k: out[k] for k in TRACE_COLUMNS}
 
 
-@router.get("/api/sessions/{session_id}", operation_id="read_session", responses=_NOT_FOUND)
+@router.get("/api/sessions/{session_id}", response_model=SessionDetailOut, operation_id="read_session",
+            responses=_NOT_FOUND)
 def read_session(session_id: SessionId, request: Request):
     """A session: ``kind`` (``playback`` or ``run``), ``ended`` (``completed``,
     ``stopped``, ``guard``, ``interrupted``; ``running`` while it runs), ``tracking``
@@ -75,7 +76,8 @@ def read_session(session_id: SessionId, request: Request):
     return FastJSON(session_payload(get_store(request).get_session(session_id)))
 
 
-@router.get("/api/sessions/{session_id}/trace", operation_id="read_session_trace",
+@router.get("/api/sessions/{session_id}/trace", response_model=SessionTraceOut,
+            operation_id="read_session_trace",
             responses=_NOT_FOUND)
 def read_session_trace(session_id: SessionId, request: Request):
     """The run's trace, one list per column (``columns`` names them; degrees, deg/s,

@@ -81,7 +81,30 @@ CASES = [
      {"trajectory": ELLIPSE, "sample_hz": 5, "lift": {"kind": "sweep", "r_from": 0.5, "r_to": 20.0}}),
     ("ankle-lift-samples", "POST", "/api/ankle/validate",
      {"trajectory": ASAMPLES, "lift": {"kind": "samples", "r": [4, 4.1, 4.2, 4.1, 4]}}),
+    ("demos", "GET", "/api/demos", None),
+    ("demo-figures", "GET", "/api/demos/{demo_id}/figures", None),
+    ("links-orthosis", "GET", "/api/devices/{device_id}/links", None),
+    ("links-llr", "GET", "/api/devices/{device_id}/links", None),
+    ("links-custom", "GET", "/api/devices/{device_id}/links", None),
+    ("custom-devices", "GET", "/api/devices/custom", None),
+    ("simulate-demo", "POST", "/api/simulate", {"demo": "seed001-subject-2"}),
+    ("simulate-cycling", "POST", "/api/simulate", {"demo": "seed000-cycling"}),
+    ("simulate-flexion-patient", "POST", "/api/simulate",
+     {**ORTH, "trajectory": {**CIRC, "period_s": 2.0, "ankle": FLEX}, "path_tolerance_deg": 1.0,
+      "limits": {"hip_max_speed_dps": 50}, "patient_model": {"spasticity_level": 2, "hip_effort_nm": 5}}),
+    ("simulate-samples", "POST", "/api/simulate", {**ORTH, "trajectory": SAMPLES}),
+    ("simulate-refused", "POST", "/api/simulate",  # the simulated device cannot hold the start
+     {**ORTH, "trajectory": {**CIRC, "period_s": 2.0}, "path_tolerance_deg": 0.01,
+      "patient_model": {"spasticity_level": 10, "hip_effort_nm": 500, "knee_effort_nm": -500}}),
+    ("me-single-user", "GET", "/api/me", None),
+    ("tokens-single-user", "GET", "/api/me/tokens", None),
+    ("audit", "GET", "/api/audit", None),
 ]
+
+#: the path of each case whose route has path parameters
+URLS = {"demo-figures": "/api/demos/seed000-cycling/figures",
+        "links-orthosis": "/api/devices/orthosis-2014/links",
+        "links-llr": "/api/devices/llr-ro-2018/links", "links-custom": "/api/devices/typed-escm/links"}
 
 
 @pytest.fixture(scope="module")
@@ -152,9 +175,11 @@ def test_the_check_sees_a_dropped_field():
 @pytest.mark.parametrize(("name", "method", "path", "body"), CASES, ids=[c[0] for c in CASES])
 def test_the_response_model_keeps_every_field_sent(app_client, name, method, path, body):
     app, c = app_client
-    r = c.request(method, path, json=body)
+    r = c.request(method, URLS.get(name, path), json=body)
     assert r.status_code in (200, 201), r.text[:500]
     sent = r.json()
+    if name == "simulate-refused":
+        assert sent["ended"] == "refused" and sent["tracking"] is None, sent
     loss = first_loss(sent, read_back(response_model(app, method, path), sent), name)
     assert loss is None, loss
 
@@ -226,3 +251,112 @@ def test_the_playing_states_keep_every_field_sent(app_client):
     finally:
         c.post("/api/playback/stop")
         c.post("/api/ankle/playback/stop")
+
+
+def _run_end(app, c) -> dict:
+    """The run's last state, once it ended (completed, stopped or faulted)."""
+    assert app.state.runs.current.wait(30.0)
+    return c.get("/api/runs/current").json()
+
+
+def test_the_runs_and_their_sessions_keep_every_field_sent(app_client):
+    """A run's states (idle, moving to the start, running, paused, completed, stopped,
+    faulted by an emergency stop), read back through the run routes' model; its session
+    and trace, a playback's session, a deleted device."""
+    app, c = app_client
+    c.post("/api/playback/stop")  # nothing else moves: a playback left by another test
+    c.post("/api/ankle/playback/stop")
+    assert app.state.player.wait_for_state("idle", 30.0)
+    answers = [("GET", "/api/runs/current", c.get("/api/runs/current")),
+               ("POST", "/api/runs/current/stop", c.post("/api/runs/current/stop"))]
+    pid = c.post("/api/patients", json={"code": "TYPED-RUN", **ORTH}).json()["id"]
+    plan = c.post(f"/api/patients/{pid}/plans",
+                  json={"name": "r", "trajectory": {**CIRC, "period_s": 2.0}}).json()
+    run = c.post("/api/runs", json={"plan_id": plan["id"], "patient_id": pid})
+    assert run.status_code == 201, run.text[:800]
+    answers += [("POST", "/api/runs", run), ("GET", "/api/runs/current", c.get("/api/runs/current")),
+                ("POST", "/api/runs/current/pause", c.post("/api/runs/current/pause"))]
+    answers += [("GET", "/api/runs/current", c.get("/api/runs/current")),
+                ("POST", "/api/runs/current/resume", c.post("/api/runs/current/resume"))]
+    done = _run_end(app, c)
+    assert done["state"] == "completed" and done["summary"]["effort_nm"], done
+    answers.append(("GET", "/api/runs/current", c.get("/api/runs/current")))
+    sessions = [done["session_id"]]
+    # given samples with a flexion, then stopped
+    slow = {"mode": "flexion", "amplitude_deg": 3, "cycles": 1}
+    samples = c.post("/api/runs", json={**ORTH, "trajectory": {**SAMPLES, "ankle": slow}})
+    assert samples.status_code == 201, samples.text[:800]
+    assert samples.json()["what"]["trajectory"] == {"kind": "samples",
+                                                    "ankle": {**slow, "center_deg": 0.0}}
+    answers += [("POST", "/api/runs", samples),
+                ("POST", "/api/runs/current/stop", c.post("/api/runs/current/stop"))]
+    sessions.append(_run_end(app, c)["session_id"])
+    # the foot at another angle than where the last run left it: a move to the start first,
+    # emergency-stopped (the guard's fault)
+    moved = c.post("/api/runs", json={**ORTH, "trajectory": {**CIRC, "period_s": 2.0, "ankle": FOOT},
+                                      "speed": 1.5, "path_tolerance_deg": 1.5})
+    assert moved.status_code == 201, moved.text[:800]
+    assert moved.json()["move"]["active"], moved.text[:800]
+    answers += [("POST", "/api/runs", moved),
+                ("POST", "/api/runs/current/estop", c.post("/api/runs/current/estop"))]
+    sessions.append(_run_end(app, c)["session_id"])
+    answers.append(("GET", "/api/runs/current", c.get("/api/runs/current")))
+    played = c.post(f"/api/patients/{pid}/plans/{plan['id']}/play")
+    assert played.status_code == 200, played.text[:500]
+    c.post("/api/playback/stop")
+    assert app.state.player.wait_for_state("idle", 30.0)
+    for s in c.get(f"/api/sessions?patient_id={pid}").json():
+        sessions.append(s["id"])
+    assert len(set(sessions)) == 4, sessions
+    answers.append(("GET", "/api/sessions", c.get(f"/api/sessions?patient_id={pid}")))
+    for sid in sorted(set(sessions)):
+        answers += [("GET", "/api/sessions/{session_id}", c.get(f"/api/sessions/{sid}")),
+                    ("GET", "/api/sessions/{session_id}/trace", c.get(f"/api/sessions/{sid}/trace"))]
+    assert c.post("/api/devices", json={"id": "typed-gone", "base": "orthosis-2014"}).status_code == 201
+    c.post("/api/patients", json={"code": "TYPED-DEV", "leg": LEG2, "device": "typed-gone"})
+    answers += [("DELETE", "/api/devices/{device_id}", c.delete("/api/devices/typed-gone?force=true")),
+                ("GET", "/api/patients/{patient_id}/audit", c.get(f"/api/patients/{pid}/audit"))]
+    for method, path, r in answers:
+        assert r.status_code in (200, 201), (path, r.text[:500])
+        sent = r.json()
+        loss = first_loss(sent, read_back(response_model(app, method, path), sent), path)
+        assert loss is None, loss
+
+
+def test_the_accounts_answers_keep_every_field_sent(tmp_path):
+    """A console with accounts: the login, who is signed in (a session, an API token),
+    the tokens, the users, the audit trail of it all."""
+    from app.accounts import Accounts
+    from app.store import DB_FILENAME, Store, sqlite_url
+
+    store = Store(sqlite_url(tmp_path / DB_FILENAME))
+    Accounts(store).add_user("ada", "admin-secret-Pw-1", "administrator")
+    store.close()
+    app = create_app(Settings(data_dir=tmp_path, enable_viewer=False))
+    with TestClient(app, base_url="http://127.0.0.1:8000") as c:
+        c.post("/api/auth/login", json={"username": "ada", "password": "a-wrong-password"})
+        answers = [("POST", "/api/auth/login", c.post("/api/auth/login", json={
+            "username": "ada", "password": "admin-secret-Pw-1"})), ("GET", "/api/me", c.get("/api/me"))]
+        kept = c.post("/api/me/tokens", json={"name": "kept", "expires_days": 3})
+        gone = c.post("/api/me/tokens", json={"name": "gone"})
+        answers += [("POST", "/api/me/tokens", kept), ("POST", "/api/me/tokens", gone),
+                    ("GET", "/api/me", c.get("/api/me", headers={
+                        "Authorization": f"Bearer {kept.json()['token']}"})),
+                    ("DELETE", "/api/me/tokens/{token_id}", c.delete(f"/api/me/tokens/{gone.json()['id']}")),
+                    ("GET", "/api/me/tokens", c.get("/api/me/tokens"))]
+        user = c.post("/api/users", json={"username": "zed", "password": "zed-password-123"})
+        answers += [("POST", "/api/users", user),
+                    ("PATCH", "/api/users/{user_id}", c.patch(f"/api/users/{user.json()['id']}",
+                                                              json={"disabled": True})),
+                    ("GET", "/api/users", c.get("/api/users")),
+                    ("GET", "/api/users/{user_id}/tokens", c.get("/api/users/1/tokens")),
+                    ("DELETE", "/api/users/{user_id}/tokens/{token_id}",
+                     c.delete(f"/api/users/1/tokens/{kept.json()['id']}")),
+                    ("GET", "/api/audit", c.get("/api/audit"))]
+        assert answers[-1][2].json()[0]["action"] == "auth.login-refused"
+        for method, path, r in answers:
+            assert r.status_code in (200, 201), (path, r.text[:500])
+            sent = r.json()
+            loss = first_loss(sent, read_back(response_model(app, method, path), sent), path)
+            assert loss is None, loss
+    app.state.store.close()
