@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, ConfigDict, Field, model_validator
 
+from .api_errors import ErrorItemOut
 from .schemas import DEVICE_FIELD, In, LegIn, LimitsIn, Out, TrajectoryIn
 from .schemas_runs import EndpointErrorOut, FaultOut, LinkSpecOut, TrackingOut, TrackingSummaryOut
 
@@ -406,15 +407,6 @@ class PatientImportOut(PatientOut):
 
 
 # -- errors ------------------------------------------------------------------------------
-
-class ErrorItemOut(Out):
-    field: str
-    value: Any = None
-    allowed: str | None = None
-    reason: str | None = Field(None, description="a machine code (app.api_errors.REASONS)")
-    params: dict[str, Any] | None = Field(None, description="the reason's numbers and names")
-    msg: str
-
 
 class NotFoundOut(Out):
     detail: str
