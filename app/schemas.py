@@ -8,9 +8,12 @@ whose errors name the device's range.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+import functools
+import operator
+from types import NoneType, UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from robot.bounds import (
     MAX_COORD_M,
@@ -49,6 +52,42 @@ class In(BaseModel):
 
 class Out(BaseModel):
     model_config = ConfigDict(allow_inf_nan=True)
+
+
+def _unbounded(tp: Any) -> Any:
+    """``tp`` without its bounds (``Annotated`` constraints, also inside lists and unions)."""
+    origin = get_origin(tp)
+    if origin is Annotated:
+        return _unbounded(get_args(tp)[0])
+    if origin is list:
+        return list[_unbounded(get_args(tp)[0])]
+    if origin in (Union, UnionType):
+        return functools.reduce(operator.or_, (_unbounded(a) for a in get_args(tp)))
+    return tp
+
+
+def answer_of(request: type[In], name: str, *, doc: str | None = None,
+              optional: tuple[str, ...] = (), not_null: tuple[str, ...] = (),
+              **replaced: Any) -> type[Out]:
+    """The answer's model of a request shape, so that each shape is written once: the
+    request model's fields and descriptions, without its bounds (an answer, e.g. a plan
+    the console timed, is not bound by what a request may ask) and without its defaults
+    (an answer gives every field); but ``optional`` fields (absent or null), ``not_null``
+    ones (a request may leave them to the console; the answer says what it used) and
+    ``replaced`` ones (``field=(type, FieldInfo)``)."""
+    fields: dict[str, Any] = {}
+    for field, info in request.model_fields.items():
+        if field in replaced:
+            fields[field] = replaced[field]
+            continue
+        tp = _unbounded(info.annotation)
+        if field in not_null:
+            tp = functools.reduce(operator.or_, (a for a in get_args(tp) if a is not NoneType))
+        if field in optional:
+            fields[field] = (tp | None, Field(None, description=info.description))
+        else:
+            fields[field] = (tp, Field(description=info.description))
+    return create_model(name, __base__=Out, __doc__=doc, __module__=request.__module__, **fields)
 
 
 class LegIn(In):
@@ -381,40 +420,45 @@ ANKLE_FIELD_DESCRIPTION = ("optional ankle profile moved with the leg (validated
 
 class CircleIn(In):
     kind: Literal["circle"]
-    center_mm: PointMm
-    radius_mm: float = Field(gt=0, le=MAX_RADIUS_M * 1e3)
+    center_mm: PointMm = Field(description="[x, y], mm")
+    radius_mm: float = Field(gt=0, le=MAX_RADIUS_M * 1e3, description="mm")
     period_s: Seconds
-    cycles: Cycles = 1
-    start_angle_deg: float | None = Field(None, ge=-360, le=360)
+    cycles: Cycles = Field(1, description="laps")
+    start_angle_deg: float | None = Field(None, ge=-360, le=360,
+                                          description="where the lap starts, deg from +x")
     direction: Literal["ccw", "cw"] | None = None
-    ramp_s: float | None = Field(None, ge=0, le=MAX_TIME_S)
+    ramp_s: float | None = Field(None, ge=0, le=MAX_TIME_S,
+                                 description="speed ramp at the start and end, s")
     ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 class LineIn(In):
     kind: Literal["line"]
-    start_mm: PointMm
-    end_mm: PointMm
-    duration_s: Seconds = Field(description="one whole out-and-back")
-    cycles: Cycles = 1
+    start_mm: PointMm = Field(description="[x, y], mm")
+    end_mm: PointMm = Field(description="[x, y], mm")
+    duration_s: Seconds = Field(description="one whole out-and-back, s")
+    cycles: Cycles = Field(1, description="out-and-backs")
     ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 class FreeformIn(In):
     kind: Literal["freeform"]
-    waypoints_mm: list[PointMm] = Field(min_length=2, max_length=MAX_WAYPOINTS)
+    waypoints_mm: list[PointMm] = Field(min_length=2, max_length=MAX_WAYPOINTS,
+                                        description="[[x, y], ...], mm")
     duration_s: Seconds
-    closed: bool = False
-    cycles: Cycles = 1
-    ramp_s: float | None = Field(None, ge=0, le=MAX_TIME_S)
+    closed: bool = Field(False, description="returns to the first waypoint (periodic)")
+    cycles: Cycles = Field(1, description="passes")
+    ramp_s: float | None = Field(None, ge=0, le=MAX_TIME_S, description="closed curves only: "
+                                 "speed ramp at the start and end, s")
     ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
 class SamplesIn(In):
     kind: Literal["samples"]
-    t_s: list[Annotated[float, Field(ge=-1e6, le=1e6)]] = Field(min_length=2,
-                                                                max_length=MAX_GIVEN_SAMPLES)
-    points_mm: list[PointMm] = Field(min_length=2, max_length=MAX_GIVEN_SAMPLES)
+    t_s: list[Annotated[float, Field(ge=-1e6, le=1e6)]] = Field(
+        min_length=2, max_length=MAX_GIVEN_SAMPLES, description="sample times, s")
+    points_mm: list[PointMm] = Field(min_length=2, max_length=MAX_GIVEN_SAMPLES,
+                                     description="[[x, y], ...] per sample, mm")
     ankle: AnkleIn | None = Field(None, description=ANKLE_FIELD_DESCRIPTION)
 
 
@@ -577,61 +621,21 @@ class ValidationOut(Out):
 
 # -- trajectories as answered (a plan the console made: REST units, as a request gives them)
 
-class FootAngleOut(Out):
-    mode: Literal["foot_angle"]
-    foot_deg: float = Field(description="the foot's angle to the floor, toes up positive, deg")
-
-
-class FlexionOut(Out):
-    mode: Literal["flexion"]
-    amplitude_deg: float = Field(description="half the swing, deg")
-    center_deg: float = Field(description="the middle of the swing, deg")
-    cycles: int = Field(description="whole flexion cycles over the motion")
-
-
+FootAngleOut = answer_of(FootAngleIn, "FootAngleOut")
+FlexionOut = answer_of(FlexionIn, "FlexionOut")
 AnkleOut = Annotated[FootAngleOut | FlexionOut, Field(discriminator="mode")]
 ANKLE_OUT_DESCRIPTION = "the request's ankle profile, kept with the new timing (absent: none)"
+_ANKLE_OUT = (AnkleOut | None, Field(None, description=ANKLE_OUT_DESCRIPTION))
 
-
-class CircleTrajectoryOut(Out):
-    kind: Literal["circle"]
-    center_mm: list[float] = Field(description="[x, y], mm")
-    radius_mm: float = Field(description="mm")
-    period_s: float = Field(description="one lap, s")
-    cycles: int = Field(description="laps")
-    start_angle_deg: float = Field(description="where the lap starts, deg from +x")
-    direction: Literal["ccw", "cw"]
-    ramp_s: float = Field(description="speed ramp at the start and end, s")
-    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
-
-
-class LineTrajectoryOut(Out):
-    kind: Literal["line"]
-    start_mm: list[float] = Field(description="[x, y], mm")
-    end_mm: list[float] = Field(description="[x, y], mm")
-    duration_s: float = Field(description="one whole out-and-back, s")
-    cycles: int = Field(description="out-and-backs")
-    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
-
-
-class FreeformTrajectoryOut(Out):
-    kind: Literal["freeform"]
-    waypoints_mm: list[list[float]] = Field(description="[[x, y], ...], mm")
-    duration_s: float = Field(description="one pass through the waypoints, s")
-    closed: bool = Field(description="returns to the first waypoint (periodic)")
-    cycles: int = Field(description="passes")
-    ramp_s: float | None = Field(None, description="closed curves only: speed ramp at the "
-                                 "start and end, s")
-    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
-
-
-class SamplesTrajectoryOut(Out):
-    kind: Literal["samples"]
-    t_s: list[float] = Field(description="sample times, s")
-    points_mm: list[list[float]] = Field(description="[[x, y], ...] per sample, mm")
-    ankle: AnkleOut | None = Field(None, description=ANKLE_OUT_DESCRIPTION)
-
-
+#: a request may leave where a circle starts, its direction and ramp to the console; an
+#: answer says what was used
+CircleTrajectoryOut = answer_of(CircleIn, "CircleTrajectoryOut", ankle=_ANKLE_OUT,
+                                not_null=("start_angle_deg", "direction", "ramp_s"))
+LineTrajectoryOut = answer_of(LineIn, "LineTrajectoryOut", ankle=_ANKLE_OUT)
+#: ramp_s: closed curves only
+FreeformTrajectoryOut = answer_of(FreeformIn, "FreeformTrajectoryOut", ankle=_ANKLE_OUT,
+                                  optional=("ramp_s",))
+SamplesTrajectoryOut = answer_of(SamplesIn, "SamplesTrajectoryOut", ankle=_ANKLE_OUT)
 TrajectoryOut = Annotated[CircleTrajectoryOut | LineTrajectoryOut | FreeformTrajectoryOut
                           | SamplesTrajectoryOut, Field(discriminator="kind")]
 

@@ -12,7 +12,7 @@ from robot.ankle import lift as al
 from robot.ankle import trainer as at
 from robot.bounds import MAX_SPEED, MIN_SPEED
 
-from .schemas import In, Out
+from .schemas import In, Out, answer_of
 from .schemas_design import Lambdas
 
 Deg = Annotated[float, Field(ge=-90, le=90)]
@@ -38,25 +38,27 @@ class AnkleEllipseIn(In):
     kind: Literal["ellipse"]
     center_deg: PairDeg = Field(description="[theta_deg, psi_deg] of the centre")
     radii_deg: RadiiDeg
-    period_s: Seconds
+    period_s: Seconds = Field(description="one lap, s")
     cycles: Cycles = 1
     start_angle_deg: float = Field(0.0, ge=-360, le=360)
     direction: Literal["ccw", "cw"] = "ccw"
-    ramp_s: float | None = Field(None, ge=0, le=3600)
+    ramp_s: float | None = Field(None, ge=0, le=3600,
+                                 description="speed ramp at the start and end, s")
 
 
 class AnkleLineIn(In):
     kind: Literal["line"]
     start_deg: PairDeg
     end_deg: PairDeg
-    duration_s: Seconds = Field(description="one whole out-and-back")
+    duration_s: Seconds = Field(description="one whole out-and-back, s")
     cycles: Cycles = 1
 
 
 class AnkleFreeformIn(In):
     kind: Literal["freeform"]
-    waypoints_deg: list[PairDeg] = Field(min_length=2, max_length=10_000)
-    duration_s: Seconds
+    waypoints_deg: list[PairDeg] = Field(min_length=2, max_length=10_000,
+                                         description="[[theta_deg, psi_deg], ...]")
+    duration_s: Seconds = Field(description="one pass, s")
     closed: bool = False
     cycles: Cycles = 1
 
@@ -254,31 +256,9 @@ class AnkleSamplesOut(Out):
                                      "acceleration, mm/s^2")
 
 
-class AnkleEllipseOut(Out):
-    kind: Literal["ellipse"]
-    center_deg: list[float] = Field(description="[theta_deg, psi_deg] of the centre")
-    radii_deg: list[float] = Field(description="[theta, psi] half-axes, deg")
-    period_s: float = Field(description="one lap, s")
-    cycles: int
-    start_angle_deg: float
-    direction: Literal["ccw", "cw"]
-    ramp_s: float = Field(description="speed ramp at the start and end, s")
-
-
-class AnkleLineOut(Out):
-    kind: Literal["line"]
-    start_deg: list[float] = Field(description="[theta_deg, psi_deg]")
-    end_deg: list[float] = Field(description="[theta_deg, psi_deg]")
-    duration_s: float = Field(description="one whole out-and-back, s")
-    cycles: int
-
-
-class AnkleFreeformOut(Out):
-    kind: Literal["freeform"]
-    waypoints_deg: list[list[float]] = Field(description="[[theta_deg, psi_deg], ...]")
-    duration_s: float = Field(description="one pass, s")
-    closed: bool
-    cycles: int
+AnkleEllipseOut = answer_of(AnkleEllipseIn, "AnkleEllipseOut", not_null=("ramp_s",))
+AnkleLineOut = answer_of(AnkleLineIn, "AnkleLineOut")
+AnkleFreeformOut = answer_of(AnkleFreeformIn, "AnkleFreeformOut")
 
 
 class AnkleSamplesSpecOut(Out):
@@ -320,29 +300,10 @@ class AnkleSizeOut(Out):
     basis: str
 
 
-class AnkleLiftConstantOut(Out):
-    kind: Literal["constant"]
-    r: float = Field(description="units of a1")
-
-
-class AnkleLiftSweepOut(Out):
-    kind: Literal["sweep"]
-    r_from: float = Field(description="units of a1")
-    r_to: float = Field(description="units of a1")
-    back: bool
-    cycles: int
-
-
-class AnkleLiftWaypointsOut(Out):
-    kind: Literal["waypoints"]
-    r: list[float] = Field(description="one per waypoint, units of a1")
-
-
-class AnkleLiftSamplesOut(Out):
-    kind: Literal["samples"]
-    r: list[float] | None = Field(None, description="one per sample, units of a1")
-
-
+AnkleLiftConstantOut = answer_of(AnkleLiftConstantIn, "AnkleLiftConstantOut")
+AnkleLiftSweepOut = answer_of(AnkleLiftSweepIn, "AnkleLiftSweepOut")
+AnkleLiftWaypointsOut = answer_of(AnkleLiftWaypointsIn, "AnkleLiftWaypointsOut")
+AnkleLiftSamplesOut = answer_of(AnkleLiftSamplesIn, "AnkleLiftSamplesOut", optional=("r",))
 AnkleLiftOut = Annotated[AnkleLiftConstantOut | AnkleLiftSweepOut | AnkleLiftWaypointsOut
                          | AnkleLiftSamplesOut, Field(discriminator="kind")]
 
