@@ -468,19 +468,23 @@ TrajectoryIn = Annotated[CircleIn | LineIn | FreeformIn | SamplesIn, Field(discr
 class LimitsIn(In):
     """Limits a request may tighten (never loosen past the device's)."""
 
-    margin_deg: float | None = Field(None, ge=0, le=30)
-    hip_max_speed_dps: float | None = Field(None, gt=0, le=10_000)
-    knee_max_speed_dps: float | None = Field(None, gt=0, le=10_000)
-    ankle_max_speed_dps: float | None = Field(None, gt=0, le=10_000)
-    hip_max_accel_dps2: float | None = Field(None, gt=0, le=1e6)
-    knee_max_accel_dps2: float | None = Field(None, gt=0, le=1e6)
-    ankle_max_accel_dps2: float | None = Field(None, gt=0, le=1e6)
-    hip_max_torque_nm: float | None = Field(None, gt=0, le=10_000)
-    knee_max_torque_nm: float | None = Field(None, gt=0, le=10_000)
-    ankle_max_torque_nm: float | None = Field(None, gt=0, le=10_000)
-    screw_max_speed_mm_s: float | None = Field(None, gt=0, le=10_000)
-    singularity_warn_deg: float | None = Field(None, ge=0, le=45)
-    max_step_mm: float | None = Field(None, ge=0.01, le=100)
+    margin_deg: float | None = Field(None, ge=0, le=30,
+                                     description="kept inside the patient's ROM, deg")
+    hip_max_speed_dps: float | None = Field(None, gt=0, le=10_000, description="deg/s")
+    knee_max_speed_dps: float | None = Field(None, gt=0, le=10_000, description="deg/s")
+    ankle_max_speed_dps: float | None = Field(None, gt=0, le=10_000, description="deg/s")
+    hip_max_accel_dps2: float | None = Field(None, gt=0, le=1e6, description="deg/s^2")
+    knee_max_accel_dps2: float | None = Field(None, gt=0, le=1e6, description="deg/s^2")
+    ankle_max_accel_dps2: float | None = Field(None, gt=0, le=1e6, description="deg/s^2")
+    hip_max_torque_nm: float | None = Field(None, gt=0, le=10_000, description="N m")
+    knee_max_torque_nm: float | None = Field(None, gt=0, le=10_000, description="N m")
+    ankle_max_torque_nm: float | None = Field(None, gt=0, le=10_000, description="N m")
+    screw_max_speed_mm_s: float | None = Field(None, gt=0, le=10_000, description="lead-screw "
+                                               "speed, mm/s; null without lead screws")
+    singularity_warn_deg: float | None = Field(None, ge=0, le=45, description="warn this close "
+                                               "to the straight knee, deg")
+    max_step_mm: float | None = Field(None, ge=0.01, le=100, description="largest end-point step "
+                                      "between consecutive given samples (kind samples), mm")
 
 
 class ValidateRequest(LegRequest):
@@ -582,26 +586,9 @@ class ValidationSamplesOut(Out):
         None, description="lead-screw devices only: knee screw force, N")
 
 
-class LimitsUsedOut(Out):
-    """The limits a validation used, in REST units (``null``: none applies, e.g. no lead
-    screw to limit)."""
-
-    margin_deg: float | None = Field(description="kept inside the patient's ROM, deg")
-    singularity_warn_deg: float | None = Field(description="warn this close to the straight "
-                                               "knee, deg")
-    max_step_mm: float | None = Field(description="largest end-point step between "
-                                      "consecutive given samples (kind samples), mm")
-    hip_max_speed_dps: float | None = Field(description="deg/s")
-    hip_max_accel_dps2: float | None = Field(description="deg/s^2")
-    hip_max_torque_nm: float | None = Field(description="N m")
-    knee_max_speed_dps: float | None = Field(description="deg/s")
-    knee_max_accel_dps2: float | None = Field(description="deg/s^2")
-    knee_max_torque_nm: float | None = Field(description="N m")
-    ankle_max_speed_dps: float | None = Field(description="deg/s")
-    ankle_max_accel_dps2: float | None = Field(description="deg/s^2")
-    ankle_max_torque_nm: float | None = Field(description="N m")
-    screw_max_speed_mm_s: float | None = Field(description="lead-screw speed, mm/s; null "
-                                               "without lead screws")
+LimitsUsedOut = answer_of(LimitsIn, "LimitsUsedOut", doc=(
+    "The limits a validation used, in REST units (``null``: none applies, e.g. no lead\n"
+    "screw to limit)."))
 
 
 class ValidationOut(Out):
