@@ -360,6 +360,13 @@ def test_the_accounts_answers_keep_every_field_sent(tmp_path):
                      c.delete(f"/api/users/1/tokens/{kept.json()['id']}")),
                     ("GET", "/api/audit", c.get("/api/audit"))]
         assert answers[-1][2].json()[0]["action"] == "auth.login-refused"
+        # the last run a killed server left (as app.services.runs.install_runs reads it
+        # back from its open session): its link as it was asked for
+        assert app.state.runs.current is None
+        app.state.runs.interrupted = {"id": 7, "state": "interrupted", "session_id": 7, "t_s": None,
+                                      "duration_s": None, "fault": None,
+                                      "link": {"kind": "sim", "console_id": "0" * 32}}
+        answers.append(("GET", "/api/runs/current", c.get("/api/runs/current")))
         for method, path, r in answers:
             assert r.status_code in (200, 201), (path, r.text[:500])
             sent = r.json()
