@@ -24,7 +24,7 @@ this module parses the requests, calls it, audits and answers.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
 from fastapi import Path as PathParam
@@ -125,7 +125,27 @@ class CustomDeviceOut(Out):
         "knee_max_deg): a page says them from its catalogue's note.<code>"))
 
 
-@router.get("/custom")
+class CustomDeviceItemOut(Out):
+    """A custom device (a file in the custom-devices folder) with its ESCM designs."""
+
+    id: str
+    name: str
+    base: str | None = Field(description="the device it was copied from")
+    saved_at: str | None = Field(description="ISO 8601")
+    file: str
+    #: open: the device file's ESCM block as written (numbers, or {value, assumed, basis}
+    #: for an assumed constant; a hand-written file may hold more)
+    hip_escm: dict[str, Any] | None = Field(description="the file's hip ESCM block (null: not "
+                                            "an ESCM device)")
+    knee_escm: dict[str, Any] | None = Field(description="the file's knee ESCM block")
+
+
+class DeletedDeviceOut(Out):
+    deleted: str = Field(description="the deleted device's id")
+    patients_using: list[str] = Field(description="the codes of the patient records that use it")
+
+
+@router.get("/custom", response_model=list[CustomDeviceItemOut])
 def read_custom_devices(request: Request):
     """The custom devices (files in the custom-devices folder), with their ESCM designs."""
     return FastJSON(devices.list_custom_devices(devices.folder_of(state_of(request))))
@@ -152,7 +172,7 @@ def create_custom_device(req: CustomDeviceIn, request: Request):
                     status_code=201 if saved.created else 200)
 
 
-@router.delete("/{device_id}", status_code=200,
+@router.delete("/{device_id}", status_code=200, response_model=DeletedDeviceOut,
                responses={404: {"description": "no such device"},
                           409: {"description": "patient records use it (send force=true)"}})
 def delete_custom_device(

@@ -34,6 +34,7 @@ from ..live import live_hub
 from ..responses import FastJSON
 from ..runs import RunManager, RunStartError, fault_rest, summary_rest
 from ..schemas import DEVICE_FIELD, In, LegIn, LimitsIn, TrajectoryIn
+from ..schemas_runs import DemoFiguresOut, DemoOut, DeviceLinksOut, RunStateOut, SimulateOut
 from ..services import demos
 from ..services.demos import DEMO_IDS
 from ..services.runs import prepared, what_to_run
@@ -134,14 +135,14 @@ def _run_reason(detail: dict, params: dict) -> str:
 
 # -- demonstrations ------------------------------------------------------------------------
 
-@router.get("/api/demos", operation_id="list_demos")
+@router.get("/api/demos", response_model=list[DemoOut], operation_id="list_demos")
 def list_demos():
     """Built-in demonstrations: seed 001's subjects I-III on ``llr-ro-2018`` (the leg,
     device and trajectory, ready for ``POST /api/simulate`` or ``POST /api/runs``)."""
     return FastJSON([demos.demo_payload(i) for i in DEMO_IDS])
 
 
-@router.get("/api/demos/{demo_id}/figures", operation_id="demo_figures",
+@router.get("/api/demos/{demo_id}/figures", response_model=DemoFiguresOut, operation_id="demo_figures",
             responses={404: {"description": "no such demonstration, or one without figures"}})
 def demo_figures(demo_id: str):
     """Seed 000 Figs. 11-12 for ``seed000-cycling``: hip and knee angles and rates, the
@@ -157,7 +158,7 @@ def demo_figures(demo_id: str):
     return FastJSON(demos.figures_payload())
 
 
-@router.get("/api/devices/{device_id}/links", operation_id="device_links",
+@router.get("/api/devices/{device_id}/links", response_model=DeviceLinksOut, operation_id="device_links",
             responses={404: {"model": ConflictOut, "description": "no such device (``detail``: "
                                                                  "the field, the value, the devices "
                                                                  "there are)"}})
@@ -193,7 +194,8 @@ def device_links(device_id: str):
 
 # -- runs ----------------------------------------------------------------------------------
 
-@router.post("/api/runs", status_code=201, operation_id="create_run", responses=_REFUSED)
+@router.post("/api/runs", status_code=201, response_model=RunStateOut, operation_id="create_run",
+             responses=_REFUSED)
 def create_run(req: RunIn, request: Request):
     """Start a run on the device (one at a time; the server owns it).  409 with the
     reasons when it may not run now."""
@@ -256,7 +258,7 @@ def _audit_run(request: Request, action: str, st: dict, detail: dict | None = No
         logging.getLogger("rehab_console.audit").exception("could not audit %s", action)
 
 
-@router.get("/api/runs/current", operation_id="read_current_run")
+@router.get("/api/runs/current", response_model=RunStateOut, operation_id="read_current_run")
 def read_current_run(request: Request):
     """The run on the device, or the last one: ``state`` (idle, ready, running, paused,
     stopping, completed, stopped, faulted, interrupted), ``t_s`` along the trajectory,
@@ -290,13 +292,13 @@ for _action, _doc in (
         ("estop", "Emergency stop: hold the measured position at once (fine when nothing "
                   "runs).")):
     router.add_api_route(f"/api/runs/current/{_action}", _control(_action, _doc), methods=["POST"],
-                         operation_id=f"{_action}_run", name=f"{_action}_run",
+                         response_model=RunStateOut, operation_id=f"{_action}_run", name=f"{_action}_run",
                          responses={409: {"description": "not in this state"}})
 
 
 # -- the prediction ------------------------------------------------------------------------
 
-@router.post("/api/simulate", operation_id="simulate", responses=_REFUSED)
+@router.post("/api/simulate", response_model=SimulateOut, operation_id="simulate", responses=_REFUSED)
 def simulate(req: SimulateIn, request: Request):
     """Run the trajectory on the simulated orthosis, unpaced, with the runtime guard:
     the predicted tracking errors (deg), end-point errors (mm) and efforts (N m), and

@@ -18,7 +18,7 @@ from fastapi.responses import Response
 from ..deps import get_store
 from ..responses import FastJSON
 from ..services.sessions import TRACE_COLUMNS, report_html, session_payload, session_trace, trace_columns
-from ..store_schemas import MAX_ID, NotFoundOut
+from ..store_schemas import MAX_ID, NotFoundOut, SessionDetailOut, SessionTraceOut
 
 __all__ = ["router"]
 
@@ -27,7 +27,8 @@ router = APIRouter(tags=["sessions"])
 SessionId = Annotated[int, Path(ge=1, le=MAX_ID, description="session id")]
 _NOT_FOUND = {404: {"model": NotFoundOut, "description": "no such session"}}
 
-@router.get("/api/sessions/{session_id}", operation_id="read_session", responses=_NOT_FOUND)
+@router.get("/api/sessions/{session_id}", response_model=SessionDetailOut, operation_id="read_session",
+            responses=_NOT_FOUND)
 def read_session(session_id: SessionId, request: Request):
     """A session: ``kind`` (``playback`` or ``run``), ``ended`` (``completed``,
     ``stopped``, ``guard``, ``interrupted``; ``running`` while it runs), ``tracking``
@@ -36,7 +37,8 @@ def read_session(session_id: SessionId, request: Request):
     return FastJSON(session_payload(get_store(request).get_session(session_id)))
 
 
-@router.get("/api/sessions/{session_id}/trace", operation_id="read_session_trace",
+@router.get("/api/sessions/{session_id}/trace", response_model=SessionTraceOut,
+            operation_id="read_session_trace",
             responses=_NOT_FOUND)
 def read_session_trace(session_id: SessionId, request: Request):
     """The run's trace, one list per column (``columns`` names them; degrees, deg/s,
