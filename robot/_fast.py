@@ -5,9 +5,10 @@ trips (as :func:`robot.validation._joint_kinematics` documents), joint rates
 ``qd = J^-1 v`` and accelerations ``qdd = J^-1 (a + l1 hd^2 u(h) + l2 (hd + kd)^2
 u(h + k))``, the joint torques of the closed-form inverse dynamics of
 :mod:`robot.model` (its ``_kernel`` with the ankle held at 0, the same constants), and the
-ESCM screw lengths, levers and knee d2 (:meth:`robot.mechanism.HipESCM.from_trig`,
-:meth:`robot.mechanism.KneeESCM.from_trig`).  One pass over memory instead of some
-sixty numpy temporaries: this is what makes 10^5..10^6 samples cheap.
+ESCM screw lengths, levers and knee d2 (the formulas of :mod:`robot.escm.kernels`,
+compiled in; :meth:`robot.mechanism.HipESCM.from_trig` and
+:meth:`robot.mechanism.KneeESCM.from_trig` are their numpy form).  One pass over memory
+instead of some sixty numpy temporaries: this is what makes 10^5..10^6 samples cheap.
 
 The continuous-time validator (:mod:`robot.continuous`) uses the same per-point
 functions (:func:`_state`, :func:`_slack`, :func:`_value`) in two ways: the detailed
@@ -29,6 +30,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .escm import kernels as _escm
 
 __all__ = ["joint_pass", "check_pass", "judge_pass", "piecewise_eval", "eval_points",
            "fused_spans", "fused_points", "N_OUT", "OUT", "SLACK", "N_SLACK", "CAP_ROW",
@@ -56,6 +59,17 @@ EV_CIRCLE, EV_LINE, EV_CLOSED, EV_OPEN, EV_SAMPLES = 1, 2, 3, 4, 5
 
 
 # -- the joint state at one point --------------------------------------------------------
+
+# the ESCM formulas (robot.escm.kernels), compiled into the loop
+_cos_sin_sum = njit(inline="always")(_escm.cos_sin_sum)
+_sin_diff = njit(inline="always")(_escm.sin_diff)
+_hip_pivot = njit(inline="always")(_escm.hip_pivot)
+_hip_lever = njit(inline="always")(_escm.hip_lever)
+_knee_nut_pivot = njit(inline="always")(_escm.knee_nut_pivot)
+_knee_screw_vector = njit(inline="always")(_escm.knee_screw_vector)
+_knee_lever = njit(inline="always")(_escm.knee_lever)
+_knee_d2 = njit(inline="always")(_escm.knee_d2)
+
 
 @njit(inline="always")
 def _dyn_tuple(dyn):  # pragma: no cover - compiled
@@ -205,16 +219,15 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
     kf = 0.0
     if use_escm:
         cb1, sb1, e_a1, e_b1, e_r1, e_a2, e_b2, e_c2, cb2, sb2, lead = ec
-        xb = e_a1 + e_r1 * (cb1 * c1 - sb1 * s1)
-        yb = e_b1 + e_r1 * (sb1 * c1 + cb1 * s1)
+        cp, sp = _cos_sin_sum(cb1, sb1, c1, s1)
+        xb, yb = _hip_pivot(e_a1, e_b1, e_r1, cp, sp)
         hs = math.sqrt(xb * xb + yb * yb)
-        hl = (yb * e_a1 - xb * e_b1) / hs
-        ey = e_c2 * sk
-        ux = (-e_a2 - e_b2 * cb2) - e_c2 * ck
-        uy = -e_b2 * sb2 - ey
+        hl = _hip_lever(e_a1, e_b1, xb, yb, hs)
+        dx, dy = _knee_nut_pivot(e_a2, e_b2, cb2, sb2)
+        ux, uy, ey = _knee_screw_vector(dx, dy, e_c2, ck, sk)
         ks = math.sqrt(ux * ux + uy * uy)
-        kl = (-e_a2 * e_c2 * sk - e_b2 * e_c2 * (sk * cb2 - ck * sb2)) / ks
-        d2 = -(ey + lead * uy / ks)
+        kl = _knee_lever(e_a2, e_b2, e_c2, sk, _sin_diff(ck, sk, cb2, sb2), ks)
+        d2 = _knee_d2(uy, ey, lead, ks)
         hf = (q1 + q2 + q3) / hl if hl != 0.0 else np.inf
         kf = (q2 + q3) / kl if kl != 0.0 else np.inf
     return (ok, hip, knee, hd, kd, hdd, kdd, c1, s1, ck, sk, t_hip, t_knee, t_ankle,

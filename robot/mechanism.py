@@ -81,6 +81,7 @@ import numpy as np
 from ._checks import finite, finite_array, number
 from .devices import Device
 from .errors import InputError
+from .escm import kernels as _k
 
 __all__ = [
     "Extremes",
@@ -233,7 +234,7 @@ def extremes_on_grid(
 def hip_screw_length_m(a1_m, b1_m, r1_m, beta1_rad, hip_rad):
     """Hip screw length ``d_LS1 = |A1B1|`` (seed 000 eq. 38), metres. Broadcasts."""
     phi = beta1_rad + hip_rad
-    return np.hypot(a1_m + r1_m * np.cos(phi), b1_m + r1_m * np.sin(phi))
+    return np.hypot(*_k.hip_pivot(a1_m, b1_m, r1_m, np.cos(phi), np.sin(phi)))
 
 
 def hip_lever_m(a1_m, b1_m, r1_m, beta1_rad, hip_rad):
@@ -243,9 +244,8 @@ def hip_lever_m(a1_m, b1_m, r1_m, beta1_rad, hip_rad):
     design branch (eq. 7).  Equals ``-d d_LS1 / d hip`` (eq. 39).  Broadcasts.
     """
     phi = beta1_rad + hip_rad
-    xb = a1_m + r1_m * np.cos(phi)
-    yb = b1_m + r1_m * np.sin(phi)
-    return (yb * a1_m - xb * b1_m) / np.hypot(xb, yb)
+    xb, yb = _k.hip_pivot(a1_m, b1_m, r1_m, np.cos(phi), np.sin(phi))
+    return _k.hip_lever(a1_m, b1_m, xb, yb, np.hypot(xb, yb))
 
 
 def knee_points_m(a2_m, b2_m, beta2_rad, c2_m, thigh_m, lead_screw_m, knee_rad):
@@ -278,10 +278,8 @@ def knee_points_m(a2_m, b2_m, beta2_rad, c2_m, thigh_m, lead_screw_m, knee_rad):
 
 def _knee_rel(a2_m, b2_m, beta2_rad, c2_m, knee_rad):
     """E2 -> D2 in the thigh frame (x along C1C2, y to its upper side), its length, E2."""
-    # In the thigh frame B2D2 points at beta2 - 180 deg: D2 - C2 = (-a2 - b2 cos, -b2 sin)
-    ex, ey = c2_m * np.cos(knee_rad), c2_m * np.sin(knee_rad)
-    ux = -a2_m - b2_m * np.cos(beta2_rad) - ex
-    uy = -b2_m * np.sin(beta2_rad) - ey
+    dx, dy = _k.knee_nut_pivot(a2_m, b2_m, np.cos(beta2_rad), np.sin(beta2_rad))
+    ux, uy, ey = _k.knee_screw_vector(dx, dy, c2_m, np.cos(knee_rad), np.sin(knee_rad))
     return ux, uy, np.hypot(ux, uy), ey
 
 
@@ -296,9 +294,8 @@ def knee_screw_length_eq42_m(a2_m, b2_m, beta2_rad, c2_m, knee_rad):
     eq. 41 expands to ``a2^2 + b2^2 + c2^2 + 2 a2 c2 cos q + 2 a2 b2 cos beta2
     + 2 b2 c2 cos(q - beta2)``; eq. 42 prints ``-`` before the last two terms.
     """
-    return np.sqrt(a2_m**2 + b2_m**2 + c2_m**2 + 2 * a2_m * c2_m * np.cos(knee_rad)
-                   + 2 * a2_m * b2_m * np.cos(beta2_rad)
-                   + 2 * b2_m * c2_m * np.cos(knee_rad - beta2_rad))
+    return _k.knee_screw_eq42(a2_m, b2_m, c2_m, np.cos(knee_rad), np.cos(beta2_rad),
+                              np.cos(knee_rad - beta2_rad))
 
 
 def knee_lever_m(a2_m, b2_m, beta2_rad, c2_m, knee_rad):
@@ -308,8 +305,8 @@ def knee_lever_m(a2_m, b2_m, beta2_rad, c2_m, knee_rad):
     ``+ b2 c2 sin(q - beta2)`` follows the sign error of eq. 42).  Positive on the design
     branch: pushing the screw extends the knee.
     """
-    return (-a2_m * c2_m * np.sin(knee_rad) - b2_m * c2_m * np.sin(knee_rad - beta2_rad)) \
-        / knee_screw_length_m(a2_m, b2_m, beta2_rad, c2_m, knee_rad)
+    return _k.knee_lever(a2_m, b2_m, c2_m, np.sin(knee_rad), np.sin(knee_rad - beta2_rad),
+                         knee_screw_length_m(a2_m, b2_m, beta2_rad, c2_m, knee_rad))
 
 
 def knee_d2_m(a2_m, b2_m, beta2_rad, c2_m, lead_screw_m, knee_rad):
@@ -320,7 +317,7 @@ def knee_d2_m(a2_m, b2_m, beta2_rad, c2_m, lead_screw_m, knee_rad):
     E2 -> D2; it does not depend on the thigh length.  Broadcasts.
     """
     ux, uy, n, ey = _knee_rel(a2_m, b2_m, beta2_rad, c2_m, knee_rad)
-    return -(ey + lead_screw_m * uy / n)
+    return _k.knee_d2(uy, ey, lead_screw_m, n)
 
 
 # --------------------------------------------------------------------------------------
@@ -453,11 +450,10 @@ class HipESCM:
         angle's trigonometry (the validator) pays no transcendental function here.
         """
         cb, sb = math.cos(self.beta1_rad), math.sin(self.beta1_rad)
-        a, b, r = self.a1_m, self.b1_m, self.r1_m
-        xb = a + r * (cb * cos_q - sb * sin_q)
-        yb = b + r * (sb * cos_q + cb * sin_q)
+        a, b = self.a1_m, self.b1_m
+        xb, yb = _k.hip_pivot(a, b, self.r1_m, *_k.cos_sin_sum(cb, sb, cos_q, sin_q))
         length = np.sqrt(xb * xb + yb * yb)
-        return length, (yb * a - xb * b) / length
+        return length, _k.hip_lever(a, b, xb, yb, length)
 
     def lever_m(self, hip_rad: Any) -> np.ndarray:
         """Lever ``d1`` (eq. 4-6), metres; shape of ``hip_rad``.  Positive on the design
@@ -607,7 +603,7 @@ class HipESCM:
         """
         q = finite_array("hip_rad", hip_rad)
         phi = self.beta1_rad + q
-        xb, yb = self.a1_m + self.r1_m * np.cos(phi), self.b1_m + self.r1_m * np.sin(phi)
+        xb, yb = _k.hip_pivot(self.a1_m, self.b1_m, self.r1_m, np.cos(phi), np.sin(phi))
         xd = self.a1_m - self.link_dc_m * np.cos(q)
         yd = self.b1_m - self.link_dc_m * np.sin(q)
         z = np.zeros_like(q)
@@ -768,15 +764,19 @@ class KneeESCM:
     @property
     def rho_m(self) -> float:
         """``R = |C2D2| = sqrt(a2^2 + b2^2 + 2 a2 b2 cos beta2)``, metres."""
-        return math.hypot(self.a2_m + self.b2_m * math.cos(self.beta2_rad),
-                          self.b2_m * math.sin(self.beta2_rad))
+        return math.hypot(*self._nut())
 
     @property
     def gamma_rad(self) -> float:
         """The knee angle at which E2 points straight away from D2 (``d_LS2`` maximal):
         ``d_LS2^2 = R^2 + c2^2 + 2 c2 R cos(q - gamma)``."""
-        return math.atan2(self.b2_m * math.sin(self.beta2_rad),
-                          self.a2_m + self.b2_m * math.cos(self.beta2_rad))
+        dx, dy = self._nut()
+        return math.atan2(-dy, -dx)
+
+    def _nut(self) -> tuple[float, float]:
+        """D2 - C2 in the thigh frame (:func:`robot.escm.kernels.knee_nut_pivot`)."""
+        return _k.knee_nut_pivot(self.a2_m, self.b2_m, math.cos(self.beta2_rad),
+                                 math.sin(self.beta2_rad))
 
     def from_trig(self, cos_q: np.ndarray, sin_q: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -785,13 +785,10 @@ class KneeESCM:
         :meth:`d2_m`, with no transcendental function)."""
         a2, b2, c2 = self.a2_m, self.b2_m, self.c2_m
         cb, sb = math.cos(self.beta2_rad), math.sin(self.beta2_rad)
-        ey = c2 * sin_q
-        ux = (-a2 - b2 * cb) - c2 * cos_q
-        uy = -b2 * sb - ey
+        ux, uy, ey = _k.knee_screw_vector(*_k.knee_nut_pivot(a2, b2, cb, sb), c2, cos_q, sin_q)
         n = np.sqrt(ux * ux + uy * uy)
-        lever = (-a2 * c2 * sin_q - b2 * c2 * (sin_q * cb - cos_q * sb)) / n
-        d2 = -(ey + self.lead_screw_m * uy / n)
-        return n, lever, d2
+        lever = _k.knee_lever(a2, b2, c2, sin_q, _k.sin_diff(cos_q, sin_q, cb, sb), n)
+        return n, lever, _k.knee_d2(uy, ey, self.lead_screw_m, n)
 
     def _args(self) -> tuple[float, float, float, float]:
         return self.a2_m, self.b2_m, self.beta2_rad, self.c2_m

@@ -42,6 +42,7 @@ import numpy as np
 
 from .._checks import finite, interval
 from ..errors import InputError
+from ..escm import kernels as _k
 from ..mechanism import (
     HipESCM,
     KneeESCM,
@@ -206,8 +207,7 @@ def _hip_lever_extremes(X: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray
         c = p_lo + np.mod(c0 - p_lo, _TWO_PI)      # first critical point at or above p_lo
         cands.append(np.where(c <= p_hi, c, p_lo))
     psi = np.stack(cands, axis=1)
-    lever = r[:, None] * rho[:, None] * np.sin(psi) / np.sqrt(
-        r[:, None] ** 2 + rho[:, None] ** 2 + 2 * r[:, None] * rho[:, None] * np.cos(psi))
+    lever = _k.hip_lever_psi(r[:, None], rho[:, None], np.cos(psi), np.sin(psi))
     return lever.min(axis=1), lever.max(axis=1)
 
 
@@ -361,22 +361,21 @@ class KneeProblem:
     def metrics(self, X: np.ndarray) -> dict[str, np.ndarray]:
         """d2, screw-length and lever extremes for each design row, each ``(n,)``, m.
 
-        Same formulas as :func:`robot.mechanism.knee_d2_m` and
-        :func:`robot.mechanism.knee_lever_m`, evaluated once on the shared grid.
+        The formulas of :mod:`robot.escm.kernels` (as :func:`robot.mechanism.knee_d2_m`
+        and :func:`robot.mechanism.knee_lever_m`), evaluated once on the shared grid.
         """
         X = np.atleast_2d(X)
         a, b, beta = X[:, 0:1], X[:, 1:2], X[:, 2:3]
         c, ell = self.c2_m, self.lead_screw_m
         lo, hi = self.knee_min_rad, self.knee_max_rad
         q, cq, sq = self._grid
-        # thigh frame, knee C2 at the origin: D2 = (-a - b cos beta, -b sin beta),
-        # E2 = c (cos q, sin q); u = D2 - E2
-        dx = -a - b * np.cos(beta)
-        dy = -b * np.sin(beta)
-        ux, uy = dx - c * cq, dy - c * sq
+        # thigh frame, knee C2 at the origin: D2, E2 = c (cos q, sin q); u = D2 - E2
+        cb, sb = np.cos(beta), np.sin(beta)
+        dx, dy = _k.knee_nut_pivot(a, b, cb, sb)
+        ux, uy, ey = _k.knee_screw_vector(dx, dy, c, cq, sq)
         L = np.sqrt(ux * ux + uy * uy)
-        d2 = -(c * sq + ell * uy / L)
-        lever = c * (ux * sq - uy * cq) / L
+        d2 = _k.knee_d2(uy, ey, ell, L)
+        lever = _k.knee_lever_cross(c, ux, uy, cq, sq, L)
         h = q[1] - q[0]
         d2_min = _grid_extreme(d2, h, 1.0)
         d2_max = _grid_extreme(d2, h, -1.0)
@@ -389,7 +388,7 @@ class KneeProblem:
             t = lo + np.mod(c0 - lo, _TWO_PI)
             cands.append(np.where(t <= hi, t, lo))
         qc = np.stack(cands, axis=1)
-        Lc = np.sqrt(R[:, None] ** 2 + c * c + 2 * c * R[:, None] * np.cos(qc - g[:, None]))
+        Lc = _k.knee_screw_cos_law(R[:, None], c, np.cos(qc - g[:, None]))
         return {"d2_min": d2_min, "d2_max": d2_max, "screw_min": Lc.min(axis=1),
                 "screw_max": Lc.max(axis=1), "lever_min": lev_min}
 
