@@ -4,7 +4,8 @@ For each sample: inverse kinematics of the flexed branch without trigonometric r
 trips (as :func:`robot.validation._joint_kinematics` documents), joint rates
 ``qd = J^-1 v`` and accelerations ``qdd = J^-1 (a + l1 hd^2 u(h) + l2 (hd + kd)^2
 u(h + k))``, the joint torques of the closed-form inverse dynamics of
-:mod:`robot.model` (its ``_kernel`` with the ankle held at 0, the same constants), and the
+:mod:`robot.model` with the ankle held at 0 (:func:`robot.dynamics.torques_ankle_fixed_s`,
+the constants of :func:`robot.dynamics.dynamics_constants`), and the
 ESCM screw lengths, levers and knee d2 (the formulas of :mod:`robot.escm.kernels`,
 compiled in; :meth:`robot.mechanism.HipESCM.from_trig` and
 :meth:`robot.mechanism.KneeESCM.from_trig` are their numpy form).  One pass over memory
@@ -31,6 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .dynamics import torques_ankle_fixed_s as _torques
 from .escm import kernels as _escm
 
 __all__ = ["joint_pass", "check_pass", "judge_pass", "piecewise_eval", "eval_points",
@@ -145,7 +147,6 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
     but ``step``; the ESCM rows are 0 when ``use_escm`` is false)."""
     nan = np.nan
     l1, l2, mid, cm, sm, inv2, k1, k2, half_l1 = geo
-    d11, d22, d33, a12r, a12i, a13r, a13i, a23r, a23i, gb1r, gb1i, gb2r, gb2i, gb3r, gb3i = dc
     r2 = x * x + y * y
     c = (r2 - k1) * inv2
     ok = (c <= 1.0 + 1e-12) and (c >= -1.0 - 1e-12)
@@ -190,26 +191,8 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
         kd = nan
         hdd = nan
         kdd = nan
-    # inverse dynamics, ankle held at 0 (robot.model._kernel with ankle=False)
-    w1 = hd
-    a1 = hdd
-    w2 = hd + kd
-    a2 = hdd + kdd
-    ww1 = w1 * w1
-    ww2 = w2 * w2
-    p12r = a12r * ck + a12i * sk
-    p12i = a12i * ck - a12r * sk
-    p13r = a13r * ck + a13i * sk
-    p13i = a13i * ck - a13r * sk
-    q3 = (d33 * a2 + p13r * a1 - p13i * ww1 + a23r * a2 - a23i * ww2
-          + gb3r * c12 - gb3i * s12)
-    q2 = (d22 * a2 + p12r * a1 - p12i * ww1 + a23r * a2 + a23i * ww2
-          + gb2r * c12 - gb2i * s12)
-    q1 = (d11 * a1 + p12r * a2 + p12i * ww2 + p13r * a2 + p13i * ww2
-          + gb1r * c1 - gb1i * s1)
-    t_ankle = q3
-    t_knee = q2 + q3
-    t_hip = q1 + q2 + q3
+    # inverse dynamics, ankle held at 0 (robot.dynamics.torques_ankle_fixed_s)
+    t_hip, t_knee, t_ankle = _torques(dc, c1, s1, ck, sk, c12, s12, hd, kd, hdd, kdd)
     hs = 0.0
     hl = 0.0
     ks = 0.0
@@ -228,8 +211,8 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
         ks = math.sqrt(ux * ux + uy * uy)
         kl = _knee_lever(e_a2, e_b2, e_c2, sk, _sin_diff(ck, sk, cb2, sb2), ks)
         d2 = _knee_d2(uy, ey, lead, ks)
-        hf = (q1 + q2 + q3) / hl if hl != 0.0 else np.inf
-        kf = (q2 + q3) / kl if kl != 0.0 else np.inf
+        hf = t_hip / hl if hl != 0.0 else np.inf
+        kf = t_knee / kl if kl != 0.0 else np.inf
     return (ok, hip, knee, hd, kd, hdd, kdd, c1, s1, ck, sk, t_hip, t_knee, t_ankle,
             hs, hl, ks, kl, d2, hf, kf)
 

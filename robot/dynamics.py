@@ -33,7 +33,12 @@ non-separable Hamiltonian (M depends on q); RK4 is explicit, fourth order and, a
 
 Every kernel is compiled with numba (``cache=True``), the pattern of :mod:`robot._fast`,
 and works on one state (3,) at a time so the simulator can call it from its own compiled
-loop; the numpy functions here loop over (N, 3) states for tests and tools.
+loop; the numpy functions here loop over (N, 3) states for tests and tools.  The
+validator's compiled pass takes its joint torques from here too
+(:func:`torques_ankle_fixed_s`): the closed-form dynamics are written in this module
+only.  numba's cache keys a compiled function on its own file: after a change here,
+delete ``robot/__pycache__/_fast.*`` and ``robot/sim/__pycache__/_physics.*``, which
+compile these kernels in.
 """
 
 from __future__ import annotations
@@ -73,6 +78,40 @@ def dynamics_constants(leg: Leg | PlanarChain, *, sex: str = "male") -> np.ndarr
 
 # -- compiled kernels (one state) --------------------------------------------------------
 
+@njit(inline="always")
+def _rot(ar, ai, c, s):  # pragma: no cover - compiled
+    """``p = a exp(-i x)`` of ``a = ar + i ai`` and ``x`` given by its cosine and sine:
+    ``(Re p, Im p) = (ar c + ai s, ai c - ar s)``."""
+    return ar * c + ai * s, ai * c - ar * s
+
+
+@njit(inline="always")
+def torques_ankle_fixed_s(K, c1, s1, ck, sk, c12, s12, hd, kd, hdd, kdd):  # pragma: no cover
+    """``(tau_hip, tau_knee, tau_ankle)`` of the inverse dynamics ``M(q) qdd + b(q, qd)``
+    with the ankle held at 0 (its angle, rate and acceleration), N m: the terms of
+    ``robot.model._kernel`` with ``ankle=False``, in the validator's order
+    (:func:`robot._fast.joint_pass` computes every sample's torques here).
+
+    ``K``: the 15 constants (:func:`dynamics_constants`, an array or a tuple); ``c1, s1``
+    the cosine and sine of the hip, ``ck, sk`` of the knee, ``c12, s12`` of hip + knee;
+    ``hd, kd, hdd, kdd`` the joint rates and accelerations."""
+    w1 = hd
+    a1 = hdd
+    w2 = hd + kd
+    a2 = hdd + kdd
+    ww1 = w1 * w1
+    ww2 = w2 * w2
+    p12r, p12i = _rot(K[3], K[4], ck, sk)
+    p13r, p13i = _rot(K[5], K[6], ck, sk)  # the ankle at 0: phi3 - phi1 = knee
+    q3 = (K[2] * a2 + p13r * a1 - p13i * ww1 + K[7] * a2 - K[8] * ww2
+          + K[13] * c12 - K[14] * s12)
+    q2 = (K[1] * a2 + p12r * a1 - p12i * ww1 + K[7] * a2 + K[8] * ww2
+          + K[11] * c12 - K[12] * s12)
+    q1 = (K[0] * a1 + p12r * a2 + p12i * ww2 + p13r * a2 + p13i * ww2
+          + K[9] * c1 - K[10] * s1)
+    return q1 + q2 + q3, q2 + q3, q3
+
+
 @njit(cache=True, nogil=True, fastmath=False, inline="always")
 def mass_bias_s(K, q0, q1, q2, v0, v1, v2, M, b):  # pragma: no cover - compiled
     """Fill ``M`` (3, 3) and ``b`` (3,) (Coriolis, centrifugal and gravity) at the
@@ -87,12 +126,9 @@ def mass_bias_s(K, q0, q1, q2, v0, v1, v2, M, b):  # pragma: no cover - compiled
     c12 = c1 * c2 - s1 * s2
     s12 = s1 * c2 + c1 * s2
     # p_ij = a_ij exp(-i x): Re = ar c + ai s, Im = ai c - ar s
-    p12r = K[3] * c1 + K[4] * s1
-    p12i = K[4] * c1 - K[3] * s1
-    p13r = K[5] * c12 + K[6] * s12
-    p13i = K[6] * c12 - K[5] * s12
-    p23r = K[7] * c2 + K[8] * s2
-    p23i = K[8] * c2 - K[7] * s2
+    p12r, p12i = _rot(K[3], K[4], c1, s1)
+    p13r, p13i = _rot(K[5], K[6], c12, s12)
+    p23r, p23i = _rot(K[7], K[8], c2, s2)
     # absolute-angle mass matrix A (symmetric)
     a11 = K[0]
     a22 = K[1]

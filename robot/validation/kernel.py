@@ -47,12 +47,9 @@ def _per_sample(leg: Leg, dev: Device, s: Samples) -> tuple[dict[str, np.ndarray
     """
     from .._arrays import readonly
     from .._fast import N_OUT, OUT, joint_pass
-    from ..model import _consts, planar_chain
+    from ..dynamics import dynamics_constants
 
-    k = _consts(planar_chain(leg))
-    dyn = np.array([k.d11, k.d22, k.d33, k.a12.real, k.a12.imag, k.a13.real, k.a13.imag,
-                    k.a23.real, k.a23.imag, k.gb1.real, k.gb1.imag, k.gb2.real, k.gb2.imag,
-                    k.gb3.real, k.gb3.imag])
+    dyn = dynamics_constants(leg)
     n = s.t_s.shape[0]
     out = np.empty((N_OUT, n))
     reach = np.empty(n, dtype=np.bool_)
@@ -94,12 +91,9 @@ def _deg(x) -> float:
 
 def _kernel(leg: Leg, dev: Device, lim: Limits):
     from ..continuous import Kernel, mechanism_bounds
-    from ..model import _consts, planar_chain
+    from ..dynamics import dynamics_constants
 
-    k = _consts(planar_chain(leg))
-    dyn = np.array([k.d11, k.d22, k.d33, k.a12.real, k.a12.imag, k.a13.real, k.a13.imag,
-                    k.a23.real, k.a23.imag, k.gb1.real, k.gb1.imag, k.gb2.real, k.gb2.imag,
-                    k.gb3.real, k.gb3.imag])
+    dyn = dynamics_constants(leg)
     escm = _escm_params(dev)
     mech = mechanism_bounds(tuple(escm.tolist()), (dev.joint("hip").min_rad, dev.joint("hip").max_rad),
                             (dev.joint("knee").min_rad, dev.joint("knee").max_rad))
