@@ -117,12 +117,9 @@ def mass_bias_s(K, q0, q1, q2, v0, v1, v2, M, b):  # pragma: no cover - compiled
     """Fill ``M`` (3, 3) and ``b`` (3,) (Coriolis, centrifugal and gravity) at the
     state given as scalars (the simulator's tick calls it without array views)."""
     # six trigonometric calls; the sums of angles by the addition formulas
-    c0 = math.cos(q0)
-    s0 = math.sin(q0)
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
+    c0, s0 = math.cos(q0), math.sin(q0)
+    c1, s1 = math.cos(q1), math.sin(q1)
+    c2, s2 = math.cos(q2), math.sin(q2)
     c12 = c1 * c2 - s1 * s2
     s12 = s1 * c2 + c1 * s2
     # p_ij = a_ij exp(-i x): Re = ar c + ai s, Im = ai c - ar s

@@ -321,11 +321,80 @@ def knee_d2_m(a2_m, b2_m, beta2_rad, c2_m, lead_screw_m, knee_rad):
 
 
 # --------------------------------------------------------------------------------------
+# what the hip and the knee share
+# --------------------------------------------------------------------------------------
+
+class _ESCM:
+    """The statics, dead points and ranges the hip and knee ESCM share, over the
+    subclass's :meth:`lever_m` and :meth:`lever_range_m`; the messages name its joint."""
+
+    _joint: ClassVar[str]           # "hip" / "knee": the joint in fields and messages
+    _lever_name: ClassVar[str]      # the lever in messages
+    _lever_symbol: ClassVar[str]    # its symbol in messages
+    _drivable_rule: ClassVar[str]   # what require_drivable allows
+
+    def transmission_ratio(self, q_rad: Any, belt_ratio: float, lead_m: float) -> np.ndarray:
+        """Joint torque over motor torque, ``2 pi r_belt lever / e`` (seed 000 eq. 2);
+        shape of ``q_rad``.  ``belt_ratio`` = ``r_belt`` (nut wheel over motor wheel),
+        ``lead_m`` = the screw lead ``e`` in metres."""
+        br = number("belt_ratio", belt_ratio, lo=0.0, lo_open=True)
+        e = number("lead_m", lead_m, lo=0.0, lo_open=True)
+        return 2.0 * math.pi * br * self.lever_m(q_rad) / e
+
+    def torque_nm(self, q_rad: Any, force_n: Any) -> np.ndarray:
+        """Joint torque of an axial screw force, ``tau = F * lever``, N m; broadcast of the
+        inputs.  A positive force drives the joint towards larger angles: a pull at the
+        hip, a push at the knee (:attr:`screw_sign`)."""
+        return finite_array("force_n", force_n) * self.lever_m(q_rad)
+
+    def _drivable_lever(self, q_rad: Any) -> np.ndarray:
+        lever = self.lever_m(q_rad)
+        dead = np.abs(lever) < _DEAD_LEVER_M
+        if np.any(dead):
+            j = self._joint
+            q = np.broadcast_to(finite_array(f"{j}_rad", q_rad), lever.shape)[dead].ravel()[0]
+            raise InputError(f"{j}_rad", float(q), f"angles where {self._lever_name} is not zero",
+                             f"{j} {math.degrees(q):g} deg is a dead point of the {j} ESCM "
+                             f"(the screw passes through the {j} axis)")
+        return lever
+
+    def torque_range_nm(self, min_rad: float, max_rad: float, force_n: float) -> Extremes:
+        """Extremes of the torque of a constant screw force over the joint range, N m."""
+        f = finite("force_n", force_n)
+        e = self.lever_range_m(min_rad, max_rad)
+        if f >= 0:
+            return Extremes(f * e.min, e.argmin_rad, f * e.max, e.argmax_rad)
+        return Extremes(f * e.max, e.argmax_rad, f * e.min, e.argmin_rad)
+
+    def require_drivable(self, min_rad: float, max_rad: float) -> None:
+        """Check that the lever stays positive over the joint range (no dead point; at the
+        hip seed 000 eq. 7, ``d1 > 0``).
+
+        Raises:
+            InputError: naming the worst angle and its lever.
+        """
+        e = self.lever_range_m(min_rad, max_rad)
+        if not e.min > _DEAD_LEVER_M:
+            j = self._joint
+            raise InputError(
+                f"{j}_rad", e.argmin_rad, self._drivable_rule,
+                f"the {j} ESCM has a dead point or crosses it: {self._lever_symbol} = "
+                f"{e.min * 1e3:.4g} mm at {j} {math.degrees(e.argmin_rad):.4g} deg")
+
+
+def _grid_extremes(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float,
+                   samples: int) -> Extremes:
+    """:func:`extremes_on_grid` of ``f`` over ``[lo, hi]`` as :class:`Extremes`."""
+    vmin, qmin, vmax, qmax = extremes_on_grid(f, lo, hi, samples=samples)
+    return Extremes(float(vmin), float(qmin), float(vmax), float(qmax))
+
+
+# --------------------------------------------------------------------------------------
 # hip
 # --------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class HipESCM:
+class HipESCM(_ESCM):
     """The hip ESCM of seed 000 (Fig. 2b).  SI: metres, radians.
 
     Attributes:
@@ -351,6 +420,10 @@ class HipESCM:
 
     #: ``d d_LS1 / dq = screw_sign * lever``: a positive force is a pull.
     screw_sign: ClassVar[int] = -1
+    _joint = "hip"
+    _lever_name = "the lever d1"
+    _lever_symbol = "d1"
+    _drivable_rule = "a range with d1 > 0 throughout (seed 000 eq. 7)"
 
     def __post_init__(self) -> None:
         a = finite("a1_m", self.a1_m)
@@ -510,22 +583,6 @@ class HipESCM:
         return self.alpha_rad - self.beta1_rad + np.arccos(c)
 
     # -- statics -----------------------------------------------------------------------
-    def transmission_ratio(self, hip_rad: Any, belt_ratio: float, lead_m: float) -> np.ndarray:
-        """Hip torque over motor torque, ``r_hip = 2 pi r_belt d1 / e`` (eq. 2); shape of
-        ``hip_rad``.  ``belt_ratio`` = ``r_belt`` (nut wheel over motor wheel), ``lead_m``
-        = the screw lead ``e`` in metres."""
-        br = number("belt_ratio", belt_ratio, lo=0.0, lo_open=True)
-        e = number("lead_m", lead_m, lo=0.0, lo_open=True)
-        return 2.0 * math.pi * br * self.lever_m(hip_rad) / e
-
-    def torque_nm(self, hip_rad: Any, force_n: Any) -> np.ndarray:
-        """Hip torque of an axial screw force, ``tau = F d1`` (eq. 1 with eq. 2), N m.
-
-        ``force_n`` > 0 pulls (shortens A1B1) and drives the hip towards flexion;
-        broadcast of the two inputs.  Virtual work: ``tau dq = -F d(d_LS1)``.
-        """
-        return finite_array("force_n", force_n) * self.lever_m(hip_rad)
-
     def force_n(self, hip_rad: Any, torque_nm: Any) -> np.ndarray:
         """Axial screw force for a hip torque, ``F = tau / d1``, N (sign as
         :meth:`torque_nm`).
@@ -535,16 +592,6 @@ class HipESCM:
         """
         lever = self._drivable_lever(hip_rad)
         return finite_array("torque_nm", torque_nm) / lever
-
-    def _drivable_lever(self, hip_rad: Any) -> np.ndarray:
-        lever = self.lever_m(hip_rad)
-        dead = np.abs(lever) < _DEAD_LEVER_M
-        if np.any(dead):
-            q = np.broadcast_to(finite_array("hip_rad", hip_rad), lever.shape)[dead].ravel()[0]
-            raise InputError("hip_rad", float(q), "angles where the lever d1 is not zero",
-                             f"hip {math.degrees(q):g} deg is a dead point of the hip ESCM "
-                             "(the screw passes through the hip axis)")
-        return lever
 
     # -- ranges ------------------------------------------------------------------------
     def lever_range_m(self, hip_min_rad: float, hip_max_rad: float) -> Extremes:
@@ -572,29 +619,6 @@ class HipESCM:
         p0 = self._psi(0.0)
         return _extremes_from_candidates(self.screw_length_m,
                                          _critical_in(lo, hi, [-p0, math.pi - p0]))
-
-    def torque_range_nm(self, hip_min_rad: float, hip_max_rad: float,
-                        force_n: float) -> Extremes:
-        """Exact extremes of the torque of a constant screw force over the range, N m."""
-        f = finite("force_n", force_n)
-        e = self.lever_range_m(hip_min_rad, hip_max_rad)
-        if f >= 0:
-            return Extremes(f * e.min, e.argmin_rad, f * e.max, e.argmax_rad)
-        return Extremes(f * e.max, e.argmax_rad, f * e.min, e.argmin_rad)
-
-    def require_drivable(self, hip_min_rad: float, hip_max_rad: float) -> None:
-        """Check eq. 7: ``d1 > 0`` over the whole range (no dead point, B1 on the design
-        side of A1C1).
-
-        Raises:
-            InputError: naming the worst angle and its lever.
-        """
-        e = self.lever_range_m(hip_min_rad, hip_max_rad)
-        if not e.min > _DEAD_LEVER_M:
-            raise InputError(
-                "hip_rad", e.argmin_rad, "a range with d1 > 0 throughout (seed 000 eq. 7)",
-                f"the hip ESCM has a dead point or crosses it: d1 = {e.min * 1e3:.4g} mm at "
-                f"hip {math.degrees(e.argmin_rad):.4g} deg")
 
     def points_m(self, hip_rad: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Points A1, B1, C1, D1 in the frame of eq. 4 (A1 at the origin), metres.
@@ -678,7 +702,7 @@ class KneeLimits:
 
 
 @dataclass(frozen=True)
-class KneeESCM:
+class KneeESCM(_ESCM):
     """The knee ESCM of seed 000 (Fig. 4b).  SI: metres, radians.
 
     Attributes:
@@ -706,6 +730,10 @@ class KneeESCM:
 
     #: ``d d_LS2 / dq = screw_sign * lever``: a positive force is a push.
     screw_sign: ClassVar[int] = 1
+    _joint = "knee"
+    _lever_name = "the knee lever"
+    _lever_symbol = "lever"
+    _drivable_rule = "a range with a positive knee lever throughout"
 
     def __post_init__(self) -> None:
         for name in ("a2_m", "b2_m", "c2_m", "thigh_m", "lead_screw_m"):
@@ -849,21 +877,6 @@ class KneeESCM:
         return self.gamma_rad - np.arccos(cos)
 
     # -- statics -----------------------------------------------------------------------
-    def transmission_ratio(self, knee_rad: Any, belt_ratio: float, lead_m: float) -> np.ndarray:
-        """Knee torque over motor torque, ``2 pi r_belt lever / e`` (eq. 2 for the knee)."""
-        br = number("belt_ratio", belt_ratio, lo=0.0, lo_open=True)
-        e = number("lead_m", lead_m, lo=0.0, lo_open=True)
-        return 2.0 * math.pi * br * self.lever_m(knee_rad) / e
-
-    def torque_nm(self, knee_rad: Any, force_n: Any) -> np.ndarray:
-        """Knee torque of an axial screw force, ``tau = F * lever``, N m.
-
-        ``force_n`` > 0 pushes (lengthens E2D2) and extends the knee; broadcast of the
-        inputs.  Virtual work: ``tau dq = F d(d_LS2)``.  Seed 000 Fig. 6: 1000 N gives
-        99.68 N m at -100 deg and 49.03 N m at -20 deg.
-        """
-        return finite_array("force_n", force_n) * self.lever_m(knee_rad)
-
     def force_n(self, knee_rad: Any, torque_nm: Any) -> np.ndarray:
         """Axial screw force for a knee torque, ``F = tau / lever``, N.
 
@@ -871,16 +884,6 @@ class KneeESCM:
             InputError: at a dead point.
         """
         return finite_array("torque_nm", torque_nm) / self._drivable_lever(knee_rad)
-
-    def _drivable_lever(self, knee_rad: Any) -> np.ndarray:
-        lever = self.lever_m(knee_rad)
-        dead = np.abs(lever) < _DEAD_LEVER_M
-        if np.any(dead):
-            q = np.broadcast_to(finite_array("knee_rad", knee_rad), lever.shape)[dead].ravel()[0]
-            raise InputError("knee_rad", float(q), "angles where the knee lever is not zero",
-                             f"knee {math.degrees(q):g} deg is a dead point of the knee ESCM "
-                             "(the screw passes through the knee axis)")
-        return lever
 
     # -- ranges ------------------------------------------------------------------------
     def screw_range_m(self, knee_min_rad: float, knee_max_rad: float) -> Extremes:
@@ -895,39 +898,14 @@ class KneeESCM:
         """Extremes of ``d2`` over the range, metres: a grid of ``samples`` points
         refined by golden-section search (to ~1e-9 of the grid step)."""
         lo, hi = _range(knee_min_rad, knee_max_rad, "knee_rad")
-        f = lambda q: knee_d2_m(*self._args(), self.lead_screw_m, q)  # noqa: E731
-        vmin, qmin, vmax, qmax = extremes_on_grid(f, lo, hi, samples=samples)
-        return Extremes(float(vmin), float(qmin), float(vmax), float(qmax))
+        return _grid_extremes(lambda q: knee_d2_m(*self._args(), self.lead_screw_m, q), lo, hi,
+                              samples)
 
     def lever_range_m(self, knee_min_rad: float, knee_max_rad: float, *,
                       samples: int = 241) -> Extremes:
         """Extremes of the knee lever over the range, metres (grid + golden section)."""
         lo, hi = _range(knee_min_rad, knee_max_rad, "knee_rad")
-        f = lambda q: knee_lever_m(*self._args(), q)  # noqa: E731
-        vmin, qmin, vmax, qmax = extremes_on_grid(f, lo, hi, samples=samples)
-        return Extremes(float(vmin), float(qmin), float(vmax), float(qmax))
-
-    def torque_range_nm(self, knee_min_rad: float, knee_max_rad: float,
-                        force_n: float) -> Extremes:
-        """Extremes of the torque of a constant screw force over the range, N m."""
-        f = finite("force_n", force_n)
-        e = self.lever_range_m(knee_min_rad, knee_max_rad)
-        if f >= 0:
-            return Extremes(f * e.min, e.argmin_rad, f * e.max, e.argmax_rad)
-        return Extremes(f * e.max, e.argmax_rad, f * e.min, e.argmin_rad)
-
-    def require_drivable(self, knee_min_rad: float, knee_max_rad: float) -> None:
-        """Check that the lever stays positive over the range (no dead point).
-
-        Raises:
-            InputError: naming the worst angle and its lever.
-        """
-        e = self.lever_range_m(knee_min_rad, knee_max_rad)
-        if not e.min > _DEAD_LEVER_M:
-            raise InputError(
-                "knee_rad", e.argmin_rad, "a range with a positive knee lever throughout",
-                f"the knee ESCM has a dead point or crosses it: lever = {e.min * 1e3:.4g} mm "
-                f"at knee {math.degrees(e.argmin_rad):.4g} deg")
+        return _grid_extremes(lambda q: knee_lever_m(*self._args(), q), lo, hi, samples)
 
     def points_m(self, knee_rad: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Points C1, B2, C2, D2, E2, F2 in the frame of seed 000 Fig. 4b, metres."""

@@ -36,7 +36,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -106,6 +106,13 @@ def _bounds(defaults: Mapping[str, tuple[float, float]], given: Mapping[str, Any
     return np.array([[_to_si(k, v[0]), _to_si(k, v[1])] for k, v in merged.items()])
 
 
+def _positive_lengths(b: np.ndarray, keys: tuple[str, ...]) -> None:
+    for i, key in enumerate(keys):
+        if b[i, 0] <= 0:
+            raise InputError(f"bounds.{key}", b[i, 0] * 1e3, "lengths > 0 mm",
+                             f"bounds.{key} must stay positive")
+
+
 def hip_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
                bdc_angle_rad: float = math.radians(110.0)) -> np.ndarray:
     """Hip search box in SI, shape ``(4, 2)``: rows a1, b1, r1 (m), beta1 (rad).
@@ -118,10 +125,7 @@ def hip_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
             outside ``[bdc_angle, 180 deg]`` (no triangle B1D1C1).
     """
     b = _bounds(HIP_BOUNDS_MM_DEG, bounds_mm_deg, "bounds")
-    for i, key in enumerate(("a1_mm", "b1_mm", "r1_mm")):
-        if b[i, 0] <= 0:
-            raise InputError(f"bounds.{key}", b[i, 0] * 1e3, "lengths > 0 mm",
-                             f"bounds.{key} must stay positive")
+    _positive_lengths(b, ("a1_mm", "b1_mm", "r1_mm"))
     if b[3, 0] < bdc_angle_rad - 1e-12 or b[3, 1] > math.pi + 1e-12:
         raise InputError("bounds.beta1_deg", [math.degrees(v) for v in b[3]],
                          f"within {math.degrees(bdc_angle_rad):g}..180 deg",
@@ -138,10 +142,7 @@ def knee_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
             the thigh length, or beta2 outside 0..180 deg.
     """
     b = _bounds(KNEE_BOUNDS_MM_DEG, bounds_mm_deg, "bounds")
-    for i, key in enumerate(("a2_mm", "b2_mm")):
-        if b[i, 0] <= 0:
-            raise InputError(f"bounds.{key}", b[i, 0] * 1e3, "lengths > 0 mm",
-                             f"bounds.{key} must stay positive")
+    _positive_lengths(b, ("a2_mm", "b2_mm"))
     if b[0, 1] >= thigh_m:
         raise InputError("bounds.a2_mm", b[0, 1] * 1e3, f"below the thigh {thigh_m * 1e3:g} mm",
                          "B2 must lie on the thigh")
@@ -175,6 +176,49 @@ def _grid_extreme(v: np.ndarray, h: float, sign: float) -> np.ndarray:
     off = np.where(ok, 0.5 * (y0 - y2) / np.where(ok, den, 1.0), 0.0)
     vp = y1 - 0.25 * (y0 - y2) * off
     return sign * np.where(ok & (vp < best), vp, best)
+
+
+@dataclass(frozen=True)
+class _Design:
+    """What an optimised hip or knee design holds (:class:`HipDesign`, :class:`KneeDesign`
+    say it for each joint).
+
+    Attributes:
+        mechanism: the design.
+        objective_m: its objective over the joint range (exact evaluation), metres.
+        feasible: every margin met (exact evaluation).
+        margins_m, metrics_m: how far each constraint is met; the extremes, metres.
+        history_m: the swarm's best objective after each iteration, metres.
+        result: the raw :class:`PSOResult`; seed: the seed of the run.
+    """
+
+    mechanism: Any
+    objective_m: float
+    feasible: bool
+    margins_m: Mapping[str, float]
+    metrics_m: Mapping[str, float]
+    history_m: np.ndarray
+    result: PSOResult
+    seed: Any = None
+
+    #: the design variables of the REST shape
+    _design_keys: ClassVar[tuple[str, ...]] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The REST shape, mm and deg."""
+        m = self.mechanism.to_mm_deg()
+        return {
+            "design": {k: m[k] for k in self._design_keys},
+            "objective_mm": self.objective_m * 1e3,
+            "feasible": self.feasible,
+            "margins": {f"{k}_mm": v * 1e3 for k, v in self.margins_m.items()},
+            "metrics": {f"{k}_mm": v * 1e3 for k, v in self.metrics_m.items()},
+            "history": [float(v) * 1e3 for v in self.history_m],
+            "iterations": self.result.iterations,
+            "evaluations": self.result.evaluations,
+            "seconds": self.result.seconds,
+            "seed": self.seed if isinstance(self.seed, (int, type(None))) else None,
+        }
 
 
 def _memo(fn):
@@ -239,7 +283,7 @@ class HipProblem:
 
 
 @dataclass(frozen=True)
-class HipDesign:
+class HipDesign(_Design):
     """An optimised hip ESCM.
 
     Attributes:
@@ -255,29 +299,7 @@ class HipDesign:
     """
 
     mechanism: HipESCM
-    objective_m: float
-    feasible: bool
-    margins_m: Mapping[str, float]
-    metrics_m: Mapping[str, float]
-    history_m: np.ndarray
-    result: PSOResult
-    seed: Any = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """The REST shape, mm and deg."""
-        m = self.mechanism.to_mm_deg()
-        return {
-            "design": {k: m[k] for k in ("a1_mm", "b1_mm", "r1_mm", "beta1_deg")},
-            "objective_mm": self.objective_m * 1e3,
-            "feasible": self.feasible,
-            "margins": {f"{k}_mm": v * 1e3 for k, v in self.margins_m.items()},
-            "metrics": {f"{k}_mm": v * 1e3 for k, v in self.metrics_m.items()},
-            "history": [float(v) * 1e3 for v in self.history_m],
-            "iterations": self.result.iterations,
-            "evaluations": self.result.evaluations,
-            "seconds": self.result.seconds,
-            "seed": self.seed if isinstance(self.seed, (int, type(None))) else None,
-        }
+    _design_keys = ("a1_mm", "b1_mm", "r1_mm", "beta1_deg")
 
 
 def evaluate_hip(mech: HipESCM, *, hip_min_rad: float = 0.0,
@@ -410,7 +432,7 @@ class KneeProblem:
 
 
 @dataclass(frozen=True)
-class KneeDesign:
+class KneeDesign(_Design):
     """An optimised knee ESCM.
 
     Attributes:
@@ -427,29 +449,7 @@ class KneeDesign:
     """
 
     mechanism: KneeESCM
-    objective_m: float
-    feasible: bool
-    margins_m: Mapping[str, float]
-    metrics_m: Mapping[str, float]
-    history_m: np.ndarray
-    result: PSOResult
-    seed: Any = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """The REST shape, mm and deg."""
-        m = self.mechanism.to_mm_deg()
-        return {
-            "design": {k: m[k] for k in ("a2_mm", "b2_mm", "beta2_deg")},
-            "objective_mm": self.objective_m * 1e3,
-            "feasible": self.feasible,
-            "margins": {f"{k}_mm": v * 1e3 for k, v in self.margins_m.items()},
-            "metrics": {f"{k}_mm": v * 1e3 for k, v in self.metrics_m.items()},
-            "history": [float(v) * 1e3 for v in self.history_m],
-            "iterations": self.result.iterations,
-            "evaluations": self.result.evaluations,
-            "seconds": self.result.seconds,
-            "seed": self.seed if isinstance(self.seed, (int, type(None))) else None,
-        }
+    _design_keys = ("a2_mm", "b2_mm", "beta2_deg")
 
 
 def evaluate_knee(mech: KneeESCM, *, knee_min_rad: float = math.radians(-130.0),
