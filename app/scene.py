@@ -46,8 +46,8 @@ from typing import TypeVar
 import numpy as np
 
 from robot.devices import Device, get_device
+from robot.escm import HipESCM, KneeESCM
 from robot.leg import Leg, ankle_height_range_mm, forward_kinematics, make_leg
-from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 

@@ -34,7 +34,7 @@ from robot.design.escm import (  # noqa: E402
     optimise_hip,
     optimise_knee,
 )
-from robot.mechanism import HipESCM, KneeESCM  # noqa: E402
+from robot.escm import HipESCM, KneeESCM  # noqa: E402
 
 
 def _converged_at(history_mm: np.ndarray, tol_mm: float = 1e-4) -> int:

@@ -7,8 +7,8 @@ u(h + k))``, the joint torques of the closed-form inverse dynamics of
 :mod:`robot.model` with the ankle held at 0 (:func:`robot.dynamics.torques_ankle_fixed_s`,
 the constants of :func:`robot.dynamics.dynamics_constants`), and the
 ESCM screw lengths, levers and knee d2 (the formulas of :mod:`robot.escm.kernels`,
-compiled in; :meth:`robot.mechanism.HipESCM.from_trig` and
-:meth:`robot.mechanism.KneeESCM.from_trig` are their numpy form).  One pass over memory
+compiled in; :meth:`robot.escm.HipESCM.from_trig` and
+:meth:`robot.escm.KneeESCM.from_trig` are their numpy form).  One pass over memory
 instead of some sixty numpy temporaries: this is what makes 10^5..10^6 samples cheap.
 
 The continuous-time validator (:mod:`robot.continuous`) uses the same per-point

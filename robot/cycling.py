@@ -38,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .devices import get_device
+from .escm import HipESCM, KneeESCM, KneeLimits
 from .leg import Leg, inverse_kinematics, make_leg
-from .mechanism import HipESCM, KneeESCM, KneeLimits
 from .plans.trajectory import CircleTrajectory
 
 __all__ = ["DEMO_ID", "DEVICE_ID", "THIGH_M", "CRUS_M", "SHANK_M", "PEDAL_OFFSET_M",
@@ -135,7 +135,7 @@ def seed000_demo() -> CyclingDemo:
 class Figures:
     """Figs. 11-12 (SI, each shape ``(N,)``): joint angles and rates, the lead-screw
     displacements (hip d_LS1, knee d_LS2, eq. 38 and 42 as corrected in
-    :mod:`robot.mechanism`) and their velocities (eq. 39, 43), and the knee's d2."""
+    :mod:`robot.escm`) and their velocities (eq. 39, 43), and the knee's d2."""
 
     t_s: np.ndarray
     pedal_m: np.ndarray          # (N, 2)
@@ -154,7 +154,7 @@ def figures(*, radius_m: float = RADIUS_M, sample_hz: float = 100.0,
             duration_s: float = DURATION_S) -> Figures:
     """Eq. 49-50 as published (constant 0.5 pi rad/s from t = 0), through the leg's
     inverse kinematics (eq. 46), the joint rates ``J^-1 v`` (eq. 48) and the ESCMs of
-    ``orthosis-2014`` (:mod:`robot.mechanism`)."""
+    ``orthosis-2014`` (:mod:`robot.escm`)."""
     leg, dev = cycling_leg(), get_device(DEVICE_ID)
     hip, knee = HipESCM.from_device(dev), KneeESCM.from_device(dev)
     n = int(round(duration_s * sample_hz)) + 1

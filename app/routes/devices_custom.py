@@ -50,7 +50,7 @@ from robot.devices import (
     use_devices_dir,
 )
 from robot.errors import InputError, UnknownDeviceError
-from robot.mechanism import HipESCM, KneeESCM, KneeLimits
+from robot.escm import HipESCM, KneeESCM, KneeLimits
 
 from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
 from ..deps import state_of, store_of

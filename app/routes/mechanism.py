@@ -7,7 +7,7 @@ from fastapi import APIRouter
 
 from robot import InputError
 from robot.devices import DEFAULT_DEVICE_ID, drive_value, get_device
-from robot.mechanism import HipESCM, KneeESCM
+from robot.escm import HipESCM, KneeESCM
 
 from ..responses import FastJSON
 from ..schemas import HipMechanismOut, HipMechanismRequest, KneeMechanismOut, KneeMechanismRequest

@@ -230,7 +230,7 @@ def _figures_payload() -> dict:
 @cache
 def _figures_for(device) -> dict:
     from robot.cycling import CENTER_M, DURATION_S, OMEGA_RAD_S, RADIUS_M, figures
-    from robot.mechanism import KneeLimits
+    from robot.escm import KneeLimits
 
     f = figures()
     hip_j, knee_j, knee_lim = device.joint("hip"), device.joint("knee"), KneeLimits.from_device(device)

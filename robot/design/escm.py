@@ -42,12 +42,12 @@ import numpy as np
 
 from .._checks import finite, interval
 from ..errors import InputError
-from ..escm import kernels as _k
-from ..mechanism import (
+from ..escm import (
     HipESCM,
     KneeESCM,
     KneeLimits,
 )
+from ..escm import kernels as _k
 from .pso import PSOResult, pso
 
 __all__ = [
@@ -383,8 +383,8 @@ class KneeProblem:
     def metrics(self, X: np.ndarray) -> dict[str, np.ndarray]:
         """d2, screw-length and lever extremes for each design row, each ``(n,)``, m.
 
-        The formulas of :mod:`robot.escm.kernels` (as :func:`robot.mechanism.knee_d2_m`
-        and :func:`robot.mechanism.knee_lever_m`), evaluated once on the shared grid.
+        The formulas of :mod:`robot.escm.kernels` (as :func:`robot.escm.knee_d2_m`
+        and :func:`robot.escm.knee_lever_m`), evaluated once on the shared grid.
         """
         X = np.atleast_2d(X)
         a, b, beta = X[:, 0:1], X[:, 1:2], X[:, 2:3]

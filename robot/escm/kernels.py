@@ -3,7 +3,7 @@
 Plain functions of scalars (``+ - * /`` and :func:`numpy.sqrt`, no Python objects), so that
 the same text serves two callers:
 
-* the numpy methods of :class:`robot.mechanism.HipESCM` / :class:`robot.mechanism.KneeESCM`
+* the numpy methods of :class:`robot.escm.HipESCM` / :class:`robot.escm.KneeESCM`
   and the design problems of :mod:`robot.design.escm` call them with arrays (every
   operation is elementwise);
 * the compiled validator pass compiles them into its loop
@@ -22,7 +22,7 @@ numba's cache (``cache=True``) keys a compiled pass on its own file only: after 
 here, delete ``robot/__pycache__/_fast.*`` (touching ``_fast.py`` is not enough), or the
 old compiled pass still answers.
 
-Frames and signs as :mod:`robot.mechanism` states them.  SI: metres, radians.
+Frames and signs as :mod:`robot.escm` states them.  SI: metres, radians.
 """
 
 from __future__ import annotations

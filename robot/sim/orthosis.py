@@ -8,7 +8,7 @@ The plant is the leg + orthosis of :mod:`robot.dynamics` (de Leva segments and t
 device's link masses) with, from :class:`~robot.sim.params.SimParams`: the rotors'
 inertia, the knee gear's backlash, joint friction, the patient's passive moments and
 spasticity, drive saturation through the transmission (motor torque, or the ESCM screw
-force through its lever, :mod:`robot.mechanism`), and absolute encoders.  The compiled
+force through its lever, :mod:`robot.escm`), and absolute encoders.  The compiled
 tick is :func:`robot.sim._physics.run_ticks`.
 """
 
@@ -70,7 +70,7 @@ def drive_tables(leg: Leg, params: SimParams) -> tuple[np.ndarray, np.ndarray, n
     dq = np.empty(3)
     mech = {}
     if dev.actuator_kind == "escm":
-        from ..mechanism import HipESCM, KneeESCM
+        from ..escm import HipESCM, KneeESCM
         from ..validation import _screw_speed_limit
 
         mech = {"hip": HipESCM.from_device(dev), "knee": KneeESCM.from_device(dev)}

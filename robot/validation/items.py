@@ -33,7 +33,7 @@ def _items(leg: Leg, dev: Device, lim: Limits) -> list:
         L = lim.max_torque_nm[j]
         it.append(Item("joint_torque", j, 2, f"tau_{j}", None, 0.0, L, L * _REL, "mean", f"tau_{j}"))
     if dev.actuator_kind == "escm":
-        from ..mechanism import KneeLimits
+        from ..escm import KneeLimits
 
         kl = KneeLimits.from_device(dev)
         hs_lo, hs_hi = _hip_stroke(_hip_escm(dev), dev.joint("hip").min_rad, dev.joint("hip").max_rad)

@@ -28,7 +28,7 @@ def _fmt_t(t: float) -> str:
 def _escm_params(dev: Device) -> np.ndarray:
     if dev.actuator_kind != "escm":
         return np.zeros(12)
-    from ..mechanism import HipESCM, KneeESCM
+    from ..escm import HipESCM, KneeESCM
 
     h, k = HipESCM.from_device(dev), KneeESCM.from_device(dev)
     return np.array([1.0, math.cos(h.beta1_rad), math.sin(h.beta1_rad), h.a1_m, h.b1_m, h.r1_m,
@@ -105,7 +105,7 @@ def _kernel(leg: Leg, dev: Device, lim: Limits):
 
 
 def _hip_escm(dev: Device):
-    from ..mechanism import HipESCM
+    from ..escm import HipESCM
 
     return HipESCM.from_device(dev)
 

@@ -241,7 +241,7 @@ def _actuator_signals(dev, rows) -> dict[str, np.ndarray]:
     """The lead screws at the returned samples (ESCM devices; else empty)."""
     if dev.actuator_kind != "escm":
         return {}
-    from ..mechanism import KneeESCM
+    from ..escm import KneeESCM
 
     hsgn, ksgn = _hip_escm(dev).screw_sign, KneeESCM.from_device(dev).screw_sign
     return {"hip_screw_m": rows["hip_screw"], "knee_screw_m": rows["knee_screw"],

@@ -225,7 +225,7 @@ def _check_joint(name: str, d: _Sampled) -> _Verdict:
 
 
 def _screws(d: _Sampled):
-    from ..mechanism import HipESCM, KneeESCM, KneeLimits
+    from ..escm import HipESCM, KneeESCM, KneeLimits
 
     return HipESCM.from_device(d.dev), KneeESCM.from_device(d.dev), KneeLimits.from_device(d.dev)
 

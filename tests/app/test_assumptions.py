@@ -12,7 +12,7 @@ import pytest
 
 from robot import make_leg
 from robot.devices import PRESET_DIR, drive_value, get_device, parse_device
-from robot.mechanism import HipESCM
+from robot.escm import HipESCM
 
 PRESETS = ("orthosis-2014", "llr-ro-2018")
 

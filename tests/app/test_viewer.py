@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from app.playback import FINISHED, IDLE, PAUSED, PLAYING, PlaybackStateError, Player
+from robot.escm import HipESCM, KneeESCM
 from robot.leg import forward_kinematics, make_leg
-from robot.mechanism import HipESCM, KneeESCM
 from robot.motion import TrajectoryMotion
 from robot.plans.trajectory import CircleTrajectory, LineTrajectory
 from robot.workspace import Workspace

@@ -425,7 +425,7 @@ def test_unreadable_json_is_a_422_naming_body(client, body, content_type):
 
 def test_hip_mechanism_with_a_vanishing_crank_is_not_a_500(client):
     """schemathesis: r1_mm = 3.8e-269 (allowed: > 0) overflowed k = (r1^2 + rho^2) /
-    (2 r1 rho) and math.acos raised (robot/mechanism.py lever_range_m)."""
+    (2 r1 rho) and math.acos raised (robot/escm/hip.py lever_range_m)."""
     r = client.post("/api/mechanism/hip", json={
         "a1_mm": 1.0, "b1_mm": 20.0, "beta1_deg": 120, "force_n": 1.0, "hip_max_deg": 0.0,
         "hip_min_deg": -40.0, "r1_mm": 3.755192130073148e-269, "step_deg": 20.0})

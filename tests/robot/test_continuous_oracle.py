@@ -5,7 +5,7 @@ grid 16 times denser than the validator's check grid (positions only), solves it
 inverse kinematics (``acos``/``atan2``), differentiates the angles by central finite
 differences, computes torques with its own planar Newton-Euler sum over the links'
 masses, centres of mass and inertias, and the screw lengths and speeds with the numpy
-ESCM functions of :mod:`robot.mechanism`.  Its tolerance comes from its grid: the
+ESCM functions of :mod:`robot.escm`.  Its tolerance comes from its grid: the
 Richardson estimate of the finite-difference error (the grid against one twice as
 coarse) plus the largest change between two neighbouring oracle points (what can happen
 between them).  Thousands of random trajectories of every kind at random requested
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from robot import make_leg
-from robot.mechanism import HipESCM, KneeESCM, KneeLimits
+from robot.escm import HipESCM, KneeESCM, KneeLimits
 from robot.model import planar_chain
 from robot.plans.trajectory import (
     CircleTrajectory,

@@ -1,8 +1,8 @@
 """The compiled validator pass against the one source of the ESCM formulas.
 
 :func:`robot._fast.joint_pass` compiles the functions of :mod:`robot.escm.kernels` into
-its loop, and :meth:`robot.mechanism.HipESCM.from_trig` /
-:meth:`robot.mechanism.KneeESCM.from_trig` call the same functions with numpy arrays: fed
+its loop, and :meth:`robot.escm.HipESCM.from_trig` /
+:meth:`robot.escm.KneeESCM.from_trig` call the same functions with numpy arrays: fed
 the pass's own cosines and sines, the two agree bit for bit."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 from robot._arrays import readonly
 from robot._fast import N_OUT, OUT, joint_pass
 from robot.devices import get_device
-from robot.mechanism import HipESCM, KneeESCM
+from robot.escm import HipESCM, KneeESCM
 
 
 def _escm_vector(h: HipESCM, k: KneeESCM) -> np.ndarray:

@@ -387,8 +387,8 @@ def test_an_unpaced_threaded_link_gives_the_manual_run_bit_for_bit(demo, jt):
 
 
 def test_the_lead_screw_orthosis_limits_torque_through_the_escm_lever():
+    from robot.escm import HipESCM, KneeESCM
     from robot.leg import make_leg
-    from robot.mechanism import HipESCM, KneeESCM
     from robot.sim.orthosis import drive_tables
 
     leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from robot.devices import get_device
 from robot.errors import InputError
-from robot.mechanism import (
+from robot.escm import (
     HipESCM,
     KneeESCM,
     KneeLimits,

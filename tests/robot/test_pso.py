@@ -21,7 +21,7 @@ from robot.design.escm import (
 )
 from robot.design.pso import inertia_weights, pso
 from robot.errors import InputError
-from robot.mechanism import HipESCM, KneeESCM
+from robot.escm import HipESCM, KneeESCM
 
 SEEDS = range(10)
 rad = math.radians
