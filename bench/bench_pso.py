@@ -23,6 +23,7 @@ from scipy.optimize import NonlinearConstraint, differential_evolution
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from app.convert_escm import design_to_dict, hip_to_mm_deg, knee_to_mm_deg  # noqa: E402
 from robot.design.escm import (  # noqa: E402
     FEASIBILITY_TOL_M,
     HipProblem,
@@ -52,7 +53,7 @@ def run_pso(kind: str, seed: int, iterations: int) -> dict:
             "evaluations": r.result.evaluations, "iterations": r.result.iterations,
             "constraint_evaluations": r.result.evaluations,
             "converged_at": _converged_at(h), "seconds": dt,
-            "design": {k: round(v, 3) for k, v in r.to_dict()["design"].items()}}
+            "design": {k: round(v, 3) for k, v in design_to_dict(r)["design"].items()}}
 
 
 def run_de(kind: str, seed: int, *, polish: bool, tol: float = 0.01) -> dict:
@@ -95,12 +96,12 @@ def run_de(kind: str, seed: int, *, polish: bool, tol: float = 0.01) -> dict:
         mech = HipESCM(*x[:3], min(x[3], math.pi))
         obj, margins, _ = evaluate_hip(mech)
         feasible = margins["d1_min"] > 0
-        design = {k: round(v, 3) for k, v in mech.to_mm_deg().items() if k != "bdc_angle_deg"}
+        design = {k: round(v, 3) for k, v in hip_to_mm_deg(mech).items() if k != "bdc_angle_deg"}
     else:
         mech = KneeESCM(*x)
         obj, margins, _ = evaluate_knee(mech)
         feasible = all(v >= 0 for v in margins.values())
-        d = mech.to_mm_deg()
+        d = knee_to_mm_deg(mech)
         design = {k: round(d[k], 3) for k in ("a2_mm", "b2_mm", "beta2_deg")}
     name = "DE" + (" + polish" if polish else "") + ("" if tol == 0.01 else f" tol={tol:g}")
     return {"method": name, "seed": seed,

@@ -8,6 +8,7 @@ from fastapi import APIRouter
 
 from robot.design.escm import optimise_hip, optimise_knee
 
+from ..convert_escm import design_to_dict
 from ..responses import FastJSON
 from ..schemas_design import (
     DesignOut,
@@ -27,7 +28,7 @@ def create_hip_design(req: HipDesignRequest):
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_hip(seed=req.seed, particles=req.particles, iterations=req.iterations,
                      bounds=bounds)
-    return FastJSON(d.to_dict())
+    return FastJSON(design_to_dict(d))
 
 
 @router.post("/design/knee", response_model=DesignOut)
@@ -38,4 +39,4 @@ def create_knee_design(req: KneeDesignRequest):
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_knee(seed=req.seed, particles=req.particles, iterations=req.iterations,
                       bounds=bounds)
-    return FastJSON(d.to_dict())
+    return FastJSON(design_to_dict(d))

@@ -53,6 +53,7 @@ from robot.errors import InputError, UnknownDeviceError
 from robot.escm import HipESCM, KneeESCM, KneeLimits
 
 from ..api_errors import Conflict, InvalidInput, NotFound, Unavailable
+from ..convert_escm import hip_from_mm_deg, knee_from_mm_deg
 from ..deps import state_of, store_of
 from ..responses import FastJSON
 from ..schemas import DeviceOut, In, NoteOut, Out
@@ -244,9 +245,9 @@ def _retag(e: InputError, field: str, value: Any = None) -> InputError:
 # --------------------------------------------------------------------------------------
 def _hip_mech(spec: dict[str, Any]) -> HipESCM:
     try:
-        return HipESCM.from_mm_deg(a1_mm=spec["a1_mm"], b1_mm=spec["b1_mm"], r1_mm=spec["r1_mm"],
-                                   beta1_deg=spec["beta1_deg"],
-                                   bdc_angle_deg=float(spec.get("bdc_angle_deg", 110.0)))
+        return hip_from_mm_deg(a1_mm=spec["a1_mm"], b1_mm=spec["b1_mm"], r1_mm=spec["r1_mm"],
+                               beta1_deg=spec["beta1_deg"],
+                               bdc_angle_deg=float(spec.get("bdc_angle_deg", 110.0)))
     except InputError as e:
         raise _retag(e, "hip_escm." + e.field) from None
 
@@ -254,8 +255,8 @@ def _hip_mech(spec: dict[str, Any]) -> HipESCM:
 def _knee_mech(spec: dict[str, Any]) -> tuple[KneeESCM, KneeLimits]:
     kw = {k: spec[k] for k in ("c2_mm", "thigh_mm", "screw_length_mm") if k in spec}
     try:
-        mech = KneeESCM.from_mm_deg(a2_mm=spec["a2_mm"], b2_mm=spec["b2_mm"],
-                                    beta2_deg=spec["beta2_deg"], **kw)
+        mech = knee_from_mm_deg(a2_mm=spec["a2_mm"], b2_mm=spec["b2_mm"],
+                                beta2_deg=spec["beta2_deg"], **kw)
     except InputError as e:
         raise _retag(e, "knee_escm." + e.field) from None
     lim = {k: float(spec[f"{k}_mm"]) for k in ("d2_min", "d2_max", "screw_min", "screw_max")

@@ -7,8 +7,8 @@ from fastapi import APIRouter
 
 from robot import InputError
 from robot.devices import DEFAULT_DEVICE_ID, drive_value, get_device
-from robot.escm import HipESCM, KneeESCM
 
+from ..convert_escm import hip_from_mm_deg, knee_from_mm_deg
 from ..responses import FastJSON
 from ..schemas import HipMechanismOut, HipMechanismRequest, KneeMechanismOut, KneeMechanismRequest
 
@@ -38,8 +38,8 @@ def create_hip_characteristic(req: HipMechanismRequest):
     (orthosis-2014's belt 2 and lead 5 mm: seed 000's "for example" values, assumed; the
     answer's ``drive`` says so) and joint torque for a screw force, over the hip range sampled
     every ``step_deg`` (the paper's figures use 1 deg)."""
-    mech = HipESCM.from_mm_deg(a1_mm=req.a1_mm, b1_mm=req.b1_mm, r1_mm=req.r1_mm,
-                               beta1_deg=req.beta1_deg)
+    mech = hip_from_mm_deg(a1_mm=req.a1_mm, b1_mm=req.b1_mm, r1_mm=req.r1_mm,
+                           beta1_deg=req.beta1_deg)
     deg = _grid_deg(req.hip_min_deg, req.hip_max_deg, req.step_deg, "hip_min_deg")
     _drivable(mech.require_drivable, req.hip_min_deg, req.hip_max_deg, "a1_mm, b1_mm, r1_mm, beta1_deg")
     q = np.radians(deg)
@@ -67,9 +67,9 @@ def create_knee_characteristic(req: KneeMechanismRequest):
     """Knee ESCM (seed 000 eq. 20-29): d2 (the screw end's distance from the thigh
     line), lead-screw length d_LS2 and joint torque for a screw force, over the knee
     range sampled every ``step_deg``; the exact extremes too."""
-    mech = KneeESCM.from_mm_deg(a2_mm=req.a2_mm, b2_mm=req.b2_mm, beta2_deg=req.beta2_deg,
-                                c2_mm=req.c2_mm, thigh_mm=req.thigh_mm,
-                                screw_length_mm=req.screw_length_mm)
+    mech = knee_from_mm_deg(a2_mm=req.a2_mm, b2_mm=req.b2_mm, beta2_deg=req.beta2_deg,
+                            c2_mm=req.c2_mm, thigh_mm=req.thigh_mm,
+                            screw_length_mm=req.screw_length_mm)
     deg = _grid_deg(req.knee_min_deg, req.knee_max_deg, req.step_deg, "knee_min_deg")
     _drivable(mech.require_drivable, req.knee_min_deg, req.knee_max_deg, "a2_mm, b2_mm, beta2_deg")
     q = np.radians(deg)

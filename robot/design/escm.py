@@ -26,8 +26,8 @@ flag are those of the exact evaluation.  Inside the swarm every constraint is ti
 by :data:`FEASIBILITY_TOL_M` (0.1 um) so that the exact re-evaluation keeps it; that
 costs the objective at most about 0.1 um, far below the paper's 0.01 mm.
 
-:meth:`HipDesign.to_dict` / :meth:`KneeDesign.to_dict` give the REST shape (mm, deg):
-``design``, ``objective_mm``, ``feasible``, ``margins``, ``history`` ...
+The REST shape of a design (mm, deg: ``design``, ``objective_mm``, ``feasible``,
+``margins``, ``history`` ...) is :func:`app.convert_escm.design_to_dict`'s.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -201,25 +201,6 @@ class _Design:
     result: PSOResult
     seed: Any = None
 
-    #: the design variables of the REST shape
-    _design_keys: ClassVar[tuple[str, ...]] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """The REST shape, mm and deg."""
-        m = self.mechanism.to_mm_deg()
-        return {
-            "design": {k: m[k] for k in self._design_keys},
-            "objective_mm": self.objective_m * 1e3,
-            "feasible": self.feasible,
-            "margins": {f"{k}_mm": v * 1e3 for k, v in self.margins_m.items()},
-            "metrics": {f"{k}_mm": v * 1e3 for k, v in self.metrics_m.items()},
-            "history": [float(v) * 1e3 for v in self.history_m],
-            "iterations": self.result.iterations,
-            "evaluations": self.result.evaluations,
-            "seconds": self.result.seconds,
-            "seed": self.seed if isinstance(self.seed, (int, type(None))) else None,
-        }
-
 
 def _memo(fn):
     """Cache the last batch: the swarm calls objective and constraints on the same X."""
@@ -299,7 +280,6 @@ class HipDesign(_Design):
     """
 
     mechanism: HipESCM
-    _design_keys = ("a1_mm", "b1_mm", "r1_mm", "beta1_deg")
 
 
 def evaluate_hip(mech: HipESCM, *, hip_min_rad: float = 0.0,
@@ -449,7 +429,6 @@ class KneeDesign(_Design):
     """
 
     mechanism: KneeESCM
-    _design_keys = ("a2_mm", "b2_mm", "beta2_deg")
 
 
 def evaluate_knee(mech: KneeESCM, *, knee_min_rad: float = math.radians(-130.0),

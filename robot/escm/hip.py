@@ -124,36 +124,6 @@ class HipESCM(_ESCM):
         return cls(f("a1_mm") * 1e-3, f("b1_mm") * 1e-3, f("r1_mm") * 1e-3,
                    math.radians(f("beta1_deg")), **kw)
 
-    @classmethod
-    def from_mm_deg(cls, *, a1_mm: float, b1_mm: float, r1_mm: float, beta1_deg: float,
-                    bdc_angle_deg: float = 110.0) -> HipESCM:
-        """Build from the REST units (mm, deg); errors name the mm/deg fields.
-
-        Raises:
-            InputError: as the constructor, with ``r1_mm``, ``beta1_deg`` ... as field.
-        """
-        a, b = finite("a1_mm", a1_mm), finite("b1_mm", b1_mm)
-        r = number("r1_mm", r1_mm, lo=0.0, lo_open=True)
-        beta, bdc = finite("beta1_deg", beta1_deg), finite("bdc_angle_deg", bdc_angle_deg)
-        if not 0 < bdc < 180:
-            raise InputError("bdc_angle_deg", bdc, "0..180 deg (exclusive)",
-                             "the angle B1D1-D1C1 must lie strictly between 0 and 180 deg")
-        if not bdc <= beta <= 180:
-            raise InputError("beta1_deg", beta, f"{bdc:g}..180 deg",
-                             f"beta1 = {beta:g} deg leaves no triangle B1D1C1 with the angle "
-                             f"B1D1-D1C1 = {bdc:g} deg")
-        if a == 0 and b == 0:
-            raise InputError("a1_mm", a, "a1, b1 not both zero",
-                             "the screw-nut pivot A1 coincides with the hip C1")
-        return cls(a * 1e-3, b * 1e-3, r * 1e-3, min(math.radians(beta), math.pi),
-                   math.radians(bdc))
-
-    def to_mm_deg(self) -> dict[str, float]:
-        """``{a1_mm, b1_mm, r1_mm, beta1_deg, bdc_angle_deg}``."""
-        return {"a1_mm": self.a1_m * 1e3, "b1_mm": self.b1_m * 1e3, "r1_mm": self.r1_m * 1e3,
-                "beta1_deg": math.degrees(self.beta1_rad),
-                "bdc_angle_deg": math.degrees(self.bdc_angle_rad)}
-
     # -- derived constants -------------------------------------------------------------
     @property
     def rho_m(self) -> float:

@@ -244,34 +244,6 @@ class KneeESCM(_ESCM):
                 kw[arg] = f(key) * 1e-3
         return cls(f("a2_mm") * 1e-3, f("b2_mm") * 1e-3, math.radians(f("beta2_deg")), **kw)
 
-    @classmethod
-    def from_mm_deg(cls, *, a2_mm: float, b2_mm: float, beta2_deg: float, c2_mm: float = 100.0,
-                    thigh_mm: float = 400.0, screw_length_mm: float = 270.0) -> KneeESCM:
-        """Build from the REST units (mm, deg); ``screw_length_mm`` is ``l_LS2``.
-
-        Raises:
-            InputError: as the constructor, with ``a2_mm``, ``thigh_mm`` ... as field.
-        """
-        v = {k: number(k, x, lo=0.0, lo_open=True) for k, x in (
-            ("a2_mm", a2_mm), ("b2_mm", b2_mm), ("c2_mm", c2_mm), ("thigh_mm", thigh_mm),
-            ("screw_length_mm", screw_length_mm))}
-        beta = finite("beta2_deg", beta2_deg)
-        if not v["a2_mm"] < v["thigh_mm"]:
-            raise InputError("a2_mm", v["a2_mm"], f"0..{v['thigh_mm']:g} mm (the thigh)",
-                             "B2 must lie on the thigh: a2 must be shorter than the thigh")
-        br = math.radians(beta)
-        if math.hypot(v["a2_mm"] + v["b2_mm"] * math.cos(br), v["b2_mm"] * math.sin(br)) == 0:
-            raise InputError("b2_mm", v["b2_mm"], "a design with D2 off the knee axis",
-                             "the screw-nut pivot D2 coincides with the knee C2")
-        return cls(v["a2_mm"] * 1e-3, v["b2_mm"] * 1e-3, br, v["c2_mm"] * 1e-3,
-                   v["thigh_mm"] * 1e-3, v["screw_length_mm"] * 1e-3)
-
-    def to_mm_deg(self) -> dict[str, float]:
-        """``{a2_mm, b2_mm, beta2_deg, c2_mm, thigh_mm, screw_length_mm}``."""
-        return {"a2_mm": self.a2_m * 1e3, "b2_mm": self.b2_m * 1e3,
-                "beta2_deg": math.degrees(self.beta2_rad), "c2_mm": self.c2_m * 1e3,
-                "thigh_mm": self.thigh_m * 1e3, "screw_length_mm": self.lead_screw_m * 1e3}
-
     # -- derived constants -------------------------------------------------------------
     @property
     def rho_m(self) -> float:

@@ -10,9 +10,9 @@ import math
 
 import pytest
 
+from app.convert_escm import hip_from_mm_deg
 from robot import make_leg
 from robot.devices import PRESET_DIR, drive_value, get_device, parse_device
-from robot.escm import HipESCM
 
 PRESETS = ("orthosis-2014", "llr-ro-2018")
 
@@ -115,7 +115,7 @@ def test_rest_hip_transmission_ratio_uses_the_assumed_drive_and_says_so(client):
     for lever, ratio in zip(r["lever_mm"], r["transmission_ratio"], strict=True):
         assert ratio == pytest.approx(2 * math.pi * 2 * lever / 5, rel=1e-9)
     assert min(r["transmission_ratio"]) > 377  # seed 000: "greater than 377" at d1 >= 150 mm
-    assert HipESCM.from_mm_deg(**body).lever_m(0.0) > 0
+    assert hip_from_mm_deg(**body).lever_m(0.0) > 0
 
 
 @pytest.mark.browser

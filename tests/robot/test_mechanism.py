@@ -509,23 +509,6 @@ def test_a_device_without_escm_actuators_is_refused():
     assert e.value.field == "device"
 
 
-@pytest.mark.parametrize("build, field", [
-    (lambda: HipESCM.from_mm_deg(a1_mm=150, b1_mm=158, r1_mm=200, beta1_deg=100), "beta1_deg"),
-    (lambda: HipESCM.from_mm_deg(a1_mm=150, b1_mm=158, r1_mm=0, beta1_deg=150), "r1_mm"),
-    (lambda: KneeESCM.from_mm_deg(a2_mm=500, b2_mm=77, beta2_deg=66), "a2_mm"),
-    (lambda: KneeESCM.from_mm_deg(a2_mm=94, b2_mm=77, beta2_deg=66, c2_mm=-1), "c2_mm"),
-])
-def test_rest_unit_builders_name_the_rest_fields_in_their_errors(build, field):
-    with pytest.raises(InputError) as e:
-        build()
-    assert e.value.field == field
-
-
-def test_mm_deg_helpers_round_trip():
-    assert HipESCM.from_mm_deg(**HIP_OPT.to_mm_deg()) == HIP_OPT
-    assert KneeESCM.from_mm_deg(**KNEE_OPT.to_mm_deg()) == KNEE_OPT
-
-
 def test_from_trig_equals_the_angle_methods_for_both_published_designs():
     from robot.devices import get_device
 

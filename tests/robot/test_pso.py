@@ -8,8 +8,6 @@ import numpy as np
 import pytest
 
 from robot.design.escm import (
-    HIP_BOUNDS_MM_DEG,
-    KNEE_BOUNDS_MM_DEG,
     HipProblem,
     KneeProblem,
     evaluate_hip,
@@ -228,22 +226,6 @@ def test_knee_designs_with_the_same_nut_pivot_are_equivalent():
     k1, k2 = KneeESCM(a, b, beta), KneeESCM(a2, b2, beta2)
     np.testing.assert_allclose(k1.d2_m(q), k2.d2_m(q), atol=1e-14)
     np.testing.assert_allclose(k1.screw_length_m(q), k2.screw_length_m(q), atol=1e-14)
-
-
-def test_design_results_have_the_rest_shape_in_mm_and_deg(hip_runs, knee_runs):
-    h = hip_runs[0].to_dict()
-    assert set(h["design"]) == {"a1_mm", "b1_mm", "r1_mm", "beta1_deg"}
-    assert h["objective_mm"] == pytest.approx(hip_runs[0].objective_m * 1e3)
-    assert h["feasible"] is True and "d1_min_mm" in h["margins"]
-    assert len(h["history"]) == 1000 and h["history"][-1] == pytest.approx(h["objective_mm"])
-    for key, (lo, hi) in HIP_BOUNDS_MM_DEG.items():
-        assert lo - 1e-9 <= h["design"][key] <= hi + 1e-9
-    k = knee_runs[0].to_dict()
-    assert set(k["design"]) == {"a2_mm", "b2_mm", "beta2_deg"}
-    assert set(k["margins"]) == {"d2_min_mm", "d2_max_mm", "screw_min_mm", "screw_max_mm",
-                                 "lever_min_mm"}
-    for key, (lo, hi) in KNEE_BOUNDS_MM_DEG.items():
-        assert lo - 1e-9 <= k["design"][key] <= hi + 1e-9
 
 
 def test_design_runs_are_reproducible_per_seed():
