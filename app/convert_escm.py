@@ -5,21 +5,36 @@ request's mm and deg <-> the SI values of :mod:`robot.escm` and :mod:`robot.desi
 :func:`knee_from_mm_deg` build a mechanism from a request's (or a custom device's)
 fields, with errors that name those fields; :func:`hip_to_mm_deg` /
 :func:`knee_to_mm_deg` write one back, :func:`design_to_dict` writes an optimised
-design in the REST shape.
+design in the REST shape, and :func:`hip_bounds` / :func:`knee_bounds` turn a design
+request's ``bounds`` (mm, deg) into the SI search box of
+:func:`robot.design.escm.optimise_hip` / :func:`robot.design.escm.optimise_knee`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
-from robot._checks import finite, number
+import numpy as np
+
+from robot._checks import finite, interval, number
 from robot.design.escm import HipDesign, KneeDesign
 from robot.errors import InputError
 from robot.escm import HipESCM, KneeESCM
 
 __all__ = ["hip_from_mm_deg", "hip_to_mm_deg", "knee_from_mm_deg", "knee_to_mm_deg",
-           "design_to_dict"]
+           "design_to_dict", "HIP_BOUNDS_MM_DEG", "KNEE_BOUNDS_MM_DEG", "hip_bounds",
+           "knee_bounds"]
+
+#: seed 000 eq. 18
+HIP_BOUNDS_MM_DEG: Mapping[str, tuple[float, float]] = MappingProxyType({
+    "a1_mm": (150.0, 200.0), "b1_mm": (150.0, 200.0), "r1_mm": (150.0, 200.0),
+    "beta1_deg": (110.0, 180.0)})
+#: seed 000 eq. 36
+KNEE_BOUNDS_MM_DEG: Mapping[str, tuple[float, float]] = MappingProxyType({
+    "a2_mm": (80.0, 120.0), "b2_mm": (60.0, 100.0), "beta2_deg": (35.0, 105.0)})
 
 
 def hip_from_mm_deg(*, a1_mm: float, b1_mm: float, r1_mm: float, beta1_deg: float,
@@ -102,3 +117,73 @@ def design_to_dict(d: HipDesign | KneeDesign) -> dict[str, Any]:
         "seconds": d.result.seconds,
         "seed": d.seed if isinstance(d.seed, (int, type(None))) else None,
     }
+
+
+def _to_si(key: str, value: float) -> float:
+    return math.radians(value) if key.endswith("_deg") else value * 1e-3
+
+
+def _bounds(defaults: Mapping[str, tuple[float, float]], given: Mapping[str, Any] | None,
+            where: str) -> np.ndarray:
+    merged = dict(defaults)
+    if given is not None:
+        if not isinstance(given, Mapping):
+            raise InputError(where, None, "an object of (low, high) pairs",
+                             f"{where} must map names to (low, high) pairs")
+        for key, pair in given.items():
+            if key not in defaults:
+                raise InputError(f"{where}.{key}", None, "one of " + ", ".join(defaults),
+                                 f"unknown design variable {key!r}")
+            try:
+                lo, hi = (float(v) for v in pair)
+            except (TypeError, ValueError):
+                raise InputError(f"{where}.{key}", None, "a (low, high) pair of numbers",
+                                 f"{where}.{key} must be a (low, high) pair") from None
+            merged[key] = interval(f"{where}.{key}", lo, hi)
+    return np.array([[_to_si(k, v[0]), _to_si(k, v[1])] for k, v in merged.items()])
+
+
+def _positive_lengths(b: np.ndarray, keys: tuple[str, ...]) -> None:
+    for i, key in enumerate(keys):
+        if b[i, 0] <= 0:
+            raise InputError(f"bounds.{key}", b[i, 0] * 1e3, "lengths > 0 mm",
+                             f"bounds.{key} must stay positive")
+
+
+def hip_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
+               bdc_angle_rad: float = math.radians(110.0)) -> np.ndarray:
+    """Hip search box in SI, shape ``(4, 2)``: rows a1, b1, r1 (m), beta1 (rad).
+
+    ``bounds_mm_deg`` overrides some of :data:`HIP_BOUNDS_MM_DEG` (``{"a1_mm": [lo, hi],
+    ...}``).
+
+    Raises:
+        InputError: an unknown key, a non-interval, a non-positive length, or beta1
+            outside ``[bdc_angle, 180 deg]`` (no triangle B1D1C1).
+    """
+    b = _bounds(HIP_BOUNDS_MM_DEG, bounds_mm_deg, "bounds")
+    _positive_lengths(b, ("a1_mm", "b1_mm", "r1_mm"))
+    if b[3, 0] < bdc_angle_rad - 1e-12 or b[3, 1] > math.pi + 1e-12:
+        raise InputError("bounds.beta1_deg", [math.degrees(v) for v in b[3]],
+                         f"within {math.degrees(bdc_angle_rad):g}..180 deg",
+                         "beta1 outside this range leaves no triangle B1D1C1")
+    return b
+
+
+def knee_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
+                thigh_m: float = 0.4) -> np.ndarray:
+    """Knee search box in SI, shape ``(3, 2)``: rows a2, b2 (m), beta2 (rad).
+
+    Raises:
+        InputError: an unknown key, a non-interval, a non-positive length, a2 reaching
+            the thigh length, or beta2 outside 0..180 deg.
+    """
+    b = _bounds(KNEE_BOUNDS_MM_DEG, bounds_mm_deg, "bounds")
+    _positive_lengths(b, ("a2_mm", "b2_mm"))
+    if b[0, 1] >= thigh_m:
+        raise InputError("bounds.a2_mm", b[0, 1] * 1e3, f"below the thigh {thigh_m * 1e3:g} mm",
+                         "B2 must lie on the thigh")
+    if b[2, 0] <= 0 or b[2, 1] >= math.pi:
+        raise InputError("bounds.beta2_deg", [math.degrees(v) for v in b[2]], "within 0..180 deg",
+                         "beta2 must lie strictly between 0 and 180 deg")
+    return b

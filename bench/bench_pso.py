@@ -26,12 +26,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from app.convert_escm import design_to_dict, hip_to_mm_deg, knee_to_mm_deg  # noqa: E402
 from robot.design.escm import (  # noqa: E402
     FEASIBILITY_TOL_M,
+    HIP_BOUNDS,
+    KNEE_BOUNDS,
     HipProblem,
     KneeProblem,
     evaluate_hip,
     evaluate_knee,
-    hip_bounds,
-    knee_bounds,
     optimise_hip,
     optimise_knee,
 )
@@ -58,11 +58,11 @@ def run_pso(kind: str, seed: int, iterations: int) -> dict:
 
 def run_de(kind: str, seed: int, *, polish: bool, tol: float = 0.01) -> dict:
     if kind == "hip":
-        prob = HipProblem(hip_bounds())
+        prob = HipProblem(HIP_BOUNDS)
         obj_rows = lambda X: -prob.d1_min_m(X)                                  # noqa: E731
         con_rows = lambda X: (prob.d1_min_m(X) - FEASIBILITY_TOL_M)[:, None]    # noqa: E731
     else:
-        prob = KneeProblem(knee_bounds())
+        prob = KneeProblem(KNEE_BOUNDS)
         obj_rows, con_rows = prob.objective, prob.constraints
 
     points = con_points = 0

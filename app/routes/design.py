@@ -8,7 +8,7 @@ from fastapi import APIRouter
 
 from robot.design.escm import optimise_hip, optimise_knee
 
-from ..convert_escm import design_to_dict
+from ..convert_escm import design_to_dict, hip_bounds, knee_bounds
 from ..responses import FastJSON
 from ..schemas_design import (
     DesignOut,
@@ -27,7 +27,7 @@ def create_hip_design(req: HipDesignRequest):
     check_work(req)
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_hip(seed=req.seed, particles=req.particles, iterations=req.iterations,
-                     bounds=bounds)
+                     bounds=hip_bounds(bounds))
     return FastJSON(design_to_dict(d))
 
 
@@ -38,5 +38,5 @@ def create_knee_design(req: KneeDesignRequest):
     check_work(req)
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_knee(seed=req.seed, particles=req.particles, iterations=req.iterations,
-                      bounds=bounds)
+                      bounds=knee_bounds(bounds))
     return FastJSON(design_to_dict(d))

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import finite, interval
+from .._checks import finite
 from ..errors import InputError
 from ..escm import (
     HipESCM,
@@ -51,14 +51,12 @@ from ..escm import kernels as _k
 from .pso import PSOResult, pso
 
 __all__ = [
-    "HIP_BOUNDS_MM_DEG",
-    "KNEE_BOUNDS_MM_DEG",
+    "HIP_BOUNDS",
+    "KNEE_BOUNDS",
     "HipProblem",
     "KneeProblem",
     "HipDesign",
     "KneeDesign",
-    "hip_bounds",
-    "knee_bounds",
     "evaluate_hip",
     "evaluate_knee",
     "optimise_hip",
@@ -66,89 +64,39 @@ __all__ = [
     "FEASIBILITY_TOL_M",
 ]
 
-#: seed 000 eq. 18
-HIP_BOUNDS_MM_DEG: Mapping[str, tuple[float, float]] = MappingProxyType({
-    "a1_mm": (150.0, 200.0), "b1_mm": (150.0, 200.0), "r1_mm": (150.0, 200.0),
-    "beta1_deg": (110.0, 180.0)})
-#: seed 000 eq. 36
-KNEE_BOUNDS_MM_DEG: Mapping[str, tuple[float, float]] = MappingProxyType({
-    "a2_mm": (80.0, 120.0), "b2_mm": (60.0, 100.0), "beta2_deg": (35.0, 105.0)})
+#: seed 000 eq. 18: the hip search box, rows a1, b1, r1 (m: 150..200 mm), beta1 (rad:
+#: 110..180 deg)
+HIP_BOUNDS = np.array([[0.150, 0.200], [0.150, 0.200], [0.150, 0.200],
+                       [math.radians(110.0), math.pi]])
+HIP_BOUNDS.setflags(write=False)
+#: seed 000 eq. 36: the knee search box, rows a2 (m: 80..120 mm), b2 (m: 60..100 mm),
+#: beta2 (rad: 35..105 deg)
+KNEE_BOUNDS = np.array([[0.080, 0.120], [0.060, 0.100],
+                        [math.radians(35.0), math.radians(105.0)]])
+KNEE_BOUNDS.setflags(write=False)
 
 FEASIBILITY_TOL_M = 1e-7
 _TWO_PI = 2.0 * math.pi
 
 
 # --------------------------------------------------------------------------------------
-# bounds in the REST units
+# the search boxes (SI)
 # --------------------------------------------------------------------------------------
 
-def _to_si(key: str, value: float) -> float:
-    return math.radians(value) if key.endswith("_deg") else value * 1e-3
-
-
-def _bounds(defaults: Mapping[str, tuple[float, float]], given: Mapping[str, Any] | None,
-            where: str) -> np.ndarray:
-    merged = dict(defaults)
-    if given is not None:
-        if not isinstance(given, Mapping):
-            raise InputError(where, None, "an object of (low, high) pairs",
-                             f"{where} must map names to (low, high) pairs")
-        for key, pair in given.items():
-            if key not in defaults:
-                raise InputError(f"{where}.{key}", None, "one of " + ", ".join(defaults),
-                                 f"unknown design variable {key!r}")
-            try:
-                lo, hi = (float(v) for v in pair)
-            except (TypeError, ValueError):
-                raise InputError(f"{where}.{key}", None, "a (low, high) pair of numbers",
-                                 f"{where}.{key} must be a (low, high) pair") from None
-            merged[key] = interval(f"{where}.{key}", lo, hi)
-    return np.array([[_to_si(k, v[0]), _to_si(k, v[1])] for k, v in merged.items()])
-
-
-def _positive_lengths(b: np.ndarray, keys: tuple[str, ...]) -> None:
-    for i, key in enumerate(keys):
-        if b[i, 0] <= 0:
-            raise InputError(f"bounds.{key}", b[i, 0] * 1e3, "lengths > 0 mm",
-                             f"bounds.{key} must stay positive")
-
-
-def hip_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
-               bdc_angle_rad: float = math.radians(110.0)) -> np.ndarray:
-    """Hip search box in SI, shape ``(4, 2)``: rows a1, b1, r1 (m), beta1 (rad).
-
-    ``bounds_mm_deg`` overrides some of :data:`HIP_BOUNDS_MM_DEG` (``{"a1_mm": [lo, hi],
-    ...}``).
-
-    Raises:
-        InputError: an unknown key, a non-interval, a non-positive length, or beta1
-            outside ``[bdc_angle, 180 deg]`` (no triangle B1D1C1).
-    """
-    b = _bounds(HIP_BOUNDS_MM_DEG, bounds_mm_deg, "bounds")
-    _positive_lengths(b, ("a1_mm", "b1_mm", "r1_mm"))
-    if b[3, 0] < bdc_angle_rad - 1e-12 or b[3, 1] > math.pi + 1e-12:
-        raise InputError("bounds.beta1_deg", [math.degrees(v) for v in b[3]],
-                         f"within {math.degrees(bdc_angle_rad):g}..180 deg",
-                         "beta1 outside this range leaves no triangle B1D1C1")
-    return b
-
-
-def knee_bounds(bounds_mm_deg: Mapping[str, Any] | None = None, *,
-                thigh_m: float = 0.4) -> np.ndarray:
-    """Knee search box in SI, shape ``(3, 2)``: rows a2, b2 (m), beta2 (rad).
-
-    Raises:
-        InputError: an unknown key, a non-interval, a non-positive length, a2 reaching
-            the thigh length, or beta2 outside 0..180 deg.
-    """
-    b = _bounds(KNEE_BOUNDS_MM_DEG, bounds_mm_deg, "bounds")
-    _positive_lengths(b, ("a2_mm", "b2_mm"))
-    if b[0, 1] >= thigh_m:
-        raise InputError("bounds.a2_mm", b[0, 1] * 1e3, f"below the thigh {thigh_m * 1e3:g} mm",
-                         "B2 must lie on the thigh")
-    if b[2, 0] <= 0 or b[2, 1] >= math.pi:
-        raise InputError("bounds.beta2_deg", [math.degrees(v) for v in b[2]], "within 0..180 deg",
-                         "beta2 must lie strictly between 0 and 180 deg")
+def _box(bounds: Any, default: np.ndarray) -> np.ndarray:
+    """The search box: ``default`` where ``bounds`` is None, else ``bounds`` as a float
+    array of the same shape, finite, each row ``low <= high``, SI."""
+    if bounds is None:
+        return np.array(default)
+    try:
+        b = np.array(bounds, dtype=float)
+    except (TypeError, ValueError):
+        b = None
+    if b is None or b.shape != default.shape or not np.all(np.isfinite(b)) \
+            or not np.all(b[:, 0] <= b[:, 1]):
+        raise InputError("bounds", None, f"a finite ({default.shape[0]}, 2) array of "
+                         "(low, high) rows, low <= high, SI",
+                         "the search box must hold one finite (low, high) row a variable")
     return b
 
 
@@ -240,7 +188,7 @@ def _hip_lever_extremes(X: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray
 class HipProblem:
     """Seed 000 eq. 9-11 as an optimisation problem (minimise ``-d_min``), SI.
 
-    ``bounds`` has shape ``(4, 2)`` (see :func:`hip_bounds`).
+    ``bounds`` has shape ``(4, 2)`` (as :data:`HIP_BOUNDS`).
     """
 
     bounds: np.ndarray
@@ -297,7 +245,7 @@ def optimise_hip(
     seed: int | np.random.Generator | None = 0,
     particles: int = 20,
     iterations: int = 1000,
-    bounds: Mapping[str, Any] | None = None,
+    bounds: Any = None,
     hip_min_rad: float = 0.0,
     hip_max_rad: float = math.radians(70.0),
     bdc_angle_rad: float = math.radians(110.0),
@@ -305,11 +253,16 @@ def optimise_hip(
 ) -> HipDesign:
     """Solve the hip problem (eq. 9-11, bounds eq. 18) with the seed's PSO settings.
 
-    ``bounds`` overrides some of :data:`HIP_BOUNDS_MM_DEG` in mm/deg; ``pso_options``
+    ``bounds``: the search box (4, 2), SI, default :data:`HIP_BOUNDS` (the REST's mm/deg
+    overrides are converted at the app boundary); ``pso_options``
     go to :func:`pso` (``w_max``, ``c1``, ``stall_iterations`` ...).
     """
     lo, hi = _joint_range(hip_min_rad, hip_max_rad, "hip")
-    prob = HipProblem(hip_bounds(bounds, bdc_angle_rad=bdc_angle_rad), lo, hi, bdc_angle_rad)
+    box = _box(bounds, HIP_BOUNDS)
+    if box[3, 0] < bdc_angle_rad - 1e-12 or box[3, 1] > math.pi + 1e-12:
+        raise InputError("bounds", box[3].tolist(), f"beta1 within {bdc_angle_rad:.6g}..pi rad",
+                         "beta1 outside this range leaves no triangle B1D1C1")
+    prob = HipProblem(box, lo, hi, bdc_angle_rad)
     d_min = _memo(prob.d1_min_m)
     res = pso(lambda X: -d_min(X), prob.bounds,
               constraints=lambda X: d_min(X)[:, None] - FEASIBILITY_TOL_M,
@@ -339,7 +292,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 class KneeProblem:
     """Seed 000 eq. 30-32 as an optimisation problem (minimise the d2 range), SI.
 
-    ``bounds`` has shape ``(3, 2)`` (see :func:`knee_bounds`); ``samples`` is the grid
+    ``bounds`` has shape ``(3, 2)`` (as :data:`KNEE_BOUNDS`); ``samples`` is the grid
     over the knee range for the d2 and lever extremes (241 = 0.5 deg over 120 deg).
     """
 
@@ -452,7 +405,7 @@ def optimise_knee(
     seed: int | np.random.Generator | None = 0,
     particles: int = 20,
     iterations: int = 1000,
-    bounds: Mapping[str, Any] | None = None,
+    bounds: Any = None,
     knee_min_rad: float = math.radians(-130.0),
     knee_max_rad: float = math.radians(-10.0),
     c2_m: float = 0.1,
@@ -464,12 +417,17 @@ def optimise_knee(
 ) -> KneeDesign:
     """Solve the knee problem (eq. 30-32, bounds eq. 36) with the seed's PSO settings.
 
-    ``bounds`` overrides some of :data:`KNEE_BOUNDS_MM_DEG` in mm/deg; ``limits``
+    ``bounds``: the search box (3, 2), SI, default :data:`KNEE_BOUNDS` (the REST's mm/deg
+    overrides are converted at the app boundary); ``limits``
     defaults to eq. 27-28 (15..80 mm, 60..230 mm); ``pso_options`` go to :func:`pso`.
     """
     lo, hi = _joint_range(knee_min_rad, knee_max_rad, "knee")
     lim = KneeLimits() if limits is None else limits
-    prob = KneeProblem(knee_bounds(bounds, thigh_m=thigh_m), lo, hi, c2_m, lead_screw_m, lim,
+    box = _box(bounds, KNEE_BOUNDS)
+    if box[0, 1] >= thigh_m:
+        raise InputError("bounds", box[0].tolist(), f"a2 below the thigh {thigh_m:g} m",
+                         "B2 must lie on the thigh")
+    prob = KneeProblem(box, lo, hi, c2_m, lead_screw_m, lim,
                        samples)
     metrics = _memo(prob.metrics)
     res = pso(lambda X: (lambda m: m["d2_max"] - m["d2_min"])(metrics(X)), prob.bounds,

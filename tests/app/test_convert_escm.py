@@ -8,13 +8,17 @@ import math
 import pytest
 
 from app.convert_escm import (
+    HIP_BOUNDS_MM_DEG,
+    KNEE_BOUNDS_MM_DEG,
     design_to_dict,
+    hip_bounds,
     hip_from_mm_deg,
     hip_to_mm_deg,
+    knee_bounds,
     knee_from_mm_deg,
     knee_to_mm_deg,
 )
-from robot.design.escm import HIP_BOUNDS_MM_DEG, KNEE_BOUNDS_MM_DEG, optimise_hip, optimise_knee
+from robot.design.escm import HIP_BOUNDS, KNEE_BOUNDS, optimise_hip, optimise_knee
 from robot.errors import InputError
 from robot.escm import HipESCM, KneeESCM
 
@@ -54,3 +58,33 @@ def test_design_results_have_the_rest_shape_in_mm_and_deg():
                                  "lever_min_mm"}
     for key, (lo, hi) in KNEE_BOUNDS_MM_DEG.items():
         assert lo - 1e-9 <= k["design"][key] <= hi + 1e-9
+
+
+def test_the_default_boxes_are_the_seeds_in_si():
+    assert hip_bounds().tobytes() == HIP_BOUNDS.tobytes()
+    assert knee_bounds().tobytes() == KNEE_BOUNDS.tobytes()
+
+
+def test_bounds_can_be_narrowed_in_mm_and_deg():
+    r = optimise_hip(seed=0, iterations=100, bounds=hip_bounds({"beta1_deg": [140, 145]}))
+    assert 140 - 1e-9 <= math.degrees(r.mechanism.beta1_rad) <= 145 + 1e-9
+    k = optimise_knee(seed=0, iterations=60, bounds=knee_bounds({"a2_mm": (90, 95)}))
+    assert 0.090 - 1e-12 <= k.mechanism.a2_m <= 0.095 + 1e-12
+
+
+@pytest.mark.parametrize("bounds, field", [
+    ({"c1_mm": [1, 2]}, "bounds.c1_mm"),
+    ({"a1_mm": [200, 150]}, "bounds.a1_mm"),
+    ({"beta1_deg": [100, 150]}, "bounds.beta1_deg"),
+    ({"a1_mm": "wide"}, "bounds.a1_mm"),
+])
+def test_bad_hip_bounds_are_refused_by_field(bounds, field):
+    with pytest.raises(InputError) as e:
+        hip_bounds(bounds)
+    assert e.value.field == field
+
+
+def test_bad_knee_bounds_are_refused_by_field():
+    with pytest.raises(InputError) as e:
+        knee_bounds({"a2_mm": [80, 500]})
+    assert e.value.field == "bounds.a2_mm"

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from robot.design.escm import (
+    HIP_BOUNDS,
+    KNEE_BOUNDS,
     HipProblem,
     KneeProblem,
     evaluate_hip,
     evaluate_knee,
-    hip_bounds,
-    knee_bounds,
     optimise_hip,
     optimise_knee,
 )
@@ -171,7 +171,7 @@ def test_pso_hip_minimum_lever_is_at_least_163_55_mm_for_10_seeds(hip_runs):
         assert run.feasible, run.seed
         assert run.objective_m * 1e3 >= 163.55, (run.seed, run.objective_m)
         assert run.margins_m["d1_min"] > 0
-        b = hip_bounds()
+        b = HIP_BOUNDS
         assert np.all(run.result.x >= b[:, 0]) and np.all(run.result.x <= b[:, 1])
 
 
@@ -198,7 +198,7 @@ def test_pso_knee_design_holds_its_limits_on_a_dense_sample(knee_runs):
 
 def test_no_random_hip_design_beats_the_swarm(hip_runs):
     rng = np.random.default_rng(123)
-    b = hip_bounds()
+    b = HIP_BOUNDS
     X = b[:, 0] + rng.random((200_000, 4)) * (b[:, 1] - b[:, 0])
     best = HipProblem(b).d1_min_m(X).max()
     assert best <= min(r.objective_m for r in hip_runs) + 1e-12
@@ -206,7 +206,7 @@ def test_no_random_hip_design_beats_the_swarm(hip_runs):
 
 def test_no_random_feasible_knee_design_beats_the_swarm(knee_runs):
     rng = np.random.default_rng(321)
-    b = knee_bounds()
+    b = KNEE_BOUNDS
     X = b[:, 0] + rng.random((20_000, 3)) * (b[:, 1] - b[:, 0])
     prob = KneeProblem(b)
     ok = np.all(prob.constraints(X) >= 0, axis=1)
@@ -235,28 +235,32 @@ def test_design_runs_are_reproducible_per_seed():
     np.testing.assert_array_equal(a.history_m, b.history_m)
 
 
-def test_bounds_can_be_narrowed_in_mm_and_deg():
-    r = optimise_hip(seed=0, iterations=100, bounds={"beta1_deg": [140, 145]})
-    assert 140 - 1e-9 <= math.degrees(r.mechanism.beta1_rad) <= 145 + 1e-9
-    k = optimise_knee(seed=0, iterations=60, bounds={"a2_mm": (90, 95)})
+def test_bounds_can_be_narrowed():
+    b = np.array(HIP_BOUNDS)
+    b[3] = rad(140), rad(145)
+    r = optimise_hip(seed=0, iterations=100, bounds=b)
+    assert rad(140) - 1e-12 <= r.mechanism.beta1_rad <= rad(145) + 1e-12
+    b = np.array(KNEE_BOUNDS)
+    b[0] = 0.090, 0.095
+    k = optimise_knee(seed=0, iterations=60, bounds=b)
     assert 0.090 - 1e-12 <= k.mechanism.a2_m <= 0.095 + 1e-12
 
 
-@pytest.mark.parametrize("bounds, field", [
-    ({"c1_mm": [1, 2]}, "bounds.c1_mm"),
-    ({"a1_mm": [200, 150]}, "bounds.a1_mm"),
-    ({"beta1_deg": [100, 150]}, "bounds.beta1_deg"),
-    ({"a1_mm": "wide"}, "bounds.a1_mm"),
+@pytest.mark.parametrize("bounds", [
+    {"a1_mm": [150, 200]},                       # a mapping: the REST's, app.convert_escm's
+    np.zeros((3, 2)),                            # the knee's shape
+    [[0.2, 0.15], [0.15, 0.2], [0.15, 0.2], [2.0, 3.0]],   # low above high
+    [[0.15, 0.2], [0.15, 0.2], [0.15, 0.2], [rad(100), 3.0]],  # beta1 below B1D1-D1C1
 ])
-def test_bad_hip_bounds_are_refused_by_field(bounds, field):
+def test_bad_hip_search_boxes_are_refused(bounds):
     with pytest.raises(InputError) as e:
         optimise_hip(bounds=bounds, iterations=2)
-    assert e.value.field == field
+    assert e.value.field == "bounds"
 
 
-def test_bad_knee_bounds_and_ranges_are_refused():
+def test_bad_knee_search_boxes_and_ranges_are_refused():
     with pytest.raises(InputError) as e:
-        optimise_knee(bounds={"a2_mm": [80, 500]}, iterations=2)
-    assert e.value.field == "bounds.a2_mm"
+        optimise_knee(bounds=[[0.08, 0.5], [0.06, 0.1], [0.6, 1.8]], iterations=2)
+    assert e.value.field == "bounds"
     with pytest.raises(InputError):
         optimise_knee(knee_min_rad=rad(-10), knee_max_rad=rad(-130), iterations=2)
