@@ -824,6 +824,25 @@ def _carry(nb, rows, t, hp):  # pragma: no cover - compiled
     hp[0] = hp[nb - 1]
 
 
+@njit(inline="always")
+def _pass_tuples(l1, l2, mid, dyn, escm, mech, lim):  # pragma: no cover - compiled
+    """The fused passes' constants as tuples: ``(geo, dc, ec, use_escm, bt, lt, mt)``."""
+    return (_geo_tuple(l1, l2, mid), _dyn_tuple(dyn), _escm_tuple(escm), escm[0] != 0.0,
+            _bound_tuple(l1, l2, dyn), (lim[0], lim[1], lim[2], lim[3]),
+            (mech[0], mech[1], mech[2], mech[3], mech[4], mech[5]))
+
+
+@njit(inline="always")
+def _block_buffers():  # pragma: no cover - compiled
+    """A fused pass's per-block arrays: ``(rows, slack, t, j3c, hp, cm, undf, g, px, py,
+    vx, vy, ax, ay)``, :data:`BLOCK` points each."""
+    B = BLOCK
+    return (np.zeros((N_OUT, B)), np.zeros((N_SLACK, B)), np.zeros(B), np.zeros(B),
+            np.zeros(B), np.zeros(B, dtype=np.bool_), np.zeros(B, dtype=np.bool_),
+            np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B),
+            np.zeros(B))
+
+
 @njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 def fused_spans(kind, fp, coef, knots, t0s, t1s, ns, j3s, l1, l2, mid, dyn, escm, mech, lim,
                 spec, lims, skip, peak, peak_t, peak_h, und):  # pragma: no cover - compiled
@@ -838,28 +857,9 @@ def fused_spans(kind, fp, coef, knots, t0s, t1s, ns, j3s, l1, l2, mid, dyn, escm
     may be partly updated).  The points of a span are ``t0 + (t1 - t0) * (k / n)``,
     ``k = 0..n``, as :func:`robot.continuous.span_points` makes them.
     """
-    geo = _geo_tuple(l1, l2, mid)
-    dc = _dyn_tuple(dyn)
-    ec = _escm_tuple(escm)
-    use_escm = escm[0] != 0.0
-    bt = _bound_tuple(l1, l2, dyn)
-    lt = (lim[0], lim[1], lim[2], lim[3])
-    mt = (mech[0], mech[1], mech[2], mech[3], mech[4], mech[5])
+    geo, dc, ec, use_escm, bt, lt, mt = _pass_tuples(l1, l2, mid, dyn, escm, mech, lim)
     B = BLOCK
-    rows = np.zeros((N_OUT, B))
-    slack = np.zeros((N_SLACK, B))
-    t = np.zeros(B)
-    j3c = np.zeros(B)
-    hp = np.zeros(B)
-    cm = np.zeros(B, dtype=np.bool_)
-    undf = np.zeros(B, dtype=np.bool_)
-    g = np.zeros(B)
-    px = np.zeros(B)
-    py = np.zeros(B)
-    vx = np.zeros(B)
-    vy = np.zeros(B)
-    ax = np.zeros(B)
-    ay = np.zeros(B)
+    rows, slack, t, j3c, hp, cm, undf, g, px, py, vx, vy, ax, ay = _block_buffers()
     n_spans = t0s.shape[0]
     s = 0
     k = 0
@@ -919,28 +919,9 @@ def fused_points(t_all, j3, p, v, a, l1, l2, mid, dyn, escm, mech, lim, spec, li
     the undecided cells' first points; with ``final`` an undecided cell is status 1 too
     (it must be reported).  The peak's cell is ``t[i+1] - t[i]`` (the last point: the
     cell before it)."""
-    geo = _geo_tuple(l1, l2, mid)
-    dc = _dyn_tuple(dyn)
-    ec = _escm_tuple(escm)
-    use_escm = escm[0] != 0.0
-    bt = _bound_tuple(l1, l2, dyn)
-    lt = (lim[0], lim[1], lim[2], lim[3])
-    mt = (mech[0], mech[1], mech[2], mech[3], mech[4], mech[5])
+    geo, dc, ec, use_escm, bt, lt, mt = _pass_tuples(l1, l2, mid, dyn, escm, mech, lim)
     B = BLOCK
-    rows = np.zeros((N_OUT, B))
-    slack = np.zeros((N_SLACK, B))
-    t = np.zeros(B)
-    j3c = np.zeros(B)
-    hp = np.zeros(B)
-    cm = np.zeros(B, dtype=np.bool_)
-    undf = np.zeros(B, dtype=np.bool_)
-    g = np.zeros(B)
-    px = np.zeros(B)
-    py = np.zeros(B)
-    vx = np.zeros(B)
-    vy = np.zeros(B)
-    ax = np.zeros(B)
-    ay = np.zeros(B)
+    rows, slack, t, j3c, hp, cm, undf, g, px, py, vx, vy, ax, ay = _block_buffers()
     m = t_all.shape[0]
     n_und = 0
     base = 0  # global index of the block's first point
