@@ -4,10 +4,12 @@ For each sample: inverse kinematics of the flexed branch without trigonometric r
 trips (as :func:`robot.validation._joint_kinematics` documents), joint rates
 ``qd = J^-1 v`` and accelerations ``qdd = J^-1 (a + l1 hd^2 u(h) + l2 (hd + kd)^2
 u(h + k))``, the joint torques of the closed-form inverse dynamics of
-:mod:`robot.model` (its ``_kernel`` with the ankle held at 0, the same constants), and the
-ESCM screw lengths, levers and knee d2 (:meth:`robot.mechanism.HipESCM.from_trig`,
-:meth:`robot.mechanism.KneeESCM.from_trig`).  One pass over memory instead of some
-sixty numpy temporaries: this is what makes 10^5..10^6 samples cheap.
+:mod:`robot.model` with the ankle held at 0 (:func:`robot.dynamics.torques_ankle_fixed_s`,
+the constants of :func:`robot.dynamics.dynamics_constants`), and the
+ESCM screw lengths, levers and knee d2 (the formulas of :mod:`robot.escm.kernels`,
+compiled in; :meth:`robot.escm.HipESCM.from_trig` and
+:meth:`robot.escm.KneeESCM.from_trig` are their numpy form).  One pass over memory
+instead of some sixty numpy temporaries: this is what makes 10^5..10^6 samples cheap.
 
 The continuous-time validator (:mod:`robot.continuous`) uses the same per-point
 functions (:func:`_state`, :func:`_slack`, :func:`_value`) in two ways: the detailed
@@ -29,6 +31,9 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .dynamics import torques_ankle_fixed_s as _torques
+from .escm import kernels as _escm
 
 __all__ = ["joint_pass", "check_pass", "judge_pass", "piecewise_eval", "eval_points",
            "fused_spans", "fused_points", "N_OUT", "OUT", "SLACK", "N_SLACK", "CAP_ROW",
@@ -56,6 +61,17 @@ EV_CIRCLE, EV_LINE, EV_CLOSED, EV_OPEN, EV_SAMPLES = 1, 2, 3, 4, 5
 
 
 # -- the joint state at one point --------------------------------------------------------
+
+# the ESCM formulas (robot.escm.kernels), compiled into the loop
+_cos_sin_sum = njit(inline="always")(_escm.cos_sin_sum)
+_sin_diff = njit(inline="always")(_escm.sin_diff)
+_hip_pivot = njit(inline="always")(_escm.hip_pivot)
+_hip_lever = njit(inline="always")(_escm.hip_lever)
+_knee_nut_pivot = njit(inline="always")(_escm.knee_nut_pivot)
+_knee_screw_vector = njit(inline="always")(_escm.knee_screw_vector)
+_knee_lever = njit(inline="always")(_escm.knee_lever)
+_knee_d2 = njit(inline="always")(_escm.knee_d2)
+
 
 @njit(inline="always")
 def _dyn_tuple(dyn):  # pragma: no cover - compiled
@@ -131,7 +147,6 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
     but ``step``; the ESCM rows are 0 when ``use_escm`` is false)."""
     nan = np.nan
     l1, l2, mid, cm, sm, inv2, k1, k2, half_l1 = geo
-    d11, d22, d33, a12r, a12i, a13r, a13i, a23r, a23i, gb1r, gb1i, gb2r, gb2i, gb3r, gb3i = dc
     r2 = x * x + y * y
     c = (r2 - k1) * inv2
     ok = (c <= 1.0 + 1e-12) and (c >= -1.0 - 1e-12)
@@ -176,26 +191,8 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
         kd = nan
         hdd = nan
         kdd = nan
-    # inverse dynamics, ankle held at 0 (robot.model._kernel with ankle=False)
-    w1 = hd
-    a1 = hdd
-    w2 = hd + kd
-    a2 = hdd + kdd
-    ww1 = w1 * w1
-    ww2 = w2 * w2
-    p12r = a12r * ck + a12i * sk
-    p12i = a12i * ck - a12r * sk
-    p13r = a13r * ck + a13i * sk
-    p13i = a13i * ck - a13r * sk
-    q3 = (d33 * a2 + p13r * a1 - p13i * ww1 + a23r * a2 - a23i * ww2
-          + gb3r * c12 - gb3i * s12)
-    q2 = (d22 * a2 + p12r * a1 - p12i * ww1 + a23r * a2 + a23i * ww2
-          + gb2r * c12 - gb2i * s12)
-    q1 = (d11 * a1 + p12r * a2 + p12i * ww2 + p13r * a2 + p13i * ww2
-          + gb1r * c1 - gb1i * s1)
-    t_ankle = q3
-    t_knee = q2 + q3
-    t_hip = q1 + q2 + q3
+    # inverse dynamics, ankle held at 0 (robot.dynamics.torques_ankle_fixed_s)
+    t_hip, t_knee, t_ankle = _torques(dc, c1, s1, ck, sk, c12, s12, hd, kd, hdd, kdd)
     hs = 0.0
     hl = 0.0
     ks = 0.0
@@ -205,18 +202,17 @@ def _state(x, y, vx, vy, ax_, ay_, geo, dc, ec, use_escm, fast):  # pragma: no c
     kf = 0.0
     if use_escm:
         cb1, sb1, e_a1, e_b1, e_r1, e_a2, e_b2, e_c2, cb2, sb2, lead = ec
-        xb = e_a1 + e_r1 * (cb1 * c1 - sb1 * s1)
-        yb = e_b1 + e_r1 * (sb1 * c1 + cb1 * s1)
+        cp, sp = _cos_sin_sum(cb1, sb1, c1, s1)
+        xb, yb = _hip_pivot(e_a1, e_b1, e_r1, cp, sp)
         hs = math.sqrt(xb * xb + yb * yb)
-        hl = (yb * e_a1 - xb * e_b1) / hs
-        ey = e_c2 * sk
-        ux = (-e_a2 - e_b2 * cb2) - e_c2 * ck
-        uy = -e_b2 * sb2 - ey
+        hl = _hip_lever(e_a1, e_b1, xb, yb, hs)
+        dx, dy = _knee_nut_pivot(e_a2, e_b2, cb2, sb2)
+        ux, uy, ey = _knee_screw_vector(dx, dy, e_c2, ck, sk)
         ks = math.sqrt(ux * ux + uy * uy)
-        kl = (-e_a2 * e_c2 * sk - e_b2 * e_c2 * (sk * cb2 - ck * sb2)) / ks
-        d2 = -(ey + lead * uy / ks)
-        hf = (q1 + q2 + q3) / hl if hl != 0.0 else np.inf
-        kf = (q2 + q3) / kl if kl != 0.0 else np.inf
+        kl = _knee_lever(e_a2, e_b2, e_c2, sk, _sin_diff(ck, sk, cb2, sb2), ks)
+        d2 = _knee_d2(uy, ey, lead, ks)
+        hf = t_hip / hl if hl != 0.0 else np.inf
+        kf = t_knee / kl if kl != 0.0 else np.inf
     return (ok, hip, knee, hd, kd, hdd, kdd, c1, s1, ck, sk, t_hip, t_knee, t_ankle,
             hs, hl, ks, kl, d2, hf, kf)
 
@@ -828,6 +824,25 @@ def _carry(nb, rows, t, hp):  # pragma: no cover - compiled
     hp[0] = hp[nb - 1]
 
 
+@njit(inline="always")
+def _pass_tuples(l1, l2, mid, dyn, escm, mech, lim):  # pragma: no cover - compiled
+    """The fused passes' constants as tuples: ``(geo, dc, ec, use_escm, bt, lt, mt)``."""
+    return (_geo_tuple(l1, l2, mid), _dyn_tuple(dyn), _escm_tuple(escm), escm[0] != 0.0,
+            _bound_tuple(l1, l2, dyn), (lim[0], lim[1], lim[2], lim[3]),
+            (mech[0], mech[1], mech[2], mech[3], mech[4], mech[5]))
+
+
+@njit(inline="always")
+def _block_buffers():  # pragma: no cover - compiled
+    """A fused pass's per-block arrays: ``(rows, slack, t, j3c, hp, cm, undf, g, px, py,
+    vx, vy, ax, ay)``, :data:`BLOCK` points each."""
+    B = BLOCK
+    return (np.zeros((N_OUT, B)), np.zeros((N_SLACK, B)), np.zeros(B), np.zeros(B),
+            np.zeros(B), np.zeros(B, dtype=np.bool_), np.zeros(B, dtype=np.bool_),
+            np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B),
+            np.zeros(B))
+
+
 @njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 def fused_spans(kind, fp, coef, knots, t0s, t1s, ns, j3s, l1, l2, mid, dyn, escm, mech, lim,
                 spec, lims, skip, peak, peak_t, peak_h, und):  # pragma: no cover - compiled
@@ -842,28 +857,9 @@ def fused_spans(kind, fp, coef, knots, t0s, t1s, ns, j3s, l1, l2, mid, dyn, escm
     may be partly updated).  The points of a span are ``t0 + (t1 - t0) * (k / n)``,
     ``k = 0..n``, as :func:`robot.continuous.span_points` makes them.
     """
-    geo = _geo_tuple(l1, l2, mid)
-    dc = _dyn_tuple(dyn)
-    ec = _escm_tuple(escm)
-    use_escm = escm[0] != 0.0
-    bt = _bound_tuple(l1, l2, dyn)
-    lt = (lim[0], lim[1], lim[2], lim[3])
-    mt = (mech[0], mech[1], mech[2], mech[3], mech[4], mech[5])
+    geo, dc, ec, use_escm, bt, lt, mt = _pass_tuples(l1, l2, mid, dyn, escm, mech, lim)
     B = BLOCK
-    rows = np.zeros((N_OUT, B))
-    slack = np.zeros((N_SLACK, B))
-    t = np.zeros(B)
-    j3c = np.zeros(B)
-    hp = np.zeros(B)
-    cm = np.zeros(B, dtype=np.bool_)
-    undf = np.zeros(B, dtype=np.bool_)
-    g = np.zeros(B)
-    px = np.zeros(B)
-    py = np.zeros(B)
-    vx = np.zeros(B)
-    vy = np.zeros(B)
-    ax = np.zeros(B)
-    ay = np.zeros(B)
+    rows, slack, t, j3c, hp, cm, undf, g, px, py, vx, vy, ax, ay = _block_buffers()
     n_spans = t0s.shape[0]
     s = 0
     k = 0
@@ -923,28 +919,9 @@ def fused_points(t_all, j3, p, v, a, l1, l2, mid, dyn, escm, mech, lim, spec, li
     the undecided cells' first points; with ``final`` an undecided cell is status 1 too
     (it must be reported).  The peak's cell is ``t[i+1] - t[i]`` (the last point: the
     cell before it)."""
-    geo = _geo_tuple(l1, l2, mid)
-    dc = _dyn_tuple(dyn)
-    ec = _escm_tuple(escm)
-    use_escm = escm[0] != 0.0
-    bt = _bound_tuple(l1, l2, dyn)
-    lt = (lim[0], lim[1], lim[2], lim[3])
-    mt = (mech[0], mech[1], mech[2], mech[3], mech[4], mech[5])
+    geo, dc, ec, use_escm, bt, lt, mt = _pass_tuples(l1, l2, mid, dyn, escm, mech, lim)
     B = BLOCK
-    rows = np.zeros((N_OUT, B))
-    slack = np.zeros((N_SLACK, B))
-    t = np.zeros(B)
-    j3c = np.zeros(B)
-    hp = np.zeros(B)
-    cm = np.zeros(B, dtype=np.bool_)
-    undf = np.zeros(B, dtype=np.bool_)
-    g = np.zeros(B)
-    px = np.zeros(B)
-    py = np.zeros(B)
-    vx = np.zeros(B)
-    vy = np.zeros(B)
-    ax = np.zeros(B)
-    ay = np.zeros(B)
+    rows, slack, t, j3c, hp, cm, undf, g, px, py, vx, vy, ax, ay = _block_buffers()
     m = t_all.shape[0]
     n_und = 0
     base = 0  # global index of the block's first point

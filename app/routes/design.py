@@ -8,6 +8,7 @@ from fastapi import APIRouter
 
 from robot.design.escm import optimise_hip, optimise_knee
 
+from ..convert_escm import design_to_dict, hip_bounds, knee_bounds
 from ..responses import FastJSON
 from ..schemas_design import (
     DesignOut,
@@ -26,8 +27,8 @@ def create_hip_design(req: HipDesignRequest):
     check_work(req)
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_hip(seed=req.seed, particles=req.particles, iterations=req.iterations,
-                     bounds=bounds)
-    return FastJSON(d.to_dict())
+                     bounds=hip_bounds(bounds))
+    return FastJSON(design_to_dict(d))
 
 
 @router.post("/design/knee", response_model=DesignOut)
@@ -37,5 +38,5 @@ def create_knee_design(req: KneeDesignRequest):
     check_work(req)
     bounds = req.bounds.model_dump(exclude_none=True) if req.bounds else None
     d = optimise_knee(seed=req.seed, particles=req.particles, iterations=req.iterations,
-                      bounds=bounds)
-    return FastJSON(d.to_dict())
+                      bounds=knee_bounds(bounds))
+    return FastJSON(design_to_dict(d))

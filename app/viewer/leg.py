@@ -11,7 +11,7 @@ sagittal plane ``(x, y_up)`` of the 2D workspace is the world ``(x, y_leg, z)`` 
 the origin.  The default camera looks at the right side from -y (a side view).
 
 What is drawn (simple primitives placed from :meth:`robot.model.LegModel.frame_placements`
-and the ESCM points of :mod:`robot.mechanism`):
+and the ESCM points of :mod:`robot.escm`):
 
 * chair: seat, backrest at the posture's backrest angle, pedestal; the base post of the
   orthosis with hip links 1 and 2 (fixed to the base, carrying the hip axis C1 and the
@@ -46,8 +46,8 @@ from typing import TypeVar
 import numpy as np
 
 from robot.devices import Device, get_device
+from robot.escm import HipESCM, KneeESCM
 from robot.leg import Leg, ankle_height_range_mm, forward_kinematics, make_leg
-from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
