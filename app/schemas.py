@@ -8,10 +8,11 @@ whose errors name the device's range.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import operator
 from types import NoneType, UnionType
-from typing import Annotated, Any, Literal, Union, get_args, get_origin
+from typing import Annotated, Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
@@ -28,6 +29,7 @@ from robot.bounds import (
     MIN_SPEED,
     MIN_TIME_S,
 )
+from robot.validation.report import Check
 
 # -- building blocks ---------------------------------------------------------------------
 
@@ -64,6 +66,21 @@ def _unbounded(tp: Any) -> Any:
     if origin in (Union, UnionType):
         return functools.reduce(operator.or_, (_unbounded(a) for a in get_args(tp)))
     return tp
+
+
+def record_out(record: type, name: str, *, doc: str | None = None,
+               descriptions: dict[str, str] | None = None, **replaced: Any) -> type[Out]:
+    """The answer's model of a record the answer gives field for field (a robot or store
+    dataclass written out by ``asdict``/``to_dict``), so that its shape is written once: the
+    dataclass's fields in their order and with their types, every one required (an answer
+    gives every field); ``descriptions`` per field; ``replaced`` fields
+    (``field=(type, FieldInfo)``)."""
+    hints = get_type_hints(record)
+    descriptions = descriptions or {}
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(record):
+        fields[f.name] = replaced.get(f.name) or (hints[f.name], Field(description=descriptions.get(f.name)))
+    return create_model(name, __base__=Out, __doc__=doc, __module__=__name__, **fields)
 
 
 def answer_of(request: type[In], name: str, *, doc: str | None = None,
@@ -494,18 +511,7 @@ class ValidateRequest(LegRequest):
     include_samples: bool = True
 
 
-class CheckOut(Out):
-    name: str
-    ok: bool
-    severity: Literal["error", "warning"]
-    worst: float | None
-    limit: float | None
-    unit: str
-    first_violation_s: float | None
-    joint: str | None
-    summary: str
-    assumed: bool
-    applicable: bool
+CheckOut = record_out(Check, "CheckOut")
 
 
 class ViolationOut(Out):

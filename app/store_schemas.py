@@ -16,8 +16,9 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, ConfigDict, Field, model_validator
 
 from .api_errors import ErrorItemOut
-from .schemas import DEVICE_FIELD, In, LegIn, LimitsIn, Out, TrajectoryIn
+from .schemas import DEVICE_FIELD, In, LegIn, LimitsIn, Out, TrajectoryIn, record_out
 from .schemas_runs import EndpointErrorOut, FaultOut, LinkSpecOut, TrackingOut, TrackingSummaryOut
+from .store.records import PlanRecord
 
 __all__ = [
     "CODE_PATTERN", "EXPORT_FORMAT", "EXPORT_FORMAT_VERSION", "MAX_ID", "MAX_JSON_DEPTH",
@@ -155,22 +156,12 @@ class PlanIn(In):
     limits: LimitsIn | None = None
 
 
-class PlanOut(Out):
-    id: int
-    patient_id: int
-    name: str
-    #: open: what was stored, by this version or an earlier one, or imported from a file
-    #: (the validation and the profile of an imported plan are any JSON object)
-    trajectory: dict[str, Any]
-    limits: dict[str, Any] | None
-    valid: bool
-    validation: dict[str, Any] | None
-    profile: dict[str, Any] | None
-    profile_hash: str | None
-    stale: bool = Field(description="the patient's profile changed since validation (or the "
-                                    "plan was imported): revalidate before playing")
-    created_at: datetime
-    validated_at: datetime | None
+#: a plan as stored; trajectory, limits, validation and profile are open: what was stored,
+#: by this version or an earlier one, or imported from a file (the validation and the
+#: profile of an imported plan are any JSON object)
+PlanOut = record_out(PlanRecord, "PlanOut", descriptions={
+    "stale": "the patient's profile changed since validation (or the plan was imported): "
+             "revalidate before playing"})
 
 
 class SessionOut(Out):
