@@ -7,9 +7,13 @@ Nothing here imports the web layer, viser or the database.  Units are SI inside
 (metres, radians, seconds, newtons); the REST layer converts at one boundary.
 """
 
-from .devices import Device, get_device, list_devices, load_devices
-from .errors import InputError, RehabError
-from .leg import Leg, forward_kinematics, inverse_kinematics, make_leg
+from . import _numba_cache
+
+_numba_cache.use()  # before any compiled pass is loaded: a cache named after their code
+
+from .devices import Device, get_device, list_devices, load_devices  # noqa: E402
+from .errors import InputError, RehabError  # noqa: E402
+from .leg import Leg, forward_kinematics, inverse_kinematics, make_leg  # noqa: E402
 
 __all__ = [
     "Device",

@@ -36,9 +36,9 @@ and works on one state (3,) at a time so the simulator can call it from its own 
 loop; the numpy functions here loop over (N, 3) states for tests and tools.  The
 validator's compiled pass takes its joint torques from here too
 (:func:`torques_ankle_fixed_s`): the closed-form dynamics are written in this module
-only.  numba's cache keys a compiled function on its own file: after a change here,
-delete ``robot/__pycache__/_fast.*`` and ``robot/sim/__pycache__/_physics.*``, which
-compile these kernels in.
+only.  numba's own cache keys a compiled function on its own file; the cache folder is
+named after every numba file of ``robot/`` (:mod:`robot._numba_cache`), so a change here
+compiles ``_fast``'s and ``_physics``' passes afresh.
 """
 
 from __future__ import annotations

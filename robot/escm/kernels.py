@@ -18,9 +18,9 @@ not call each other (a compiled inline function may only call compiled ones), an
 order of every operation is the one the compiled pass has always had: the passes'
 results are bit for bit those of before this module (the tests compare them).
 
-numba's cache (``cache=True``) keys a compiled pass on its own file only: after a change
-here, delete ``robot/__pycache__/_fast.*`` (touching ``_fast.py`` is not enough), or the
-old compiled pass still answers.
+numba's own cache (``cache=True``) keys a compiled pass on its own file only; the cache
+folder is named after every numba file of ``robot/`` (:mod:`robot._numba_cache`), so a
+change here compiles the passes afresh instead of the old pass answering.
 
 Frames and signs as :mod:`robot.escm` states them.  SI: metres, radians.
 """
