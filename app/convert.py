@@ -8,6 +8,8 @@
 - limits: :func:`limits_from_request` reads a request's ``limits`` (REST names, checked to
   tighten the device's only) into :class:`robot.validation.Limits`, :func:`limits_to_rest`
   writes them back;
+- legs: :func:`leg_from_rest` checks a profile in mm and degrees into a
+  :class:`robot.leg.Leg`, :func:`leg_to_rest` writes one back;
 - devices: :func:`device_to_rest` writes a device preset as ``GET /api/devices`` shows it;
 - errors: :func:`rest_error` writes a robot error again in the REST names and units
   (:data:`REST`), so a client reads the field it sent.
@@ -21,9 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from robot._checks import finite, float_array
+from robot._checks import finite, float_array, is_number
 from robot.devices import Device, Limit
 from robot.errors import InputError, Units
+from robot.leg import Leg, make_leg
 from robot.plans.trajectory import (
     CircleTrajectory,
     FreeformTrajectory,
@@ -35,7 +38,8 @@ from robot.plans.trajectory import (
 from robot.validation.limits import JOINTS, Limits, device_values, make_limits
 
 __all__ = ["KINDS", "REST", "rest_error", "from_request", "to_request", "LIMIT_FIELDS",
-           "limits_from_request", "limits_to_rest", "device_to_rest"]
+           "limits_from_request", "limits_to_rest", "device_to_rest", "leg_from_rest",
+           "leg_to_rest", "end_point_to_rest"]
 
 #: robot's SI field names -> the REST fields they are asked as
 REST_NAMES = {
@@ -44,6 +48,10 @@ REST_NAMES = {
     "p_m": "points_mm", "min_radius_m": "min_radius_mm", "radius_step_m": "radius_step_mm",
     "angle_min_rad": "angle_min_deg", "angle_max_rad": "angle_max_deg",
     "angle_step_rad": "angle_step_deg", "min_length_m": "min_length_mm",
+    # the leg (robot.leg.make_leg)
+    "thigh_m": "thigh_mm", "shank_m": "shank_mm", "pedal_offset_m": "pedal_offset_mm",
+    **{f"{j}_{e}_rad": f"{j}_{e}_deg" for j in ("hip", "knee", "ankle") for e in ("min", "max")},
+    "backrest_rad": "backrest_deg", "safety_angle_rad": "safety_angle_deg",
 }
 #: the REST names and units (mm, deg) robot's errors are shown in
 REST = Units(REST_NAMES, {"m": ("mm", 1e3), "rad": ("deg", 180.0 / math.pi)})
@@ -346,6 +354,79 @@ def limits_to_rest(lim: Limits) -> dict[str, float | None]:
     d["screw_max_speed_mm_s"] = (None if lim.screw_max_speed_m_s is None
                                  else lim.screw_max_speed_m_s * 1e3)
     return d
+
+
+# -- legs -----------------------------------------------------------------------------
+
+#: a leg's REST fields in mm and degrees -> (its SI field, the conversion)
+_LEG_FIELDS = {
+    "thigh_mm": ("thigh_m", 1e-3), "shank_mm": ("shank_m", 1e-3),
+    "pedal_offset_mm": ("pedal_offset_m", 1e-3),
+    **{f"{j}_{e}_deg": (f"{j}_{e}_rad", None) for j in ("hip", "knee", "ankle")
+       for e in ("min", "max")},
+    "backrest_deg": ("backrest_rad", None), "safety_angle_deg": ("safety_angle_rad", None),
+}
+
+
+def _leg_si(key: str, value: Any) -> tuple[str, Any]:
+    """A REST leg field's SI name and value (a value that is no number goes as it is:
+    :func:`robot.leg.make_leg` refuses it)."""
+    if key not in _LEG_FIELDS:
+        return key, value
+    name, k = _LEG_FIELDS[key]
+    if value is None or not is_number(value):
+        return name, value
+    return name, math.radians(float(value)) if k is None else float(value) * k
+
+
+def leg_from_rest(*, device: str | Device | None = None, **fields: Any) -> Leg:
+    """A leg profile in the REST names and units (``thigh_mm``, ``hip_min_deg``, ...,
+    :class:`app.schemas.LegIn`) checked against its device into the SI
+    :class:`~robot.leg.Leg`.
+
+    Raises:
+        InputError: :func:`robot.leg.make_leg`'s, written in the REST field names and
+            units, the value as it was given (an unknown field is Python's ``TypeError``).
+    """
+    try:
+        return make_leg(device=device, **dict(_leg_si(k, v) for k, v in fields.items()))
+    except InputError as e:
+        err = rest_error(e)
+        given = fields.get(err.field)
+        if err is not e and is_number(given):
+            # the number the client sent, not its round trip through SI (beyond 12 digits)
+            err = InputError(err.field, float(given) if isinstance(err.value, float) else given,
+                             err.allowed, err.reason, code=err.code, params=err.params)
+        raise err from None
+
+
+def end_point_to_rest(leg: Leg) -> dict[str, Any]:
+    """``{"end_point": "pedal", "pedal_offset_mm": ...}`` for a pedal end point, ``{}``
+    for the ankle (so every answer about an ankle leg stays as it was)."""
+    if leg.end_point == "ankle":
+        return {}
+    return {"end_point": leg.end_point, "pedal_offset_mm": leg.pedal_offset_m * 1e3}
+
+
+def leg_to_rest(leg: Leg) -> dict[str, Any]:
+    """The profile in the REST names and units (the inverse of :func:`leg_from_rest`)."""
+    d = math.degrees
+    return {
+        "thigh_mm": leg.thigh_m * 1e3,
+        "shank_mm": leg.shank_m * 1e3,
+        "hip_min_deg": d(leg.hip_min_rad),
+        "hip_max_deg": d(leg.hip_max_rad),
+        "knee_min_deg": d(leg.knee_min_rad),
+        "knee_max_deg": d(leg.knee_max_rad),
+        "ankle_min_deg": d(leg.ankle_min_rad),
+        "ankle_max_deg": d(leg.ankle_max_rad),
+        "body_mass_kg": leg.body_mass_kg,
+        "posture": leg.posture,
+        "side": leg.side,
+        "backrest_deg": d(leg.backrest_rad),
+        "safety_angle_deg": d(leg.safety_angle_rad),
+        **end_point_to_rest(leg),
+    }
 
 
 # -- devices --------------------------------------------------------------------------

@@ -13,10 +13,11 @@ from typing import Annotated, Any
 
 from fastapi import Depends, Request
 
-from robot import InputError, Leg, make_leg
+from robot import InputError, Leg
 from robot.bounds import MAX_HEAVY_REQUESTS
 from robot.errors import UnknownDeviceError
 
+from .convert import leg_from_rest
 from .schemas import LegIn
 from .state import AppState, View, app_state
 from .store import Store
@@ -61,7 +62,7 @@ StoreDep = Annotated[Store, Depends(get_store)]
 def to_leg(leg: LegIn, device: str | None, *, prefix: str = "leg") -> Leg:
     """Check a leg against its device; errors name ``leg.<field>`` (or ``device``)."""
     try:
-        return make_leg(**leg.model_dump(), device=device)
+        return leg_from_rest(**leg.model_dump(), device=device)
     except UnknownDeviceError:
         raise
     except InputError as e:

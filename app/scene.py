@@ -46,11 +46,12 @@ from typing import TypeVar
 import numpy as np
 
 from robot.devices import Device, get_device
-from robot.leg import Leg, ankle_height_range_mm, forward_kinematics, make_leg
+from robot.leg import Leg, ankle_height_range_mm, forward_kinematics
 from robot.mechanism import HipESCM, KneeESCM
 from robot.model import build_model
 from robot.workspace import Workspace
 
+from .convert import leg_from_rest
 from .i18n import text
 from .viser_scene import Rig, SceneNode, ViserScene
 
@@ -542,7 +543,7 @@ class OrthosisScene(ViserScene):
         self._apply_camera_preset()
         self._build_gui()
         if self._leg is None:
-            self._leg = make_leg(**DEMO_LEG)
+            self._leg = leg_from_rest(**DEMO_LEG)
         self._rebuild()
 
     def _on_stop(self) -> None:
@@ -734,7 +735,7 @@ class OrthosisScene(ViserScene):
     def _rebuild(self) -> None:
         """Redraw everything from the stored state (lock held, server running)."""
         server = self._server
-        leg = self._leg or make_leg(**DEMO_LEG)
+        leg = self._leg or leg_from_rest(**DEMO_LEG)
         device = self._device or _as_device(None, leg)
         scene = server.scene
         if self._gui_legend is not None:

@@ -2,7 +2,8 @@
 
 Input schemas bound every field, refuse NaN and Infinity, refuse unknown fields (a
 misspelt ``thigh`` is an error, not a silent default) and do not coerce strings to
-numbers.  The device-dependent ranges are checked once more by :func:`robot.make_leg`,
+numbers.  The device-dependent ranges are checked once more by
+:func:`app.convert.leg_from_rest` (:func:`robot.make_leg` in SI),
 whose errors name the device's range.
 """
 

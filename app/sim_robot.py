@@ -13,7 +13,7 @@ from robot.errors import InputError
 
 
 def _leg(device, text: str | None):
-    from robot.leg import make_leg
+    from .convert import leg_from_rest
 
     if text is None:
         j = device.joints
@@ -25,7 +25,7 @@ def _leg(device, text: str | None):
         raw = json.loads(text)
         if not isinstance(raw, dict):
             raise InputError("leg", raw, "a JSON object", "--leg must be a JSON object")
-    return make_leg(**raw, device=device)
+    return leg_from_rest(**raw, device=device)
 
 
 def run_sim_robot(args) -> int:

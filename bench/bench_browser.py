@@ -116,13 +116,13 @@ def _warm(base: str) -> None:
     """One plan and one validation through the server before anything is timed: a tree
     whose kernels are not compiled yet compiles them on first use (minutes under load),
     which would otherwise land in the first Validate."""
-    from robot import make_leg
+    from app.convert import leg_from_rest
     from robot.plans.circles import plan_circles
     from robot.workspace import Workspace
 
     leg = dict(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
                knee_max_deg=-10)
-    c = plan_circles(Workspace(make_leg(**leg))).largest
+    c = plan_circles(Workspace(leg_from_rest(**leg))).largest
     traj = {"kind": "circle", "center_mm": [c.center_m[0] * 1e3, c.center_m[1] * 1e3],
             "radius_mm": c.radius_m * 1e3 * 0.9, "period_s": 20.0}
     with httpx.Client(base_url=base, timeout=900) as cl:

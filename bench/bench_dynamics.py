@@ -23,7 +23,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from robot.leg import make_leg
+from app.convert import leg_from_rest
 from robot.model import build_model, inverse_dynamics, inverse_dynamics_hip_knee
 
 
@@ -47,8 +47,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="cap on the samples of the pinocchio loop (default: all)")
     args = ap.parse_args(argv)
 
-    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
-                   knee_min_deg=-130, knee_max_deg=-10, body_mass_kg=75)
+    leg = leg_from_rest(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
+                        knee_min_deg=-130, knee_max_deg=-10, body_mass_kg=75)
     model = build_model(leg)
     rng = np.random.default_rng(0)
     warm = rng.uniform(-1.0, 1.0, (200_000, 3))

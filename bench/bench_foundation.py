@@ -19,8 +19,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from app.convert import leg_from_rest
 from bench._util import best_of, live_server, percentile, table
-from robot import make_leg
 from robot.model import build_model
 from robot.workspace import Workspace
 
@@ -45,7 +45,7 @@ def per_point_loop(leg, model, pts: np.ndarray) -> np.ndarray:
 
 
 def main() -> None:
-    leg = make_leg(**LEG, device="llr-ro-2018")
+    leg = leg_from_rest(**LEG, device="llr-ro-2018")
     ws = Workspace(leg)
     model = build_model(leg)
     rng = np.random.default_rng(0)

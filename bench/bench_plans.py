@@ -28,8 +28,9 @@ from pathlib import Path
 import httpx
 import numpy as np
 
+from app.convert import leg_from_rest
 from bench._util import best_of, live_server, percentile, table
-from robot import _threads, forward_kinematics, make_leg
+from robot import _threads, forward_kinematics
 from robot.model import build_model
 from robot.plans.circles import plan_circles
 from robot.plans.lines import plan_lines
@@ -85,7 +86,7 @@ def pinocchio_loop(leg, model, s: Samples, n: int) -> float:
 
 
 def main() -> None:
-    leg = make_leg(**LEG)
+    leg = leg_from_rest(**LEG)
     lat = []
     for _ in range(60):
         t0 = time.perf_counter()

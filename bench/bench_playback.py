@@ -24,15 +24,15 @@ class _Clock:
 
 
 def main() -> None:
+    from app.convert import leg_from_rest
     from app.playback import PAUSED, Player
     from app.routes.viewer import leg_accel_limits, leg_check
-    from robot.leg import make_leg
     from robot.motion import TrajectoryMotion
     from robot.plans.trajectory import CircleTrajectory, LineTrajectory
     from robot.validation import make_limits
 
-    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-                   knee_max_deg=-10)
+    leg = leg_from_rest(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
+                        knee_min_deg=-130, knee_max_deg=-10)
     r = math.radians
     tight = {"hip_max_speed_rad_s": r(50.0), "knee_max_speed_rad_s": r(58.0),
              "hip_max_accel_rad_s2": r(185.0), "knee_max_accel_rad_s2": r(195.0)}

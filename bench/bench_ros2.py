@@ -48,6 +48,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import robot.links  # noqa: E402,F401
+from app.convert import leg_to_rest  # noqa: E402
 from robot.demos import seed001_demo  # noqa: E402
 from robot.links.move import move_to_start  # noqa: E402
 from robot.links.ros2.dds import QOS_FEEDBACK_READ, Endpoints, open_participant  # noqa: E402
@@ -112,7 +113,7 @@ def _session(codec: str, args, demo, jt, feedback_rows, stop_rows) -> None:
     env = {**os.environ, "REHAB_CONSOLE_ROS2_CDR": codec}
     proc = subprocess.Popen([sys.executable, "-m", "app", "sim-robot", "--device", demo.leg.device.id,
                              "--domain", str(domain), "--dds", json.dumps(LOOPBACK), "--watchdog-s", "1.5",
-                             "--leg", json.dumps(demo.leg.to_mm_deg()), "--initial-deg", q0],
+                             "--leg", json.dumps(leg_to_rest(demo.leg)), "--initial-deg", q0],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     try:
         for line in proc.stdout:

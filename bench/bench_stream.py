@@ -67,13 +67,13 @@ def demo_motion(period_s: float = 4.0):
     """A circle inside the demonstration leg's workspace, as the leg's continuous motion."""
     import numpy as np
 
+    from app.convert import leg_from_rest
     from app.scene import DEMO_LEG
-    from robot.leg import make_leg
     from robot.motion import TrajectoryMotion
     from robot.plans.trajectory import CircleTrajectory
     from robot.workspace import Workspace
 
-    leg = make_leg(**DEMO_LEG)
+    leg = leg_from_rest(**DEMO_LEG)
     traj = CircleTrajectory(center_m=(0.45, -0.15), radius_m=0.08, period_s=period_s)
     p, _, _ = traj.evaluate(np.linspace(0.0, traj.total_duration_s, 401))
     assert Workspace(leg).contains(p).all(), "demo circle left the workspace"

@@ -17,8 +17,9 @@ import time
 
 import numpy as np
 
+from app.convert import leg_from_rest
 from bench._util import percentile, table
-from robot import forward_kinematics, make_leg
+from robot import forward_kinematics
 from robot.plans.circles import plan_circles
 from robot.plans.fastest import fastest_safe
 from robot.plans.lines import plan_lines
@@ -59,7 +60,7 @@ def _timed(fn):
 
 
 def main() -> None:
-    leg = make_leg(**LEG)
+    leg = leg_from_rest(**LEG)
     ws = Workspace(leg)
     c = plan_circles(ws).largest
     ln = plan_lines(ws).longest

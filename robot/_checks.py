@@ -106,16 +106,17 @@ def _inside(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open
 
 def number(field: str, value: Any, *, lo: float | None = None, hi: float | None = None,
            lo_open: bool = False, hi_open: bool = False, unit: str = "",
-           allowed: str | None = None) -> float:
+           allowed: str | Callable[[Units], str] | None = None) -> float:
     """A finite number within the bounds given (closed ends unless ``lo_open``/``hi_open``).
 
     ``unit`` is the value's (SI) unit; a caller shows the error in its own units with
     :meth:`~robot.errors.InputError.shown_in` (the bounds and the value scaled, e.g.
-    metres -> mm).  ``allowed`` replaces the text written from the bounds.
+    metres -> mm).  ``allowed`` replaces the text written from the bounds (or writes it
+    from a :class:`~robot.errors.Units`).
     """
     def text(u: Units) -> str:
         if allowed is not None:
-            return allowed
+            return allowed(u) if callable(allowed) else allowed
         return bounds_text(u.name(field), lo, hi, lo_open=lo_open, hi_open=hi_open,
                            unit=u.unit(unit), scale=u.factor(unit))
 
@@ -129,8 +130,10 @@ def number(field: str, value: Any, *, lo: float | None = None, hi: float | None 
 
 def in_span(field: str, value: Any, lo: float, hi: float, unit: str = "",
             note: str = "") -> float:
-    """A finite number in the closed range ``lo..hi``, allowed written ``"lo..hi unit (note)"``."""
-    return number(field, value, lo=lo, hi=hi, unit=unit, allowed=span(lo, hi, unit, note))
+    """A finite number in the closed range ``lo..hi``, allowed written ``"lo..hi unit (note)"``
+    (in a caller's units when it has the error written in them)."""
+    return number(field, value, lo=lo, hi=hi, unit=unit, allowed=lambda u: span(
+        u.shown(lo, unit), u.shown(hi, unit), u.unit(unit), note))
 
 
 def count(field: str, value: Any, *, lo: int, hi: int | None = None,

@@ -66,9 +66,10 @@ KNEE_RANGE_RAD = (math.radians(-130.0), math.radians(-10.0))
 def cycling_leg() -> Leg:
     """The published leg on ``orthosis-2014``: Table 2's ranges, the pedal as the end
     point (shank 385 + pedal 70 mm = crus 455 mm)."""
-    return make_leg(thigh_mm=THIGH_M * 1e3, shank_mm=SHANK_M * 1e3,
-                    hip_min_deg=0.0, hip_max_deg=70.0, knee_min_deg=-130.0, knee_max_deg=-10.0,
-                    end_point="pedal", pedal_offset_mm=round(PEDAL_OFFSET_M * 1e3, 9),
+    return make_leg(thigh_m=THIGH_M, shank_m=SHANK_M,
+                    hip_min_rad=HIP_RANGE_RAD[0], hip_max_rad=HIP_RANGE_RAD[1],
+                    knee_min_rad=KNEE_RANGE_RAD[0], knee_max_rad=KNEE_RANGE_RAD[1],
+                    end_point="pedal", pedal_offset_m=round(PEDAL_OFFSET_M, 12),
                     device=DEVICE_ID)
 
 

@@ -81,9 +81,11 @@ SEED001_SUBJECTS: dict[int, Subject] = {
 
 def subject_leg(number: int) -> Leg:
     s = SEED001_SUBJECTS[number]
-    return make_leg(thigh_mm=s.thigh_mm, shank_mm=s.calf_mm, hip_min_deg=s.hip_min_deg,
-                    hip_max_deg=s.hip_max_deg, knee_min_deg=s.knee_min_deg,
-                    knee_max_deg=s.knee_max_deg, posture="lying", device=DEVICE_ID)
+    r = math.radians  # seed 001 Table 1 gives mm and degrees
+    return make_leg(thigh_m=s.thigh_mm * 1e-3, shank_m=s.calf_mm * 1e-3,
+                    hip_min_rad=r(s.hip_min_deg), hip_max_rad=r(s.hip_max_deg),
+                    knee_min_rad=r(s.knee_min_deg), knee_max_rad=r(s.knee_max_deg),
+                    posture="lying", device=DEVICE_ID)
 
 
 def _ranges(leg: Leg, center, radius) -> tuple[tuple[float, float], tuple[float, float]]:

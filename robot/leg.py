@@ -11,8 +11,9 @@ segment between the ankle and the pedal as one link, so ``l2`` is the crus
 ``shank + pedal_offset`` (:attr:`Leg.crus_m`; the offset is the device's ankle height,
 seed 000 Table 1: 60-90 mm).  The dynamics keep the anatomical segments.
 
-Everything here is SI: metres and radians.  :func:`make_leg` is the one place where a
-profile in the caller's units (mm, deg) is checked and converted.
+Everything here is SI: metres and radians.  :func:`make_leg` checks a profile once; its
+errors name the SI fields, and the REST boundary (:func:`app.convert.leg_from_rest`, which
+takes the profile in mm and degrees) writes them in the REST names and units.
 
 Posture (seed 001, Fig. 7).  The trunk lies on a backrest at ``backrest_deg`` measured
 like the hip angle (counter-clockwise from +x), and the thigh must keep at least
@@ -45,7 +46,7 @@ import numpy as np
 
 from ._checks import in_span
 from .devices import DEFAULT_POSTURES_DEG, Device, get_device
-from .errors import InputError
+from .errors import InputError, Units
 
 __all__ = [
     "Leg",
@@ -67,6 +68,9 @@ EndPoint = Literal["ankle", "pedal"]
 POSTURES: dict[str, tuple[float, float]] = DEFAULT_POSTURES_DEG
 BODY_MASS_RANGE_KG = (20.0, 250.0)
 DEFAULT_BODY_MASS_KG = 75.0
+#: backrest angles, upright to flat, and thigh-trunk safety angles a leg may have, rad
+BACKREST_RANGE_RAD = (math.radians(90.0), math.radians(180.0))
+SAFETY_ANGLE_RANGE_RAD = (0.0, math.radians(90.0))
 _CAP_TOL_RAD = 1e-9  # far below any angle a leg is entered with (0.1 deg = 1.7e-3 rad)
 
 
@@ -74,8 +78,8 @@ _CAP_TOL_RAD = 1e-9  # far below any angle a leg is entered with (0.1 deg = 1.7e
 class Leg:
     """A checked patient leg profile on one device. SI units; immutable.
 
-    Build it with :func:`make_leg`, which checks every field once; code that receives a
-    ``Leg`` trusts it.
+    Build it with :func:`make_leg`, which checks every field once (SI); code that receives
+    a ``Leg`` trusts it.
     """
 
     thigh_m: float
@@ -149,91 +153,56 @@ class Leg:
                "not the numbers): enter the patient's own" if self.posture_assumed else "")
         )
 
-    def to_mm_deg(self) -> dict:
-        """The profile in the REST API's units (the inverse of :func:`make_leg`)."""
-        d = math.degrees
-        return {
-            "thigh_mm": self.thigh_m * 1e3,
-            "shank_mm": self.shank_m * 1e3,
-            "hip_min_deg": d(self.hip_min_rad),
-            "hip_max_deg": d(self.hip_max_rad),
-            "knee_min_deg": d(self.knee_min_rad),
-            "knee_max_deg": d(self.knee_max_rad),
-            "ankle_min_deg": d(self.ankle_min_rad),
-            "ankle_max_deg": d(self.ankle_max_rad),
-            "body_mass_kg": self.body_mass_kg,
-            "posture": self.posture,
-            "side": self.side,
-            "backrest_deg": d(self.backrest_rad),
-            "safety_angle_deg": d(self.safety_angle_rad),
-            **self.end_point_mm(),
-        }
-
-    def end_point_mm(self) -> dict:
-        """``{"end_point": "pedal", "pedal_offset_mm": ...}`` for a pedal end point, ``{}``
-        for the ankle (so every answer about an ankle leg stays as it was)."""
-        if self.end_point == "ankle":
-            return {}
-        return {"end_point": self.end_point, "pedal_offset_mm": self.pedal_offset_m * 1e3}
-
 
 def make_leg(
     *,
-    thigh_mm: float,
-    shank_mm: float,
-    hip_min_deg: float,
-    hip_max_deg: float,
-    knee_min_deg: float,
-    knee_max_deg: float,
-    ankle_min_deg: float | None = None,
-    ankle_max_deg: float | None = None,
+    thigh_m: float,
+    shank_m: float,
+    hip_min_rad: float,
+    hip_max_rad: float,
+    knee_min_rad: float,
+    knee_max_rad: float,
+    ankle_min_rad: float | None = None,
+    ankle_max_rad: float | None = None,
     body_mass_kg: float | None = None,
     posture: str | None = None,
     side: str | None = None,
-    backrest_deg: float | None = None,
-    safety_angle_deg: float | None = None,
+    backrest_rad: float | None = None,
+    safety_angle_rad: float | None = None,
     end_point: str | None = None,
-    pedal_offset_mm: float | None = None,
+    pedal_offset_m: float | None = None,
     device: str | Device | None = None,
 ) -> Leg:
-    """Check a profile in mm/deg against its device and return the SI :class:`Leg`.
+    """Check a profile (SI: metres, radians, kg) against its device and return the
+    :class:`Leg`.  A field left ``None`` takes the device's value (the ankle range, the
+    posture's backrest and safety angle, the middle of the ankle height range for the
+    pedal offset) or the default (75 kg, sitting, right, the ankle end point).
 
     Raises:
-        InputError: naming the field, the value and the allowed range, for a missing,
-            non-finite or out-of-range value, a min not below its max, an unknown
-            device, posture or side, or a posture that leaves no hip range; for the
-            end point: an unknown one, a pedal offset with the ankle end point, a pedal on
-            a device without an ankle height range, or an offset outside that range.
+        InputError: naming the (SI) field, the value and the allowed range, for a
+            missing, non-finite or out-of-range value, a min not below its max, an unknown
+            device, posture or side, or a posture that leaves no hip range; for the end
+            point: an unknown one, a pedal offset with the ankle end point, a pedal on a
+            device without an ankle height range, or an offset outside that range.  A
+            caller with names and units of its own writes it in them with
+            :meth:`~robot.errors.InputError.shown_in` (:func:`app.convert.leg_from_rest`).
     """
     dev = device if isinstance(device, Device) else get_device(device)
     dname = f"device {dev.id!r}"
-    t_lo, t_hi = (v * 1e3 for v in dev.thigh_range_m)
-    s_lo, s_hi = (v * 1e3 for v in dev.shank_range_m)
-    thigh = in_span("thigh_mm", thigh_mm, t_lo, t_hi, "mm", f"{dname} thigh range")
-    shank = in_span("shank_mm", shank_mm, s_lo, s_hi, "mm", f"{dname} shank range")
-
-    def joint_range(name: str, lo_v, hi_v) -> tuple[float, float]:
-        spec = dev.joint(name)
-        what = f"{dname} {name} range"
-        lo = in_span(f"{name}_min_deg", lo_v, spec.min_deg, spec.max_deg, "deg", what)
-        hi = in_span(f"{name}_max_deg", hi_v, spec.min_deg, spec.max_deg, "deg", what)
-        if not lo < hi:
-            raise InputError(
-                f"{name}_min_deg", lo, f"below {name}_max_deg = {hi:g} deg",
-                f"{name}_min_deg = {lo:g} deg must be below {name}_max_deg = {hi:g} deg",
-            )
-        return lo, hi
-
-    hip_lo, hip_hi = joint_range("hip", hip_min_deg, hip_max_deg)
-    knee_lo, knee_hi = joint_range("knee", knee_min_deg, knee_max_deg)
+    thigh = in_span("thigh_m", thigh_m, *dev.thigh_range_m, "m", f"{dname} thigh range")
+    shank = in_span("shank_m", shank_m, *dev.shank_range_m, "m", f"{dname} shank range")
+    hip_lo, hip_hi = _joint_range(dev, "hip", hip_min_rad, hip_max_rad)
+    knee_lo, knee_hi = _joint_range(dev, "knee", knee_min_rad, knee_max_rad)
     if knee_hi > 0.0:
-        raise InputError("knee_max_deg", knee_hi, "<= 0 deg (flexion is negative)",
-                         "the knee cannot hyperextend: knee_max_deg must be <= 0")
+        raise InputError.written(lambda u: InputError(
+            u.name("knee_max_rad"), u.shown(knee_hi, "rad"),
+            f"<= 0 {u.unit('rad')} (flexion is negative)",
+            f"the knee cannot hyperextend: {u.name('knee_max_rad')} must be <= 0"))
     ankle_spec = dev.joint("ankle")
-    ankle_lo, ankle_hi = joint_range(
-        "ankle",
-        ankle_spec.min_deg if ankle_min_deg is None else ankle_min_deg,
-        ankle_spec.max_deg if ankle_max_deg is None else ankle_max_deg,
+    ankle_lo, ankle_hi = _joint_range(
+        dev, "ankle",
+        ankle_spec.min_rad if ankle_min_rad is None else ankle_min_rad,
+        ankle_spec.max_rad if ankle_max_rad is None else ankle_max_rad,
     )
     mass = in_span("body_mass_kg", DEFAULT_BODY_MASS_KG if body_mass_kg is None else body_mass_kg,
                      *BODY_MASS_RANGE_KG, "kg", "adult and child body masses")
@@ -245,64 +214,92 @@ def make_leg(
     if side not in ("left", "right"):
         raise InputError("side", side, "one of 'left', 'right'", f"unknown side {side!r}")
     spec = dev.postures[posture]
-    back_default = float(f"{math.degrees(spec.backrest_rad.value):.12g}")
-    safety_default = float(f"{math.degrees(spec.safety_angle_rad.value):.12g}")
-    assumed = ((backrest_deg is None and spec.backrest_rad.assumed)
-               or (safety_angle_deg is None and spec.safety_angle_rad.assumed))
-    backrest = in_span("backrest_deg", back_default if backrest_deg is None else backrest_deg,
-                         90.0, 180.0, "deg", "upright to flat")
-    safety = in_span("safety_angle_deg",
-                       safety_default if safety_angle_deg is None else safety_angle_deg,
-                       0.0, 90.0, "deg", "thigh-trunk safety angles")
-    cap = backrest - safety
-    if cap <= hip_lo:
-        raise InputError(
-            "hip_min_deg", hip_lo, f"below the {posture} hip cap {cap:g} deg",
-            f"the {posture} posture caps hip flexion at {cap:g} deg "
-            f"(backrest {backrest:g} - safety {safety:g}), at or below hip_min_deg = {hip_lo:g}",
-        )
-    end, offset_mm = _end_point(dev, end_point, pedal_offset_mm)
-    r = math.radians
+    assumed = ((backrest_rad is None and spec.backrest_rad.assumed)
+               or (safety_angle_rad is None and spec.safety_angle_rad.assumed))
+    backrest = in_span("backrest_rad",
+                       spec.backrest_rad.value if backrest_rad is None else backrest_rad,
+                       *BACKREST_RANGE_RAD, "rad", "upright to flat")
+    safety = in_span("safety_angle_rad",
+                     spec.safety_angle_rad.value if safety_angle_rad is None else safety_angle_rad,
+                     *SAFETY_ANGLE_RANGE_RAD, "rad", "thigh-trunk safety angles")
+    _check_cap(posture, backrest, safety, hip_lo)
+    end, offset = _end_point(dev, end_point, pedal_offset_m)
     return Leg(
-        thigh_m=thigh * 1e-3, shank_m=shank * 1e-3,
-        hip_min_rad=r(hip_lo), hip_max_rad=r(hip_hi),
-        knee_min_rad=r(knee_lo), knee_max_rad=r(knee_hi),
-        ankle_min_rad=r(ankle_lo), ankle_max_rad=r(ankle_hi),
+        thigh_m=thigh, shank_m=shank,
+        hip_min_rad=hip_lo, hip_max_rad=hip_hi,
+        knee_min_rad=knee_lo, knee_max_rad=knee_hi,
+        ankle_min_rad=ankle_lo, ankle_max_rad=ankle_hi,
         body_mass_kg=mass, posture=posture, side=side,  # type: ignore[arg-type]
-        backrest_rad=r(backrest), safety_angle_rad=r(safety), device=dev,
-        posture_assumed=bool(assumed), end_point=end, pedal_offset_m=offset_mm * 1e-3,
+        backrest_rad=backrest, safety_angle_rad=safety, device=dev,
+        posture_assumed=bool(assumed), end_point=end, pedal_offset_m=offset,
     )
 
 
+def _joint_range(dev: Device, name: str, lo_v, hi_v) -> tuple[float, float]:
+    """A joint's (min, max), rad, each inside the device's range and min below max."""
+    spec = dev.joint(name)
+    what = f"device {dev.id!r} {name} range"
+    lo_f, hi_f = f"{name}_min_rad", f"{name}_max_rad"
+    lo = in_span(lo_f, lo_v, spec.min_rad, spec.max_rad, "rad", what)
+    hi = in_span(hi_f, hi_v, spec.min_rad, spec.max_rad, "rad", what)
+    if not lo < hi:
+        def write(u: Units) -> InputError:
+            lo_s, hi_s, unit = u.shown(lo, "rad"), u.shown(hi, "rad"), u.unit("rad")
+            return InputError(u.name(lo_f), lo_s, f"below {u.name(hi_f)} = {hi_s:g} {unit}",
+                              f"{u.name(lo_f)} = {lo_s:g} {unit} must be below "
+                              f"{u.name(hi_f)} = {hi_s:g} {unit}")
+        raise InputError.written(write)
+    return lo, hi
+
+
+def _check_cap(posture: str, backrest: float, safety: float, hip_lo: float) -> None:
+    """Refuse a posture whose hip cap (backrest - safety) is at or below the hip minimum
+    (within :data:`_CAP_TOL_RAD`: degrees entered as 110 - 40 and 70 differ by an ulp
+    once converted)."""
+    cap = backrest - safety
+    if cap > hip_lo + _CAP_TOL_RAD:
+        return
+
+    def write(u: Units) -> InputError:
+        unit, lo_s = u.unit("rad"), u.shown(hip_lo, "rad")
+        return InputError(
+            u.name("hip_min_rad"), lo_s, f"below the {posture} hip cap {u.shown(cap, 'rad'):g} {unit}",
+            f"the {posture} posture caps hip flexion at {u.shown(cap, 'rad'):g} {unit} "
+            f"(backrest {u.shown(backrest, 'rad'):g} - safety {u.shown(safety, 'rad'):g}), "
+            f"at or below {u.name('hip_min_rad')} = {lo_s:g}")
+    raise InputError.written(write)
+
+
 def ankle_height_range_mm(dev: Device) -> tuple[float, float] | None:
-    """The device's ankle height range (ankle axis to pedal, mm; seed 000 Table 1), or
-    ``None`` when its file gives none."""
+    """The device's ankle height range (ankle axis to pedal, mm as its file gives it;
+    seed 000 Table 1), or ``None`` when its file gives none."""
     spec = (getattr(dev, "raw", None) or {}).get("ankle_height_mm")
     if isinstance(spec, Mapping) and "min" in spec and "max" in spec:
         return float(spec["min"]), float(spec["max"])
     return None
 
 
-def _end_point(dev: Device, end_point, pedal_offset_mm) -> tuple[str, float]:
-    """(end point, pedal offset mm), checked against the device's ankle height range.
+def _end_point(dev: Device, end_point, pedal_offset_m) -> tuple[str, float]:
+    """(end point, pedal offset m), checked against the device's ankle height range.
     The default offset is the middle of that range (the 3D view's default foot)."""
     end = "ankle" if end_point is None else end_point
     if end not in ("ankle", "pedal"):
         raise InputError("end_point", end, "one of 'ankle', 'pedal'", f"unknown end point {end!r}")
     if end == "ankle":
-        if pedal_offset_mm is not None:
-            raise InputError("pedal_offset_mm", pedal_offset_mm, "only with end_point 'pedal'",
-                             "pedal_offset_mm goes with end_point 'pedal' (the end point is the ankle)")
+        if pedal_offset_m is not None:
+            raise InputError.written(lambda u: InputError(
+                u.name("pedal_offset_m"), u.shown(pedal_offset_m, "m"), "only with end_point 'pedal'",
+                f"{u.name('pedal_offset_m')} goes with end_point 'pedal' (the end point is the ankle)"))
         return end, 0.0
     rng = ankle_height_range_mm(dev)
     if rng is None:
         raise InputError("end_point", end, f"'ankle' (device {dev.id!r} gives no ankle height range)",
                          f"device {dev.id!r} has no ankle height range: the pedal cannot be the end point")
     lo, hi = rng
-    if pedal_offset_mm is None:
-        return end, 0.5 * (lo + hi)
-    return end, in_span("pedal_offset_mm", pedal_offset_mm, lo, hi, "mm",
-                          f"device {dev.id!r} ankle height range")
+    if pedal_offset_m is None:
+        return end, 0.5 * (lo + hi) * 1e-3
+    return end, in_span("pedal_offset_m", pedal_offset_m, lo * 1e-3, hi * 1e-3, "m",
+                        f"device {dev.id!r} ankle height range")
 
 
 # -- kinematics ----------------------------------------------------------------------

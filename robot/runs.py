@@ -14,6 +14,7 @@ path a paced run takes, unpaced and deterministic.  It answers the
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass
 
@@ -103,8 +104,8 @@ def warm_up() -> None:
     from .validation import warm_up as warm_validator
 
     warm_validator()
-    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-                   knee_max_deg=-10)
+    leg = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                   knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10))
     jt = prepare(leg, CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.02, period_s=2.0))
     simulate(leg, jt, max_extra_s=5.0)
     # a run whose device rests away from the start validates a move there first (its

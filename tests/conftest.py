@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import shutil
@@ -87,6 +88,13 @@ ORTHOSIS_LEG = {
     "hip_min_deg": 0.0, "hip_max_deg": 70.0,
     "knee_min_deg": -130.0, "knee_max_deg": -10.0,
 }
+#: the same legs in SI, as :func:`robot.make_leg` takes them
+SIM_LEG_SI = {"thigh_m": 0.42, "shank_m": 0.33, "hip_min_rad": math.radians(10.0),
+              "hip_max_rad": math.radians(70.0), "knee_min_rad": math.radians(-110.0),
+              "knee_max_rad": math.radians(-10.0)}
+ORTHOSIS_LEG_SI = {"thigh_m": 0.35, "shank_m": 0.38, "hip_min_rad": 0.0,
+                   "hip_max_rad": math.radians(70.0), "knee_min_rad": math.radians(-130.0),
+                   "knee_max_rad": math.radians(-10.0)}
 
 
 @pytest.fixture(scope="session")

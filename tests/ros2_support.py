@@ -21,6 +21,8 @@ import threading
 import time
 from pathlib import Path
 
+from app.convert import leg_to_rest
+
 ROOT = Path(__file__).resolve().parent.parent
 LOOPBACK = {"allow_multicast": False, "peers": ["127.0.0.1"], "interface": "127.0.0.1"}
 WATCHDOG_S = 1.5
@@ -70,7 +72,7 @@ class SimRobotProcess:
     def __init__(self, domain: int, leg, *, initial_q=None, watchdog_s: float = WATCHDOG_S):
         args = [sys.executable, "-m", "app", "sim-robot", "--device", leg.device.id,
                 "--domain", str(domain), "--dds", json.dumps(LOOPBACK),
-                "--leg", json.dumps(leg.to_mm_deg()), "--watchdog-s", repr(watchdog_s)]
+                "--leg", json.dumps(leg_to_rest(leg)), "--watchdog-s", repr(watchdog_s)]
         if initial_q is not None:
             args += ["--initial-deg", ",".join(repr(math.degrees(float(x))) for x in initial_q)]
         self.proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

@@ -11,7 +11,7 @@ import numpy as np
 
 from robot.errors import InputError
 
-from ..convert import to_request
+from ..convert import end_point_to_rest, to_request
 
 __all__ = ["DEMO_IDS", "demo", "demo_of", "demo_payload", "figures_payload", "leg_rest"]
 
@@ -42,7 +42,7 @@ def leg_rest(leg) -> dict:
     return {"thigh_mm": round(leg.thigh_m * 1e3, 9), "shank_mm": round(leg.shank_m * 1e3, 9),
             "hip_min_deg": d(leg.hip_min_rad), "hip_max_deg": d(leg.hip_max_rad),
             "knee_min_deg": d(leg.knee_min_rad), "knee_max_deg": d(leg.knee_max_rad),
-            "posture": leg.posture, **leg.end_point_mm()}
+            "posture": leg.posture, **end_point_to_rest(leg)}
 
 
 def _cycling_payload(dm) -> dict:

@@ -102,8 +102,8 @@ def warm_up() -> None:
     from ..leg import make_leg
     from ..plans.trajectory import CircleTrajectory, FreeformTrajectory, SampledTrajectory
 
-    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-                   knee_max_deg=-10)
+    leg = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                   knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10))
     traj = CircleTrajectory(center_m=(0.5, 0.0), radius_m=0.05, period_s=10.0)
     validate_samples(leg, traj.sample(10))
     validate_motion(leg, traj, sample_hz=10)

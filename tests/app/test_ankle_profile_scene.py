@@ -88,11 +88,10 @@ def test_the_foot_keeps_its_angle_to_the_floor_and_flexes_with_the_profile(tmp_p
         assert shown == pytest.approx(math.degrees(h + k + a) + 90,
                                       abs=math.degrees(2 * (1e-5 + 1e-8)) + 1e-6)
         # the leg shown is the trajectory's at that time too
-        from app.convert import from_request
-        from robot import make_leg
+        from app.convert import from_request, leg_from_rest
         from robot.motion import TrajectoryMotion
 
-        leg = make_leg(**ORTHOSIS_LEG)
+        leg = leg_from_rest(**ORTHOSIS_LEG)
         q = TrajectoryMotion(leg, from_request(CIRCLE)).joint_state(np.array([t])).q[0]
         assert (h, k) == pytest.approx((q[0], q[1]), abs=1e-9)
         httpx.post(base + "/api/playback/stop", timeout=10)

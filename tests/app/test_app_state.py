@@ -38,12 +38,12 @@ def test_the_state_refuses_a_key_it_does_not_declare(app):
 
 
 def test_a_playback_s_speed_check_lives_on_its_view_and_is_asked_before_a_speed_change(app):
+    from app.convert import leg_from_rest
     from app.routes.viewer import start_playback
-    from robot.leg import make_leg
     from robot.motion import TrajectoryMotion
     from robot.plans.trajectory import CircleTrajectory
 
-    leg = make_leg(**ORTHOSIS_LEG)
+    leg = leg_from_rest(**ORTHOSIS_LEG)
     motion = TrajectoryMotion(leg, CircleTrajectory(center_m=(0.45, -0.15), radius_m=0.08, period_s=4.0))
     asked = []
 

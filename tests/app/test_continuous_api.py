@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robot import make_leg
+from app.convert import leg_from_rest
 from robot.bounds import (
     ANKLE_MAX_SAMPLES,
     MAX_CYCLES,
@@ -60,7 +60,7 @@ def test_a_crafted_trajectory_is_refused_and_not_played(client, name, traj, hz, 
 
 
 def test_the_between_samples_freeform_passes_its_samples_but_not_its_motion():
-    leg = make_leg(**LEG)
+    leg = leg_from_rest(**LEG)
     traj = FreeformTrajectory(np.array(BETWEEN["waypoints_mm"]) * 1e-3, BETWEEN["duration_s"])
     sampled = validate_samples(leg, traj.sample(100)).check("joint_acceleration")
     continuous = validate_motion(leg, traj).check("joint_acceleration")

@@ -12,6 +12,8 @@ from numpy.testing import assert_allclose
 
 from app.convert import (
     from_request,
+    leg_from_rest,
+    leg_to_rest,
     limits_from_request,
     limits_to_rest,
     rest_error,
@@ -192,3 +194,62 @@ def test_limits_are_written_back_in_rest_names_and_units():
     rest = limits_to_rest(limits_from_request(dev, {"hip_max_speed_dps": 30, "margin_deg": 2}))
     assert rest["hip_max_speed_dps"] == pytest.approx(30) and rest["margin_deg"] == pytest.approx(2)
     assert set(rest) >= {"max_step_mm", "singularity_warn_deg", "screw_max_speed_mm_s"}
+
+
+# -- legs ------------------------------------------------------------------------------
+
+LEG = {"thigh_mm": 350.0, "shank_mm": 380.0, "hip_min_deg": 0.0, "hip_max_deg": 70.0,
+       "knee_min_deg": -130.0, "knee_max_deg": -10.0}
+
+
+def test_a_leg_in_mm_and_deg_becomes_the_si_leg_and_writes_back():
+    leg = leg_from_rest(**LEG)
+    assert leg.thigh_m == 350.0 * 1e-3 and leg.knee_min_rad == math.radians(-130.0)
+    assert leg.device_id == "orthosis-2014"
+    back = leg_to_rest(leg)
+    assert {k: back[k] for k in LEG} == pytest.approx(LEG)
+    assert "end_point" not in back
+    pedal = leg_to_rest(leg_from_rest(**LEG, end_point="pedal", pedal_offset_mm=70.0))
+    assert pedal["end_point"] == "pedal" and pedal["pedal_offset_mm"] == pytest.approx(70.0)
+
+
+@pytest.mark.parametrize(
+    "field, value, needle",
+    [
+        ("thigh_mm", float("nan"), "thigh_mm must be finite, got NaN"),
+        ("thigh_mm", float("inf"), "thigh_mm must be finite"),
+        ("thigh_mm", -350.0, "thigh_mm = -350 mm is out of range; allowed: 305..395 mm "
+                             "(device 'orthosis-2014' thigh range)"),
+        ("shank_mm", 500.0, "325..420 mm"),
+        ("hip_max_deg", 90.0, "hip_max_deg = 90 deg is out of range; allowed: 0..70 deg"),
+        ("knee_min_deg", -150.0, "-130..-10 deg"),
+        ("thigh_mm", "350", "thigh_mm must be a number, got '350'"),
+        ("pedal_offset_mm", 70.0, "pedal_offset_mm goes with end_point 'pedal'"),
+    ],
+)
+def test_a_bad_leg_field_is_named_in_rest_names_and_units(field, value, needle):
+    with pytest.raises(InputError) as e:
+        leg_from_rest(**{**LEG, field: value})
+    body = e.value.to_dict()  # what a 422 answer's item shows
+    assert body["field"] == field and needle in body["msg"]
+
+
+def test_a_bad_legs_value_is_the_number_sent_not_its_round_trip_through_si():
+    with pytest.raises(InputError) as e:
+        leg_from_rest(**dict(LEG, thigh_mm=116.69999999999999))
+    assert e.value.value == 116.69999999999999 and e.value.allowed.startswith("305..395 mm")
+
+
+def test_a_legs_min_above_max_and_a_posture_without_hip_range_are_written_in_degrees():
+    with pytest.raises(InputError) as e:
+        leg_from_rest(**dict(LEG, hip_min_deg=50, hip_max_deg=40))
+    assert (e.value.field, e.value.allowed) == ("hip_min_deg", "below hip_max_deg = 40 deg")
+    assert str(e.value).startswith("hip_min_deg = 50 deg must be below hip_max_deg = 40 deg")
+    with pytest.raises(InputError) as e:
+        leg_from_rest(**dict(LEG, hip_min_deg=30), backrest_deg=100, safety_angle_deg=75)
+    assert (e.value.field, e.value.value) == ("hip_min_deg", 30.0)
+    assert e.value.reason == ("the sitting posture caps hip flexion at 25 deg (backrest 100 - "
+                              "safety 75), at or below hip_min_deg = 30")
+    with pytest.raises(InputError) as e:
+        leg_from_rest(**dict(LEG, knee_max_deg=5.0))
+    assert e.value.allowed == "-130..-10 deg (device 'orthosis-2014' knee range)"

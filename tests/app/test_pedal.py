@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from robot.leg import forward_kinematics, inverse_kinematics, make_leg
+from app.convert import leg_from_rest
+from robot.leg import forward_kinematics, inverse_kinematics
 from robot.workspace import Workspace
 
 SEED000 = dict(thigh_mm=385.0, shank_mm=385.0, hip_min_deg=0.0, hip_max_deg=70.0,
@@ -29,20 +30,20 @@ def _pedal_by_hand(l1, shank, offset, h, k):
 
 
 def test_seed000s_crus_of_455_mm_enters_on_orthosis_2014_as_shank_385_plus_pedal_70():
-    leg = make_leg(**SEED000, end_point="pedal", pedal_offset_mm=70.0, device="orthosis-2014")
+    leg = leg_from_rest(**SEED000, end_point="pedal", pedal_offset_mm=70.0, device="orthosis-2014")
     assert leg.end_point == "pedal"
     assert leg.crus_m == pytest.approx(0.455, abs=1e-12)
     assert leg.shank_m == pytest.approx(0.385, abs=1e-12)
     with pytest.raises(Exception) as e:   # a 455 mm shank is beyond Table 1's crus range
-        make_leg(**{**SEED000, "shank_mm": 455.0}, device="orthosis-2014")
+        leg_from_rest(**{**SEED000, "shank_mm": 455.0}, device="orthosis-2014")
     assert e.value.field == "shank_mm"
 
 
 def test_the_default_pedal_offset_is_the_middle_of_the_devices_ankle_height_range():
-    leg = make_leg(**SEED000, end_point="pedal")
+    leg = leg_from_rest(**SEED000, end_point="pedal")
     assert leg.pedal_offset_m == pytest.approx(0.075)   # Table 1: 60..90 mm
-    assert make_leg(**SEED000).end_point == "ankle"
-    assert make_leg(**SEED000).pedal_offset_m == 0.0
+    assert leg_from_rest(**SEED000).end_point == "ankle"
+    assert leg_from_rest(**SEED000).pedal_offset_m == 0.0
 
 
 def test_forward_kinematics_of_the_pedal_is_the_ankle_plus_the_offset_along_the_crus():
@@ -50,8 +51,8 @@ def test_forward_kinematics_of_the_pedal_is_the_ankle_plus_the_offset_along_the_
     h = rng.uniform(0.0, math.radians(70.0), 200)
     k = rng.uniform(math.radians(-130.0), math.radians(-10.0), 200)
     for off in (60.0, 70.0, 90.0):
-        pedal = make_leg(**SEED000, end_point="pedal", pedal_offset_mm=off)
-        ankle = make_leg(**SEED000)
+        pedal = leg_from_rest(**SEED000, end_point="pedal", pedal_offset_mm=off)
+        ankle = leg_from_rest(**SEED000)
         want_p, want_a = _pedal_by_hand(0.385, 0.385, off * 1e-3, h, k)
         np.testing.assert_allclose(forward_kinematics(pedal, h, k), want_p, atol=1e-12)
         np.testing.assert_allclose(forward_kinematics(ankle, h, k), want_a, atol=1e-12)
@@ -59,7 +60,7 @@ def test_forward_kinematics_of_the_pedal_is_the_ankle_plus_the_offset_along_the_
 
 
 def test_inverse_kinematics_of_pedal_points_gives_the_joint_angles_that_put_the_pedal_there():
-    leg = make_leg(**SEED000, end_point="pedal", pedal_offset_mm=70.0)
+    leg = leg_from_rest(**SEED000, end_point="pedal", pedal_offset_mm=70.0)
     rng = np.random.default_rng(5)
     h = rng.uniform(0.0, math.radians(70.0), 300)
     k = rng.uniform(math.radians(-130.0), math.radians(-10.0), 300)
@@ -69,12 +70,12 @@ def test_inverse_kinematics_of_pedal_points_gives_the_joint_angles_that_put_the_
     np.testing.assert_allclose(hi, h, atol=1e-9)
     np.testing.assert_allclose(ki, k, atol=1e-9)
     # the ankle leg reads the same points with other knee angles (or cannot reach them)
-    _, ka, oka = inverse_kinematics(make_leg(**SEED000), p)
+    _, ka, oka = inverse_kinematics(leg_from_rest(**SEED000), p)
     assert (~oka).any() and np.nanmin(np.abs(ka - k)) > 1e-3
 
 
 def test_the_pedal_workspace_holds_exactly_the_points_a_brute_force_joint_grid_reaches():
-    leg = make_leg(**SEED000, end_point="pedal", pedal_offset_mm=70.0)
+    leg = leg_from_rest(**SEED000, end_point="pedal", pedal_offset_mm=70.0)
     ws = Workspace(leg)
     # brute force: a fine joint grid's pedal points (hand trigonometry) and their cells
     n = 401
@@ -172,7 +173,7 @@ def test_in_the_3d_rig_the_pedal_target_is_the_foot_plate_at_the_pedal_offset_be
 
     dev = get_device("orthosis-2014")
     for off in (60.0, 90.0):
-        leg = make_leg(**SEED000, end_point="pedal", pedal_offset_mm=off)
+        leg = leg_from_rest(**SEED000, end_point="pedal", pedal_offset_mm=off)
         rig = LegRig(leg, dev, "/right")
         assert rig.ankle_height_m == pytest.approx(off * 1e-3)
         for h, k in ((0.2, -0.4), (1.1, -2.0)):

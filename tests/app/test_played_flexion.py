@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from robot import make_leg
+from app.convert import leg_from_rest
 from robot.ankle_profile import AnkleProfile
 from robot.motion import TrajectoryMotion
 from robot.plans.circles import plan_circles
@@ -27,8 +27,8 @@ from robot.workspace import Workspace
 
 @pytest.fixture(scope="module")
 def setup():
-    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-                   knee_max_deg=-10)
+    leg = leg_from_rest(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
+                        knee_max_deg=-10)
     lim = make_limits(leg.device)
     c = plan_circles(Workspace(leg)).largest
     traj = CircleTrajectory(tuple(c.center_m), 0.3 * c.radius_m, 10.0)

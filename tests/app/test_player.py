@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from app.convert import limits_from_request
+from app.convert import leg_from_rest, limits_from_request
 from app.playback import (
     FINISHED,
     IDLE,
@@ -34,7 +34,6 @@ from app.playback import (
     Player,
 )
 from app.routes.viewer import leg_accel_limits, leg_check
-from robot.leg import make_leg
 from robot.motion import JointState, TrajectoryMotion
 from robot.plans.trajectory import CircleTrajectory, FreeformTrajectory, LineTrajectory
 from robot.validation import make_limits
@@ -60,7 +59,7 @@ class Clock:
 
 @pytest.fixture(scope="module")
 def leg():
-    return make_leg(**ORTHOSIS_LEG)
+    return leg_from_rest(**ORTHOSIS_LEG)
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,10 @@ import re
 import httpx
 import pytest
 
+from app.convert import leg_from_rest
 from app.i18n import catalogue, text
 from app.scene import OrthosisScene, legend_md
 from robot.devices import get_device
-from robot.leg import make_leg
 from tests.app.test_ankle_viewer import _gui_bytes
 from tests.app.test_viewer import viewer_server  # noqa: F401 (the fixture)
 from tests.conftest import free_port
@@ -97,8 +97,8 @@ def test_every_text_of_the_panel_is_the_catalogues_in_both_languages_and_follows
         assert sc._gui_both.value is True and sc._gui_both.label == "双腿"
         assert sc.rig("left") is not None
         # the device's legend, in the panel's language
-        sc.set_leg(make_leg(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70, knee_min_deg=-110,
-                            knee_max_deg=-10, device="llr-ro-2018"))
+        sc.set_leg(leg_from_rest(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70,
+                                 knee_min_deg=-110, knee_max_deg=-10, device="llr-ro-2018"))
         assert legend_lines(sc._gui_legend.content) == [
             text("zh", f"scene3d.legend.{k}") for k in MOTOR_ITEMS]
         assert sorted(panel_texts(sc)) == sorted([text("zh", k) for k in PANEL_KEYS] + [sc.legend_md])

@@ -17,8 +17,9 @@ import httpx
 import numpy as np
 import pytest
 
+from app.convert import leg_from_rest
 from app.playback import FINISHED, IDLE, PAUSED, PLAYING, PlaybackStateError, Player
-from robot.leg import forward_kinematics, make_leg
+from robot.leg import forward_kinematics
 from robot.mechanism import HipESCM, KneeESCM
 from robot.motion import TrajectoryMotion
 from robot.plans.trajectory import CircleTrajectory, LineTrajectory
@@ -57,7 +58,7 @@ def is_pose_frame(data) -> bool:
 
 @pytest.fixture(scope="module")
 def leg():
-    return make_leg(**ORTHOSIS_LEG)
+    return leg_from_rest(**ORTHOSIS_LEG)
 
 
 # -- the player (no server) -------------------------------------------------------------
@@ -84,7 +85,7 @@ class Recorder:
 
 def _line(duration=0.6, cycles=1):
     """A short out-and-back line of the orthosis leg (at rest at both ends)."""
-    leg = make_leg(**ORTHOSIS_LEG)
+    leg = leg_from_rest(**ORTHOSIS_LEG)
     return TrajectoryMotion(leg, LineTrajectory(start_m=(0.42, -0.18), end_m=(0.46, -0.14),
                                                 duration_s=duration, cycles=cycles))
 
@@ -228,11 +229,11 @@ def test_left_rig_mirrors_and_motor_device_draws_without_screws():
 
     from app.scene import LegRig
 
-    leg = make_leg(**ORTHOSIS_LEG)
+    leg = leg_from_rest(**ORTHOSIS_LEG)
     left = LegRig(dataclasses.replace(leg, side="left"), leg.device, "/left")
     assert left.y_leg == pytest.approx(0.10) and left.out == 1.0
-    llr = make_leg(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70,
-                   knee_min_deg=-110, knee_max_deg=-10, device="llr-ro-2018")
+    llr = leg_from_rest(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70,
+                        knee_min_deg=-110, knee_max_deg=-10, device="llr-ro-2018")
     rig = LegRig(llr, llr.device, "/right")
     pose = rig.compute_pose(0.5, -1.0)
     assert "screw1" not in pose and "screw2" not in pose and "foot" in pose
@@ -460,8 +461,8 @@ def test_the_view_shows_the_forms_leg_while_nothing_plays(viewer_server, leg):
 
     app, base = viewer_server
     scene = app.state.scene
-    other = make_leg(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70, knee_min_deg=-110,
-                     knee_max_deg=-10, device="llr-ro-2018")
+    other = leg_from_rest(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70, knee_min_deg=-110,
+                          knee_max_deg=-10, device="llr-ro-2018")
     body = {"leg": {"thigh_mm": 420, "shank_mm": 330, "hip_min_deg": 10, "hip_max_deg": 70,
                     "knee_min_deg": -110, "knee_max_deg": -10}, "device": "llr-ro-2018"}
     start_playback(app.state, circle_motion(leg, period_s=4.0), loop=True, leg=leg)

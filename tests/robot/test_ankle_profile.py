@@ -29,8 +29,8 @@ DT = 2e-3  # oracle grid, s
 
 @pytest.fixture(scope="module")
 def leg():
-    return make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
-                    knee_min_deg=-130, knee_max_deg=-10)
+    return make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                    knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10))
 
 
 def circle():
@@ -213,8 +213,10 @@ def test_a_foot_kept_level_passes_just_inside_its_oracle_range_and_fails_just_ou
     prof = profile("foot_angle", foot_deg=30.0)
 
     def with_max(v):
-        lg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
-                      knee_min_deg=-130, knee_max_deg=-10, ankle_min_deg=-30, ankle_max_deg=v)
+        lg = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                      knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10),
+                          ankle_min_rad=math.radians(-30),
+                      ankle_max_rad=math.radians(v))
         return validate_motion(lg, traj, ankle=prof)
 
     assert with_max(top + eps).check("ankle_range").ok

@@ -31,8 +31,9 @@ from robot.plans.trajectory import (
 )
 from robot.validation import make_limits, validate_motion
 
-LEG = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-               knee_max_deg=-10)
+LEG = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+               knee_min_rad=math.radians(-130),
+               knee_max_rad=math.radians(-10))
 
 
 def _motions(seed: int) -> list:
@@ -130,8 +131,9 @@ def test_some_of_these_motions_fail_and_some_pass():
 # -- the pedal end point ------------------------------------------------------------------
 
 #: seed 000's leg tracking the pedal: crus = shank 385 + pedal offset 70 = 455 mm
-PEDAL = make_leg(thigh_mm=385, shank_mm=385, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-                 knee_max_deg=-10, end_point="pedal", pedal_offset_mm=70.0)
+PEDAL = make_leg(thigh_m=0.385, shank_m=0.385, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                 knee_min_rad=math.radians(-130),
+                 knee_max_rad=math.radians(-10), end_point="pedal", pedal_offset_m=0.07)
 PEDAL_MOTIONS = _motions(20261218)[:8] + [time_scaled(_motions(20261218)[1], 1.7)]
 
 
@@ -183,8 +185,9 @@ def test_a_pedal_legs_fused_joint_speed_is_the_pedals_own_by_an_oracle_not_the_a
     traj = CircleTrajectory((0.55, -0.2), 0.08, 3.0, cycles=1)
     assert compiled(traj) is not None
     rep = validate_motion(PEDAL, traj, sample_hz=20)
-    ankle = validate_motion(make_leg(thigh_mm=385, shank_mm=385, hip_min_deg=0, hip_max_deg=70,
-                                     knee_min_deg=-130, knee_max_deg=-10), traj, sample_hz=20)
+    ankle = validate_motion(make_leg(thigh_m=0.385, shank_m=0.385, hip_min_rad=0.0,
+                                     hip_max_rad=math.radians(70), knee_min_rad=math.radians(-130),
+                                     knee_max_rad=math.radians(-10)), traj, sample_hz=20)
     assert rep.checked and rep.check("workspace").ok and ankle.check("workspace").ok
     want = _pedal_oracle_speed_dps(traj, 1e-4)
     for joint in ("hip", "knee"):
@@ -195,8 +198,10 @@ def test_a_pedal_legs_fused_joint_speed_is_the_pedals_own_by_an_oracle_not_the_a
         peak, tol = want[joint]
         assert got.joint == joint
         assert got.worst == pytest.approx(peak, abs=tol + 1e-9 * peak)
-        got_a = validate_motion(make_leg(thigh_mm=385, shank_mm=385, hip_min_deg=0,
-                                         hip_max_deg=70, knee_min_deg=-130, knee_max_deg=-10),
+        got_a = validate_motion(make_leg(thigh_m=0.385, shank_m=0.385, hip_min_rad=0.0,
+                                         hip_max_rad=math.radians(70),
+                                         knee_min_rad=math.radians(-130),
+                                         knee_max_rad=math.radians(-10)),
                                 traj, lim, sample_hz=20).check("joint_speed")
         assert abs(got_a.worst - peak) > 10 * tol, joint
 

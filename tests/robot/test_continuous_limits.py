@@ -13,8 +13,9 @@ from robot import make_leg
 from robot.plans.trajectory import CircleTrajectory, LineTrajectory, SampledTrajectory
 from robot.validation import make_limits, validate_motion
 
-LEG = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-               knee_max_deg=-10)
+LEG = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+               knee_min_rad=math.radians(-130),
+               knee_max_rad=math.radians(-10))
 CIRCLE = CircleTrajectory((0.45, -0.25), 0.06, 2.3, cycles=2, start_angle_rad=0.3)
 HZ = 1.0  # one returned sample a second: every peak falls between samples
 

@@ -160,12 +160,15 @@ def limits_table(leg, lim):
 # -- random trajectories --------------------------------------------------------------
 
 LEGS = [
-    make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-             knee_max_deg=-10),
-    make_leg(thigh_mm=320, shank_mm=400, hip_min_deg=10, hip_max_deg=60, knee_min_deg=-120,
-             knee_max_deg=-20, posture="lying"),
-    make_leg(thigh_mm=450, shank_mm=380, hip_min_deg=0, hip_max_deg=80, knee_min_deg=-110,
-             knee_max_deg=-5, device="llr-ro-2018", posture="lying"),
+    make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+             knee_min_rad=math.radians(-130),
+             knee_max_rad=math.radians(-10)),
+    make_leg(thigh_m=0.32, shank_m=0.4, hip_min_rad=math.radians(10), hip_max_rad=math.radians(60),
+             knee_min_rad=math.radians(-120),
+             knee_max_rad=math.radians(-20), posture="lying"),
+    make_leg(thigh_m=0.45, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(80),
+             knee_min_rad=math.radians(-110),
+             knee_max_rad=math.radians(-5), device="llr-ro-2018", posture="lying"),
 ]
 
 

@@ -6,6 +6,7 @@ its file is overwritten under the same id and the registry reloaded (the stale-c
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -14,8 +15,9 @@ from robot.devices import PRESET_DIR, get_device, reload_devices, use_devices_di
 from robot.leg import make_leg
 from robot.model import inverse_dynamics_hip_knee, planar_chain
 
-LEG = dict(thigh_mm=420, shank_mm=330, hip_min_deg=10, hip_max_deg=70, knee_min_deg=-110,
-           knee_max_deg=-10)
+LEG = dict(thigh_m=0.42, shank_m=0.33, hip_min_rad=math.radians(10), hip_max_rad=math.radians(70),
+           knee_min_rad=math.radians(-110),
+           knee_max_rad=math.radians(-10))
 
 
 def _write(folder, thigh_mass_kg: float) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -19,10 +21,12 @@ from robot.leg import make_leg
 from robot.model import build_model, inverse_dynamics
 
 LEGS = [
-    dict(thigh_mm=440, shank_mm=345, hip_min_deg=0, hip_max_deg=80, knee_min_deg=-120,
-         knee_max_deg=0, device="llr-ro-2018", posture="lying", body_mass_kg=55),
-    dict(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-         knee_max_deg=-10, device="orthosis-2014", body_mass_kg=95, side="right"),
+    dict(thigh_m=0.44, shank_m=0.345, hip_min_rad=0.0, hip_max_rad=math.radians(80),
+         knee_min_rad=math.radians(-120),
+         knee_max_rad=0.0, device="llr-ro-2018", posture="lying", body_mass_kg=55),
+    dict(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+         knee_min_rad=math.radians(-130),
+         knee_max_rad=math.radians(-10), device="orthosis-2014", body_mass_kg=95, side="right"),
 ]
 
 

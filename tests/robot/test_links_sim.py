@@ -391,8 +391,8 @@ def test_the_lead_screw_orthosis_limits_torque_through_the_escm_lever():
     from robot.mechanism import HipESCM, KneeESCM
     from robot.sim.orthosis import drive_tables
 
-    leg = make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
-                   knee_min_deg=-130, knee_max_deg=-10, device="orthosis-2014")
+    leg = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                   knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10), device="orthosis-2014")
     params = SimParams()
     tq, w0, q0, dq = drive_tables(leg, params)
     for j, mech in ((0, HipESCM.from_device(leg.device)), (1, KneeESCM.from_device(leg.device))):

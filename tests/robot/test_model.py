@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -28,12 +29,11 @@ from robot.model import (
 
 def random_leg(rng: np.random.Generator, device: str = "orthosis-2014"):
     dev = get_device(device)
-    t_lo, t_hi = (v * 1e3 for v in dev.thigh_range_m)
-    s_lo, s_hi = (v * 1e3 for v in dev.shank_range_m)
     return make_leg(
-        thigh_mm=float(rng.uniform(t_lo, t_hi)),
-        shank_mm=float(rng.uniform(s_lo, s_hi)),
-        hip_min_deg=0.0, hip_max_deg=60.0, knee_min_deg=-110.0, knee_max_deg=-10.0,
+        thigh_m=float(rng.uniform(*dev.thigh_range_m)),
+        shank_m=float(rng.uniform(*dev.shank_range_m)),
+        hip_min_rad=0.0, hip_max_rad=math.radians(60.0),
+        knee_min_rad=math.radians(-110.0), knee_max_rad=math.radians(-10.0),
         body_mass_kg=float(rng.uniform(40.0, 120.0)),
         side=str(rng.choice(["left", "right"])),
         device=device,
@@ -280,8 +280,8 @@ def test_closed_form_equals_the_lagrangian_with_centres_of_mass_off_the_link_axe
 
 def test_holding_the_leg_still_needs_the_sum_of_m_g_x_com():
     """Hip 0 (thigh forward), knee -90 (shank down), ankle 0 (foot forward), at rest."""
-    leg = make_leg(thigh_mm=350, shank_mm=400, hip_min_deg=0, hip_max_deg=70,
-                   knee_min_deg=-130, knee_max_deg=-10, body_mass_kg=80)
+    leg = make_leg(thigh_m=0.35, shank_m=0.4, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                   knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10), body_mass_kg=80)
     segs = segment_inertials(leg)
     links = get_device(leg.device_id).links
     m_th, m_sh, m_ft = (links[f"{s}_mass_kg"].value for s in ("thigh", "shank", "foot"))
@@ -340,8 +340,8 @@ def test_the_urdf_without_visuals_has_no_geometry():
 # -- anthropometry and model wiring ------------------------------------------------------
 
 def test_segments_follow_de_leva_table_4_for_a_75_kg_man():
-    leg = make_leg(thigh_mm=380, shank_mm=400, hip_min_deg=0, hip_max_deg=70,
-                   knee_min_deg=-130, knee_max_deg=-10, body_mass_kg=75)
+    leg = make_leg(thigh_m=0.38, shank_m=0.4, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                   knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10), body_mass_kg=75)
     s = segment_inertials(leg)
     assert s.thigh.mass_kg == pytest.approx(0.1416 * 75)
     assert s.shank.mass_kg == pytest.approx(0.0433 * 75)
@@ -383,8 +383,7 @@ def test_build_model_is_cached_per_leg_and_the_left_leg_sits_at_positive_y():
     rng = np.random.default_rng(23)
     leg = random_leg(rng)
     assert build_model(leg) is build_model(leg)
-    left = make_leg(**{**leg.to_mm_deg(), "side": "left"}, device=leg.device_id)
-    right = make_leg(**{**leg.to_mm_deg(), "side": "right"}, device=leg.device_id)
+    left, right = dataclasses.replace(leg, side="left"), dataclasses.replace(leg, side="right")
     q = [0.2, -0.5, 0.1]
     assert build_model(left, lateral_m=0.15).frame_placements(q)["toe"][1, 3] == pytest.approx(0.15)
     assert build_model(right, lateral_m=0.15).frame_placements(q)["toe"][1, 3] == pytest.approx(-0.15)

@@ -12,8 +12,8 @@ from robot.plans.trajectory import CircleTrajectory, LineTrajectory
 
 @pytest.fixture
 def leg():
-    return make_leg(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70,
-                    knee_min_deg=-130, knee_max_deg=-10)
+    return make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+                    knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10))
 
 
 def _fd(x, h):

@@ -11,7 +11,7 @@ from robot import InputError, make_leg
 from robot.plans.circles import DOMAINS, plan_circles
 from robot.plans.lines import plan_lines
 from robot.workspace import Workspace
-from tests.conftest import SIM_LEG
+from tests.conftest import SIM_LEG, SIM_LEG_SI
 from tests.strategies import legs
 
 
@@ -70,7 +70,7 @@ def test_every_domain_circle_lies_inside_and_touches_its_arcs(leg):
 
 
 def test_the_seed_001_simulation_has_circles_in_all_four_domains_from_50_mm_in_5_mm_steps():
-    ws = Workspace(make_leg(**SIM_LEG, device="llr-ro-2018"))
+    ws = Workspace(make_leg(**SIM_LEG_SI, device="llr-ro-2018"))
     plan = plan_circles(ws)
     for name in ("O12", "O13", "O24", "O34"):
         radii = [round(c.radius_m * 1e3, 6) for c in plan.domains[name]]
@@ -85,7 +85,7 @@ def test_the_seed_001_simulation_has_circles_in_all_four_domains_from_50_mm_in_5
 
 
 def test_circles_refuse_a_step_that_would_make_millions():
-    ws = Workspace(make_leg(**SIM_LEG, device="llr-ro-2018"))
+    ws = Workspace(make_leg(**SIM_LEG_SI, device="llr-ro-2018"))
     with pytest.raises(InputError) as e:
         plan_circles(ws, radius_step_m=1e-7)
     assert e.value.field == "radius_step_m"
@@ -102,8 +102,9 @@ def ray_march_length(ws, start, angle, step=1e-5, max_len=1.6):
 
 
 def _lying(hip_max, knee_min):
-    return make_leg(thigh_mm=400, shank_mm=300, hip_min_deg=0, hip_max_deg=hip_max,
-                    knee_min_deg=knee_min, knee_max_deg=0, posture="lying", device="llr-ro-2018")
+    return make_leg(thigh_m=0.4, shank_m=0.3, hip_min_rad=0.0, hip_max_rad=math.radians(hip_max),
+                    knee_min_rad=math.radians(knee_min), knee_max_rad=0.0, posture="lying",
+                    device="llr-ro-2018")
 
 
 @settings(max_examples=20, deadline=None)
@@ -126,7 +127,7 @@ def test_line_lengths_agree_with_a_fine_ray_march_within_a_tenth_of_a_millimetre
 
 
 def test_the_seed_001_lines_start_at_k_and_span_the_angles_that_enter_the_workspace():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     ws = Workspace(leg)
     plan = plan_lines(ws)
     h1, k0 = math.radians(70), math.radians(-110)
@@ -141,7 +142,7 @@ def test_the_seed_001_lines_start_at_k_and_span_the_angles_that_enter_the_worksp
 
 
 def test_lines_refuse_min_above_max():
-    ws = Workspace(make_leg(**SIM_LEG, device="llr-ro-2018"))
+    ws = Workspace(make_leg(**SIM_LEG_SI, device="llr-ro-2018"))
     with pytest.raises(InputError) as e:
         plan_lines(ws, angle_min_rad=0.5, angle_max_rad=0.1)
     assert e.value.field == "angle_min_rad"

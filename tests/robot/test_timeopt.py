@@ -30,8 +30,9 @@ from tests.robot.test_continuous_oracle import KEYS_OF, limits_table, oracle_pea
 pytestmark = pytest.mark.xdist_group("timeopt")
 
 LEG = {"thigh_mm": 350, "shank_mm": 380, "hip_min_deg": 0, "hip_max_deg": 70,
-       "knee_min_deg": -130, "knee_max_deg": -10}
-leg = make_leg(**LEG)
+       "knee_min_deg": -130, "knee_max_deg": -10}  # as a request gives it
+leg = make_leg(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+               knee_min_rad=math.radians(-130), knee_max_rad=math.radians(-10))
 ws = Workspace(leg)
 CIRCLE = plan_circles(ws).largest
 LINE = plan_lines(ws).longest

@@ -15,15 +15,18 @@ from robot.plans.lines import plan_lines
 from robot.plans.trajectory import CircleTrajectory, LineTrajectory, SampledTrajectory
 from robot.validation import CHECK_NAMES, make_limits, validate
 from robot.workspace import Workspace
-from tests.conftest import ORTHOSIS_LEG, SIM_LEG
+from tests.conftest import ORTHOSIS_LEG_SI, SIM_LEG, SIM_LEG_SI
 from tests.strategies import legs
 
 SUBJECTS = {  # seed 001 Tables 3-4
-    "I": dict(thigh_mm=440, shank_mm=345, hip_min_deg=0, hip_max_deg=80, knee_min_deg=-120, knee_max_deg=0),
+    "I": dict(thigh_m=0.44, shank_m=0.345, hip_min_rad=0.0, hip_max_rad=math.radians(80),
+              knee_min_rad=math.radians(-120), knee_max_rad=0.0),
     "II": dict(
-        thigh_mm=469, shank_mm=372, hip_min_deg=10, hip_max_deg=50, knee_min_deg=-100, knee_max_deg=-45
+        thigh_m=0.469, shank_m=0.372, hip_min_rad=math.radians(10), hip_max_rad=math.radians(50),
+            knee_min_rad=math.radians(-100), knee_max_rad=math.radians(-45)
     ),
-    "III": dict(thigh_mm=526, shank_mm=421, hip_min_deg=0, hip_max_deg=80, knee_min_deg=-120, knee_max_deg=0),
+    "III": dict(thigh_m=0.526, shank_m=0.421, hip_min_rad=0.0, hip_max_rad=math.radians(80),
+                knee_min_rad=math.radians(-120), knee_max_rad=0.0),
 }
 
 
@@ -39,7 +42,7 @@ def slow_circle(c, period_s=40.0):
 
 
 def test_every_report_has_the_contract_checks_in_order():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     ws = Workspace(leg)
     rep = validate(leg, slow_circle(plan_circles(ws).largest).sample())
     assert [c.name for c in rep.checks] == list(CHECK_NAMES)
@@ -87,7 +90,7 @@ def test_a_trajectory_it_accepts_is_reachable_by_an_independent_check(leg, seed)
 
 @pytest.mark.parametrize("joint, end", [("hip", "max"), ("hip", "min"), ("knee", "max"), ("knee", "min")])
 def test_a_path_pushed_one_degree_past_a_joint_limit_is_rejected_naming_the_joint(joint, end):
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     (h0, h1), (k0, k1) = leg.hip_range_rad, leg.knee_range_rad
     hm, km = 0.5 * (h0 + h1), 0.5 * (k0 + k1)
     target = {"hip": {"max": h1, "min": h0}, "knee": {"max": k1, "min": k0}}[joint][end]
@@ -112,7 +115,7 @@ def test_a_path_pushed_one_degree_past_a_joint_limit_is_rejected_naming_the_join
 
 
 def test_a_margin_tightens_the_joint_limits():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     ws = Workspace(leg)
     traj = slow_circle(plan_circles(ws).largest)
     assert validate(leg, traj.sample()).valid
@@ -129,7 +132,8 @@ LIMITED = [
 
 
 @pytest.mark.parametrize("check, key, si", LIMITED)
-@pytest.mark.parametrize("device, leg_kw", [("orthosis-2014", ORTHOSIS_LEG), ("llr-ro-2018", SIM_LEG)])
+@pytest.mark.parametrize("device, leg_kw", [("orthosis-2014", ORTHOSIS_LEG_SI),
+                                                ("llr-ro-2018", SIM_LEG_SI)])
 def test_ten_percent_past_a_speed_acceleration_or_torque_limit_is_rejected(check, key, si, device,
                                                                           leg_kw):
     leg = make_leg(**leg_kw, device=device)
@@ -168,7 +172,7 @@ def rep_samples(rep):
     "which", ["d2_max_mm", "screw_max_mm", "screw_min_mm", "d2_min_mm", "max_screw_speed"]
 )
 def test_ten_percent_past_an_actuator_stroke_or_speed_limit_is_rejected(which):
-    leg = make_leg(**ORTHOSIS_LEG)
+    leg = make_leg(**ORTHOSIS_LEG_SI)
     ws = Workspace(leg)
     big = plan_circles(ws).largest
     samples = CircleTrajectory(center_m=big.center_m, radius_m=big.radius_m, period_s=6.0).sample()
@@ -209,7 +213,7 @@ def _device_dict(dev):
 
 
 def test_joint_rates_and_accelerations_agree_with_finite_differences_of_ik():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     ws = Workspace(leg)
     c = plan_circles(ws).largest
     traj = CircleTrajectory(center_m=c.center_m, radius_m=c.radius_m * 0.8, period_s=10.0)
@@ -227,7 +231,7 @@ def test_validator_torques_equal_a_per_sample_pinocchio_loop():
 
     from robot.model import build_model
 
-    leg = make_leg(**ORTHOSIS_LEG)
+    leg = make_leg(**ORTHOSIS_LEG_SI)
     ws = Workspace(leg)
     c = plan_circles(ws).largest
     rep = validate(leg, CircleTrajectory(center_m=c.center_m, radius_m=c.radius_m, period_s=5.0).sample(20))
@@ -264,7 +268,7 @@ def test_limits_are_the_devices_with_the_si_values_a_caller_gives():
 
 
 def test_an_unreachable_sample_is_named_with_its_position():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     p = np.array([[0.5, 0.1], [2.0, 0.0], [0.5, 0.1]])
     rep = validate(leg, SampledTrajectory(np.array([0.0, 1.0, 2.0]), p).sample())
     assert not rep.check("workspace").ok
@@ -272,7 +276,7 @@ def test_an_unreachable_sample_is_named_with_its_position():
 
 
 def test_a_jump_between_samples_fails_continuity():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     h, k = np.radians([40.0, 40.0, 41.5]), np.radians([-60.0, -60.0, -60.0])
     p = forward_kinematics(leg, h, k)
     rep = validate(leg, SampledTrajectory(np.array([0.0, 10.0, 10.01]), p).sample())
@@ -351,7 +355,7 @@ def test_bad_trajectories_get_422_naming_the_field(client, traj, field):
 def test_where_the_leg_cannot_reach_speeds_and_torques_fail_as_unchecked_not_as_numbers():
     """A circle partly out of reach: speed, acceleration and torque cannot be computed
     there.  They fail (nothing unverified passes), and they say why, with no number."""
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     big = plan_circles(Workspace(leg)).largest
     rep = validate(leg, CircleTrajectory(big.center_m, big.radius_m + 0.03, 20.0).sample())
     assert not rep.check("workspace").ok
@@ -371,7 +375,7 @@ def test_where_the_leg_cannot_reach_speeds_and_torques_fail_as_unchecked_not_as_
 
 
 def test_a_tightened_limit_is_the_patients_not_an_assumed_device_value():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     traj = slow_circle(plan_circles(Workspace(leg)).largest, 8.0)
     dev = validate(leg, traj.sample())
     assert dev.check("joint_speed").assumed  # llr-ro-2018's speeds are not published

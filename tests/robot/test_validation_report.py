@@ -15,8 +15,9 @@ from robot.plans.trajectory import CircleTrajectory
 from robot.validation import Check, Report, Violation, make_limits, validate_motion, validate_samples
 from robot.validation.report import Verdicts
 
-LEG = dict(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-           knee_max_deg=-10)
+LEG = dict(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+           knee_min_rad=math.radians(-130),
+           knee_max_rad=math.radians(-10))
 TIGHT = {"margin_rad": math.radians(10), "hip_max_speed_rad_s": math.radians(5),
          "knee_max_accel_rad_s2": math.radians(3), "hip_max_torque_nm": 2,
          "singularity_warn_rad": math.radians(40), "screw_max_speed_m_s": 1e-3, "max_step_m": 0.05e-3}

@@ -23,8 +23,9 @@ from robot.plans.trajectory import FreeformTrajectory, SampledTrajectory, Sample
 from robot.validation import make_limits, validate, validate_motion
 from robot.validation.kernel import _per_sample
 
-LEG = dict(thigh_mm=350, shank_mm=380, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-           knee_max_deg=-10)
+LEG = dict(thigh_m=0.35, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+           knee_min_rad=math.radians(-130),
+           knee_max_rad=math.radians(-10))
 
 
 @pytest.fixture

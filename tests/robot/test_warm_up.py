@@ -89,8 +89,9 @@ from robot.leg import make_leg
 from app.convert import from_request
 from robot.plans.trajectory import time_scaled
 from robot.validation import validate_motion, validate_samples
-leg = make_leg(thigh_mm=360, shank_mm=390, hip_min_deg=0, hip_max_deg=70, knee_min_deg=-130,
-               knee_max_deg=-10)
+leg = make_leg(thigh_m=0.36, shank_m=0.39, hip_min_rad=0.0, hip_max_rad=math.radians(70),
+               knee_min_rad=math.radians(-130),
+               knee_max_rad=math.radians(-10))
 ring = [[450 + 40 * math.cos(a), -250 + 30 * math.sin(a)]
         for a in (2 * math.pi * i / 300 for i in range(300))]
 t = [0.01 * i for i in range(3000)]

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from robot import forward_kinematics, make_leg
 from robot.workspace import Workspace
-from tests.conftest import SIM_LEG
+from tests.conftest import SIM_LEG_SI
 from tests.strategies import legs
 
 
@@ -85,7 +85,7 @@ def test_the_outline_is_closed_counter_clockwise_and_not_repeated(leg):
 
 
 def test_arcs_follow_the_geometry_for_the_seed_001_simulation_leg():
-    leg = make_leg(**SIM_LEG, device="llr-ro-2018")
+    leg = make_leg(**SIM_LEG_SI, device="llr-ro-2018")
     ws = Workspace(leg)
     s1, s2, s3, s4 = ws.arcs
     l1, l2 = 0.42, 0.33
@@ -102,7 +102,7 @@ def test_arcs_follow_the_geometry_for_the_seed_001_simulation_leg():
 
 
 def test_signed_distance_is_positive_inside_and_negative_outside():
-    ws = Workspace(make_leg(**SIM_LEG, device="llr-ro-2018"))
+    ws = Workspace(make_leg(**SIM_LEG_SI, device="llr-ro-2018"))
     inside = forward_kinematics(ws.leg, math.radians(40), math.radians(-60))
     d = ws.signed_distance(np.array([inside, [0.0, 0.0], [1.0, 1.0]]))
     assert d[0] > 0.05 and d[1] < 0 and d[2] < 0
