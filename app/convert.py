@@ -9,7 +9,7 @@
   tighten the device's only) into :class:`robot.validation.Limits`, :func:`limits_to_rest`
   writes them back;
 - legs: :func:`leg_from_rest` checks a profile in mm and degrees into a
-  :class:`robot.leg.Leg`, :func:`leg_to_rest` writes one back;
+  :class:`robot.leg.Leg`, :func:`leg_to_rest` writes one back (:func:`posture_note`: its hip cap in words);
 - devices: :func:`device_to_rest` writes a device preset as ``GET /api/devices`` shows it;
 - errors: :func:`rest_error` writes a robot error again in the REST names and units
   (:data:`REST`), so a client reads the field it sent.
@@ -39,7 +39,7 @@ from robot.validation.limits import JOINTS, Limits, device_values, make_limits
 
 __all__ = ["KINDS", "REST", "rest_error", "from_request", "to_request", "LIMIT_FIELDS",
            "limits_from_request", "limits_to_rest", "device_to_rest", "leg_from_rest",
-           "leg_to_rest", "end_point_to_rest"]
+           "leg_to_rest", "end_point_to_rest", "posture_note"]
 
 #: robot's SI field names -> the REST fields they are asked as
 REST_NAMES = {
@@ -406,6 +406,20 @@ def end_point_to_rest(leg: Leg) -> dict[str, Any]:
     if leg.end_point == "ankle":
         return {}
     return {"end_point": leg.end_point, "pedal_offset_mm": leg.pedal_offset_m * 1e3}
+
+
+def posture_note(leg: Leg) -> str | None:
+    """The workspace's note on a leg whose posture caps its hip flexion (in degrees), or
+    ``None`` when the posture caps nothing."""
+    if not leg.hip_capped:
+        return None
+    return (
+        f"{leg.posture} posture: backrest {math.degrees(leg.backrest_rad):g} deg minus "
+        f"safety angle {math.degrees(leg.safety_angle_rad):g} deg caps hip flexion at "
+        f"{math.degrees(leg.hip_cap_rad):g} deg (entered {math.degrees(leg.hip_max_rad):g})"
+        + ("; the backrest and safety angles are assumed (seed 001 Fig. 7 gives the idea, "
+           "not the numbers): enter the patient's own" if leg.posture_assumed else "")
+    )
 
 
 def leg_to_rest(leg: Leg) -> dict[str, Any]:

@@ -142,17 +142,6 @@ class Leg:
     def device_id(self) -> str:
         return self.device.id
 
-    def posture_note(self) -> str | None:
-        if not self.hip_capped:
-            return None
-        return (
-            f"{self.posture} posture: backrest {math.degrees(self.backrest_rad):g} deg minus "
-            f"safety angle {math.degrees(self.safety_angle_rad):g} deg caps hip flexion at "
-            f"{math.degrees(self.hip_cap_rad):g} deg (entered {math.degrees(self.hip_max_rad):g})"
-            + ("; the backrest and safety angles are assumed (seed 001 Fig. 7 gives the idea, "
-               "not the numbers): enter the patient's own" if self.posture_assumed else "")
-        )
-
 
 def make_leg(
     *,

@@ -7,6 +7,7 @@ from fastapi import APIRouter
 
 from robot.workspace import Workspace
 
+from ..convert import posture_note
 from ..deps import to_leg
 from ..responses import FastJSON
 from ..schemas import ContainsOut, ContainsRequest, LegRequest, WorkspaceOut
@@ -30,7 +31,7 @@ def workspace_payload(ws: Workspace) -> dict:
         }
         for a in ws.arcs
     ]
-    note = leg.posture_note()
+    note = posture_note(leg)
     return {
         "device": leg.device_id,
         "arcs": arcs,

@@ -10,7 +10,7 @@ import math
 
 import pytest
 
-from app.convert import device_to_rest, leg_from_rest
+from app.convert import device_to_rest, leg_from_rest, posture_note
 from robot.devices import PRESET_DIR, drive_value, get_device, parse_device
 from robot.mechanism import HipESCM
 
@@ -65,9 +65,9 @@ def test_a_leg_on_the_default_posture_says_its_hip_cap_is_assumed_and_the_patien
     leg = leg_from_rest(**LLR_LEG, device="llr-ro-2018")
     assert leg.posture_assumed and leg.hip_capped
     assert math.degrees(leg.hip_max_effective_rad) == pytest.approx(70)
-    assert "assumed" in leg.posture_note()
+    assert "assumed" in posture_note(leg)
     own = leg_from_rest(**LLR_LEG, device="llr-ro-2018", backrest_deg=115, safety_angle_deg=40)
-    assert not own.posture_assumed and "assumed" not in own.posture_note()
+    assert not own.posture_assumed and "assumed" not in posture_note(own)
     assert math.degrees(own.hip_max_effective_rad) == pytest.approx(75)
     half = leg_from_rest(**LLR_LEG, device="llr-ro-2018", backrest_deg=115)  # safety still the default
     assert half.posture_assumed

@@ -16,6 +16,7 @@ from app.convert import (
     leg_to_rest,
     limits_from_request,
     limits_to_rest,
+    posture_note,
     rest_error,
     to_request,
 )
@@ -253,3 +254,13 @@ def test_a_legs_min_above_max_and_a_posture_without_hip_range_are_written_in_deg
     with pytest.raises(InputError) as e:
         leg_from_rest(**dict(LEG, knee_max_deg=5.0))
     assert e.value.allowed == "-130..-10 deg (device 'orthosis-2014' knee range)"
+
+
+def test_a_posture_note_says_the_hip_cap_in_degrees_and_only_when_it_caps():
+    llr = {"thigh_mm": 400, "shank_mm": 380, "hip_min_deg": 0, "hip_max_deg": 80,
+           "knee_min_deg": -120, "knee_max_deg": -10, "device": "llr-ro-2018", "posture": "sitting",
+           "safety_angle_deg": 40}
+    assert posture_note(leg_from_rest(**llr, backrest_deg=120)) is None  # 120 - 40 = 80: no cap
+    assert posture_note(leg_from_rest(**llr, backrest_deg=119.9)) == (
+        "sitting posture: backrest 119.9 deg minus safety angle 40 deg caps hip flexion at "
+        "79.9 deg (entered 80)")

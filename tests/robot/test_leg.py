@@ -56,7 +56,7 @@ def test_sitting_posture_caps_hip_flexion_and_says_so():
     leg = make_leg(**dict(SIM_LEG_SI, hip_min_rad=0.0, hip_max_rad=math.radians(80)),
                    device="llr-ro-2018", posture="sitting")
     assert leg.hip_max_effective_rad == pytest.approx(math.radians(70))
-    assert leg.hip_capped and "caps hip flexion at 70" in leg.posture_note()
+    assert leg.hip_capped and leg.hip_cap_rad == pytest.approx(math.radians(70))
     lying = make_leg(**dict(SIM_LEG_SI, hip_min_rad=0.0, hip_max_rad=math.radians(80)),
                      device="llr-ro-2018", posture="lying")
     assert not lying.hip_capped and lying.hip_max_effective_rad == pytest.approx(math.radians(80))
@@ -125,17 +125,17 @@ def test_fk_accepts_arrays_of_any_shape_and_length():
 
 def test_a_posture_cap_equal_to_the_entered_hip_maximum_does_not_cap_it():
     """Backrest 120 minus safety 40 is 80 deg: in radians 1e-14 below the entered 80 deg,
-    which used to be reported as a cap (with a warning note) though nothing changed."""
+    which used to be reported as a cap (with a warning note) though nothing changed (the
+    note itself: tests/app/test_convert.py)."""
     leg = make_leg(thigh_m=0.4, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(80),
                    knee_min_rad=math.radians(-120), knee_max_rad=math.radians(-10), device="llr-ro-2018",
                    posture="sitting", backrest_rad=math.radians(120), safety_angle_rad=math.radians(40))
     assert not leg.hip_capped
-    assert leg.posture_note() is None
     assert leg.hip_max_effective_rad == leg.hip_max_rad
     lower = make_leg(thigh_m=0.4, shank_m=0.38, hip_min_rad=0.0, hip_max_rad=math.radians(80),
                      knee_min_rad=math.radians(-120), knee_max_rad=math.radians(-10), device="llr-ro-2018",
                      posture="sitting", backrest_rad=math.radians(119.9), safety_angle_rad=math.radians(40))
-    assert lower.hip_capped and "79.9" in lower.posture_note()
+    assert lower.hip_capped and lower.hip_cap_rad == pytest.approx(math.radians(79.9))
 
 
 def test_a_leg_prints_readably_in_a_test_report():
