@@ -15,16 +15,16 @@ Everything here is SI: metres and radians.  :func:`make_leg` checks a profile on
 errors name the SI fields, and the REST boundary (:func:`app.convert.leg_from_rest`, which
 takes the profile in mm and degrees) writes them in the REST names and units.
 
-Posture (seed 001, Fig. 7).  The trunk lies on a backrest at ``backrest_deg`` measured
+Posture (seed 001, Fig. 7).  The trunk lies on a backrest at ``backrest_rad`` measured
 like the hip angle (counter-clockwise from +x), and the thigh must keep at least
-``safety_angle_deg`` from the trunk, so hip flexion is capped at
-``backrest_deg - safety_angle_deg``.  Seed 001 Fig. 7 gives the idea, not the numbers:
+``safety_angle_rad`` from the trunk, so hip flexion is capped at
+``backrest_rad - safety_angle_rad``.  Seed 001 Fig. 7 gives the idea, not the numbers:
 the defaults come from the device file's ``posture`` block, marked ``assumed`` with their
 basis (the presets, documented in the README), and a leg that uses them says so
-(``Leg.posture_assumed``):
+(``Leg.posture_assumed``).  In degrees, as the device files give them:
 
 =========  ============  ================  ===============
-posture    backrest_deg  safety_angle_deg  hip cap (deg)
+posture    backrest      safety angle      hip cap
 =========  ============  ================  ===============
 sitting    110           40                70
 lying      170           40                130
