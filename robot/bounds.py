@@ -17,6 +17,9 @@ name                           value        what it bounds
 ``MIN_SAMPLE_HZ``              1            requested sample rate (density of the returned
 ``MAX_SAMPLE_HZ``              1000         samples only, never of the checks)
 ``MIN_TIME_S``                 0.1          shortest period / duration a request may give
+``MIN_RAMP_S``                 0.001        shortest phase ramp but none (0): a shorter one
+                                            is no ramp a device can follow, and its
+                                            jerk bound (1 / ramp_s^2) overflows
 ``MAX_TIME_S``                 3600         longest period / duration
 ``MAX_CYCLES``                 1000         laps, out-and-backs or passes
 ``MAX_WAYPOINTS``              10 000       waypoints of a drawn curve
@@ -37,7 +40,7 @@ from __future__ import annotations
 
 __all__ = ["MAX_CHECK_POINTS", "MAX_REFINE_POINTS", "MAX_FASTEST_CHECK_POINTS", "CHECK_CHUNK",
            "MAX_RETURNED_SAMPLES",
-           "MIN_SAMPLE_HZ", "MAX_SAMPLE_HZ", "MIN_TIME_S", "MAX_TIME_S", "MAX_CYCLES",
+           "MIN_SAMPLE_HZ", "MAX_SAMPLE_HZ", "MIN_TIME_S", "MIN_RAMP_S", "MAX_TIME_S", "MAX_CYCLES",
            "MIN_SPEED", "MAX_SPEED", "MAX_COORD_M", "MAX_RADIUS_M",
            "MAX_WAYPOINTS", "MAX_GIVEN_SAMPLES", "ANKLE_MAX_SAMPLES", "MAX_HEAVY_REQUESTS",
            "MEMORY_BUDGET_BYTES"]
@@ -50,6 +53,7 @@ MAX_RETURNED_SAMPLES = 100_001
 MIN_SAMPLE_HZ = 1.0
 MAX_SAMPLE_HZ = 1000.0
 MIN_TIME_S = 0.1
+MIN_RAMP_S = 0.001
 MAX_TIME_S = 3600.0
 MAX_CYCLES = 1000
 #: largest |x| or |y| of any point of a trajectory, metres (far beyond any leg, far from

@@ -64,6 +64,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from .. import bounds as _bounds
+from ..bounds import MIN_RAMP_S
 from ..errors import InputError
 from .freeform import (
     MAX_COORD_M,
@@ -222,7 +223,13 @@ def _phase(t: np.ndarray, total_phase_s: float, ramp_s: float):
 def _ramp(value: Any, lap_s: float, cycles: int) -> float:
     if value is None:
         return 0.5 * lap_s
-    return _number("ramp_s", value, lo=0.0, hi=cycles * lap_s, lo_open=False, unit="s")
+    hi = cycles * lap_s
+    ramp = _number("ramp_s", value, lo=0.0, hi=hi, lo_open=False, unit="s")
+    if 0.0 < ramp < MIN_RAMP_S:
+        raise InputError("ramp_s", value, f"0 (no ramp) or {MIN_RAMP_S:g}..{hi:g} s",
+                         f"ramp_s = {ramp:g} s is shorter than the shortest ramp "
+                         f"({MIN_RAMP_S:g} s); 0 starts at full speed")
+    return ramp
 
 
 # -- check segments (continuous-time validation) --------------------------------------

@@ -265,3 +265,26 @@ def test_outputs_are_read_only_and_callers_arrays_are_not_kept():
     assert not f.waypoints_m.flags.writeable and not s.p_m.flags.writeable
     with pytest.raises(AttributeError):
         f.duration_s = 3.0  # frozen
+
+
+@pytest.mark.parametrize("ramp_s", [5e-324, 1e-200, 1e-4, 0.000999])
+def test_a_ramp_shorter_than_the_shortest_is_refused_naming_the_field(ramp_s):
+    """A subnormal ramp made the continuous-time check divide by ramp_s**2 = 0 (a 500 on
+    POST /api/ankle/playback, found by schemathesis): a ramp is 0 or at least MIN_RAMP_S."""
+    from robot.bounds import MIN_RAMP_S
+
+    for make in (lambda: CircleTrajectory(center_m=(0.5, -0.25), radius_m=0.04, period_s=10.0,
+                                          ramp_s=ramp_s),
+                 lambda: FreeformTrajectory(waypoints_m=((0.45, -0.3), (0.5, -0.25), (0.55, -0.3)),
+                                            duration_s=5.0, closed=True, ramp_s=ramp_s)):
+        with pytest.raises(InputError) as e:
+            make()
+        assert e.value.field == "ramp_s" and f"{MIN_RAMP_S:g}" in e.value.allowed
+
+
+@pytest.mark.parametrize("ramp_s", [0.0, 0.001, 2.5])
+def test_no_ramp_and_ramps_from_the_shortest_on_are_taken_and_checkable(ramp_s):
+    c = CircleTrajectory(center_m=(0.5, -0.25), radius_m=0.04, period_s=10.0, ramp_s=ramp_s)
+    assert c.ramp_s == ramp_s
+    segs = c.check_segments()
+    assert segs is not None
