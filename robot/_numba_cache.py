@@ -8,7 +8,9 @@ old cached pass would still answer: a validator running formulas that are no lon
 code's.  So the cache folder is named after a digest of every source file of ``robot/``
 that mentions numba (the only files a compiled pass can take code from: a compiled
 function calls compiled functions only): a change to any of them gives a new folder, and
-the passes compile afresh on first use.  Folders of other digests are removed.
+the passes compile afresh on first use.  In ``robot/__pycache__`` (the default) folders
+of other digests are removed; a shared parent (the user's cache folder, a
+``NUMBA_CACHE_DIR`` the user set) keeps them, as other installs may be using them.
 
 Set before numba reads its configuration (``robot/__init__`` imports this first); a
 ``NUMBA_CACHE_DIR`` the user set is kept as the parent folder.
@@ -86,7 +88,8 @@ def _remove_others(folder: Path) -> None:
 
 def use() -> Path:
     """Point numba's cache at :func:`cache_dir` (once per process, before any pass is
-    compiled or loaded) and remove the folders of other digests beside it.
+    compiled or loaded) and, in this checkout's ``robot/__pycache__``, remove the folders
+    of other digests beside it.
 
     A ``NUMBA_CACHE_DIR`` the user set is the parent folder (kept for child processes in
     ``REHAB_CONSOLE_NUMBA_PARENT``); one this module set (a ``numba-`` folder inherited
@@ -103,5 +106,6 @@ def use() -> Path:
         from numba.core import config
 
         config.reload_config()
-    _remove_others(folder)
+    if folder.parent == ROBOT_DIR / "__pycache__":  # this checkout's own: no one else's
+        _remove_others(folder)
     return folder

@@ -31,8 +31,8 @@ lying      170           40                130
 =========  ============  ================  ===============
 
 The cap is not a silent clamp: the profile keeps the hip range as entered, reports
-``hip_max_effective`` and the reason, and the workspace and validator use the effective
-range.
+``hip_max_effective_rad`` (the app says why: :func:`app.convert.posture_note`), and the
+workspace and validator use the effective range.
 """
 
 from __future__ import annotations

@@ -6,9 +6,8 @@ errors become 404 (``{"detail": "patient not found"}``) and 409 (``detail`` nami
 field, like a 422).  A patient's leg is checked against its device once, here
 (:func:`app.deps.to_leg`), so a bad leg is a 422 naming ``leg.<field>``.
 
-Plans: the store keeps them (:meth:`Store.add_plan`, ...); :func:`save_plan`,
-:func:`plan_payload` and :func:`profile_leg` are what ``POST/GET
-/api/patients/{patient_id}/plans`` need around the validator.
+Plans: the store keeps them (:meth:`Store.add_plan`, ...); what ``POST/GET
+/api/patients/{patient_id}/plans`` need around the validator is :mod:`app.services.plans`.
 """
 
 from __future__ import annotations
@@ -21,11 +20,11 @@ from robot import Leg
 from robot.errors import InputError, UnknownDeviceError
 
 from ..audit import audit_event
-from ..deps import StoreDep, get_store, to_leg
+from ..deps import StoreDep, to_leg
 from ..params import PATIENT_NOT_FOUND, PatientId
 from ..responses import FastJSON
 from ..schemas import LegIn
-from ..services.plans import patient_payload, plan_payload, profile_leg, save_plan
+from ..services.plans import patient_payload
 from ..store_schemas import (
     CODE_PATTERN,
     MAX_ID,
@@ -38,8 +37,7 @@ from ..store_schemas import (
     SessionOut,
 )
 
-__all__ = ["router", "get_store", "save_plan", "plan_payload", "profile_leg",
-           "patient_payload", "PatientId", "StoreDep"]
+__all__ = ["router"]
 
 router = APIRouter(tags=["patients"])
 

@@ -10,9 +10,7 @@ from ..deps import get_store, state_of
 from ..errors import PLAYBACK_REFUSED
 from ..playback_controls import PlaybackStateOut
 from ..schemas import PlaybackRequest
-from ..services.playback import (  # noqa: F401  (re-exported: the names' old home)
-    describe,
-    describe_code,
+from ..services.playback import (
     not_the_plan,
     play_info,
     play_trajectory,

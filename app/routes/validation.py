@@ -7,19 +7,7 @@ from fastapi import APIRouter
 
 from ..responses import FastJSON
 from ..schemas import ValidateRequest, ValidationOut
-from ..services.validation import (  # noqa: F401  (re-exported: the names' old home)
-    ankle_of,
-    ankle_rest,
-    limits_of,
-    refusal,
-    report_payload,
-    run_validation,
-    speed_refusal,
-    stored_trajectory,
-    trajectory_of,
-    validate_trajectory,
-    violation_codes,
-)
+from ..services.validation import report_payload, run_validation
 
 router = APIRouter(prefix="/api", tags=["validation"])
 

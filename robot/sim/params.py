@@ -110,7 +110,7 @@ class ActuatorModel(_Checked):
         "torque_limit_nm": "None: the device's; a lower (hip, knee, ankle) models a weak or "
                            "derated drive",
         "torque limits": "the device file's max_torque_nm (motors) or the screw force "
-                         "through the ESCM lever (robot.mechanism)",
+                         "through the ESCM lever (robot.escm)",
     }
 
 

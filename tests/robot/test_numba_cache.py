@@ -91,3 +91,17 @@ def test_a_changed_inlined_function_is_compiled_afresh_not_read_from_the_old_cac
     assert cached, "the first run left no cache: the test would prove nothing"
     assert run(2) == "2"
     assert len(list((root / "__pycache__").glob("numba-*"))) == 1  # the old folder is gone
+
+
+def test_a_shared_cache_folder_keeps_the_other_installs_folders(tmp_path):
+    """A NUMBA_CACHE_DIR the user set may serve several installs: each keeps its folder."""
+    other = tmp_path / "numba-0123456789abcdef"
+    other.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "REHAB_CONSOLE_NUMBA_PARENT"}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path)
+    p = subprocess.run([sys.executable, "-c", "import os, robot; print(os.environ['NUMBA_CACHE_DIR'])"],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    mine = Path(p.stdout.strip())
+    assert mine.parent == tmp_path and mine.name.startswith(_numba_cache.PREFIX) and mine != other
+    assert other.is_dir()

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from app.routes.validation import violation_codes
+from app.services.validation import violation_codes
 from robot import make_leg
 from robot.ankle import TABLE2_LAMBDAS, make_design
 from robot.ankle import exercises as ax

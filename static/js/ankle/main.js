@@ -21,7 +21,7 @@ const LAMBDA_BOUNDS = [[0.5, 1.0], [0.5, 1.5], [2.0, 3.0], [5.0, 6.0], [4.0, 5.0
 const lambdaName = (i) => t(`ankle.lambda.${i + 1}`);
 const TASK = { theta: [-40, 40], psi: [-20, 20] };
 const CHECKS = ["rom", "ik", "k_min", "speed", "acceleration", "lift", "lift_speed", "lift_acceleration"];
-// the codes of the validator's violations (robot/ankle/trainer.py): ankle.viol.<code>
+// the codes of the validator's violations (robot/ankle/validation.py): ankle.viol.<code>
 const VIOL_CODES = [...CHECKS, "ik_none", "uncertified"];
 const checkLabel = (name) => (CHECKS.includes(name) ? t(`ankle.check.${name}`) : name);
 

@@ -2,7 +2,7 @@
 // the chosen demonstration's leg, device and trajectory in the form and validates it (the
 // plots "Over time" then show it, from the validator); seed 000's cycling exercise also
 // shows its Figs. 11-12 as published (GET /api/demos/{id}/figures: the joint angles and
-// rates and the lead-screw displacements and velocities, computed by robot/mechanism.py).
+// rates and the lead-screw displacements and velocities, computed by robot/escm/).
 "use strict";
 import { api, apiOnce } from "/static/js/lib/api.js";
 import { withUplot } from "/static/js/lib/dom.js";
