@@ -5,7 +5,8 @@
 old, new, ...: each checkout as often first as second), each with its own code and this
 virtual environment, and pairs the figures they print:
 
-* a figure is a number on a printed line; its name is the module, the table title above
+* a figure is a number on a printed line (not a URL's: a server's port is no figure); its
+  name is the module, the table title above
   it and the line with every number replaced by ``#`` (so "circle  12.3 ms  0.8" and
   "circle  11.9 ms  0.7" are the same line), and its place on that line;
 * each checkout's value is the median over its rounds; the ratio is new / old;
@@ -47,8 +48,8 @@ def figures(module: str, text: str, lines: dict | None = None
     seen: dict[tuple[str, str], int] = defaultdict(int)
     for raw in text.splitlines():
         line = raw.rstrip()
-        if not line.strip() or set(line.strip()) <= {"-", " ", "="}:
-            continue
+        if not line.strip() or set(line.strip()) <= {"-", " ", "="} or "://" in line:
+            continue  # blank, a rule, or a server's banner (its port is no figure)
         values = []
         for m in NUMBER.finditer(line):
             try:
@@ -75,9 +76,13 @@ def run(checkout: Path, module: str, timeout_s: float) -> tuple[str, float]:
     p = subprocess.run([sys.executable, "-m", "bench", module], cwd=checkout, env=env,
                        capture_output=True, text=True, timeout=timeout_s)
     if p.returncode != 0:
-        raise SystemExit(f"{checkout}: python -m bench {module} failed ({p.returncode}):\n"
-                         f"{p.stdout[-2000:]}\n{p.stderr[-4000:]}")
+        raise BenchFailed(f"{checkout}: python -m bench {module} failed ({p.returncode}): "
+                          + (p.stderr.strip().splitlines() or ["no message"])[-1][:300])
     return p.stdout, time.perf_counter() - t0
+
+
+class BenchFailed(RuntimeError):
+    """A benchmark module that did not run to its end in one of the checkouts."""
 
 
 def _ratio(a: float, b: float) -> float | None:
@@ -90,16 +95,21 @@ def _ratio(a: float, b: float) -> float | None:
 
 def compare(old: Path, new: Path, modules: list[str], rounds: int, tolerance: float,
             timeout_s: float) -> int:
-    moved, paired, only = [], 0, []
+    moved, paired, only, failed = [], 0, [], []
     printed: dict[tuple[str, str, str, int], str] = {}
     for module in modules:
         runs: dict[str, list[dict]] = {"old": [], "new": []}
-        for r in range(rounds):
-            order = [("old", old), ("new", new)] if r % 2 == 0 else [("new", new), ("old", old)]
-            for which, where in order:
-                text, secs = run(where, module, timeout_s)
-                runs[which].append(figures(module, text, printed))
-                print(f"  {module}: {which} round {r + 1} in {secs:.0f} s", flush=True)
+        try:
+            for r in range(rounds):
+                order = [("old", old), ("new", new)] if r % 2 == 0 else [("new", new), ("old", old)]
+                for which, where in order:
+                    text, secs = run(where, module, timeout_s)
+                    runs[which].append(figures(module, text, printed))
+                    print(f"  {module}: {which} round {r + 1} in {secs:.0f} s", flush=True)
+        except (BenchFailed, subprocess.TimeoutExpired) as e:
+            print(f"  {module}: not compared: {e}", flush=True)
+            failed.append((module, str(e)))
+            continue
         keys_old = set.intersection(*(set(f) for f in runs["old"]))
         keys_new = set.intersection(*(set(f) for f in runs["new"]))
         shapes_old = {k[:4] for k in keys_old}
@@ -116,7 +126,7 @@ def compare(old: Path, new: Path, modules: list[str], rounds: int, tolerance: fl
             paired += 1
             if ratio is None or abs(ratio - 1.0) > tolerance:
                 moved.append((k, a, b, ratio, noise))
-    print(f"\n{paired} figures paired over {len(modules)} module(s), {rounds} round(s) each; "
+    print(f"\n{paired} figures paired over {len(modules) - len(failed)} module(s), {rounds} round(s) each; "
           f"{len(moved)} moved by more than {tolerance:.0%} (new / old)")
     if moved:
         table("Figures that moved (old and new: medians of their rounds)",
@@ -130,7 +140,10 @@ def compare(old: Path, new: Path, modules: list[str], rounds: int, tolerance: fl
         table("Lines printed by one checkout only (not paired)", ["which", "module", "table", "line"],
               [[w, m.removeprefix("bench."), t[:36], printed[(m, t, s, n)][:70]]
                for w, (m, t, s, n) in only])
-    return 0
+    if failed:
+        table("Modules not compared (they failed in a checkout)", ["module", "why"],
+              [[m.removeprefix("bench."), why[:150]] for m, why in failed])
+    return 1 if failed else 0
 
 
 def main(argv: list[str] | None = None) -> int:

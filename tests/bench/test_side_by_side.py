@@ -37,3 +37,8 @@ def test_ratio_is_new_over_old_and_none_when_it_means_nothing():
     assert _ratio(0.0, 0.0) == 1.0
     assert _ratio(0.0, 1.0) is None
     assert _ratio(-1.0, 1.0) is None
+
+
+def test_a_servers_banner_is_no_figure():
+    assert figures("m", "Rehab Console on http://127.0.0.1:57331/ (docs)\nt\nx 1.5\n") == {
+        ("m", "t", "x #", 0, 0): 1.5}
