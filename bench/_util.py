@@ -51,11 +51,16 @@ def live_server(tmp: Path, env: dict | None = None, root: Path = ROOT):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     extra = dict(env or {})
+    base_env = dict(os.environ)
     if Path(root).resolve() != Path(ROOT).resolve():
         extra["PYTHONPATH"] = str(root)
+        # this checkout's numba cache folder (robot._numba_cache) is not the other's: an
+        # older checkout would compile into it afresh instead of using its own cache
+        for k in ("NUMBA_CACHE_DIR", "REHAB_CONSOLE_NUMBA_PARENT"):
+            base_env.pop(k, None)
     proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
                              "--data-dir", str(tmp), "--log-level", "warning"], cwd=root,
-                            env={**os.environ, **extra} if extra else None)
+                            env={**base_env, **extra} if extra else None)
     base = f"http://127.0.0.1:{port}"
     try:
         for _ in range(600):
